@@ -254,6 +254,19 @@ def test_head_keeps_the_first_pairs(wolf_spectra):
         wolf_spectra[0.0].head(0)
 
 
+def test_spectrum_copies_writeable_arrays_and_shares_read_only_ones(wolf_spectra):
+    computed = wolf_spectra[0.0]
+    assert not computed.vectors.flags.writeable
+    vectors = np.array(computed.vectors)
+    made = Spectrum(computed.values, vectors, computed.residuals)
+    assert vectors.flags.writeable, "the caller's array must not be frozen"
+    vectors[0, 0] += 1.0
+    assert made.vectors[0, 0] == computed.vectors[0, 0], "a writeable input must be copied"
+    assert not made.vectors.flags.writeable
+    shared = Spectrum(computed.values, computed.vectors, computed.residuals)
+    assert np.shares_memory(shared.vectors, computed.vectors)
+
+
 def test_bad_input_is_rejected(wolf, wolf_operators):
     op = wolf_operators[0.0]
     with pytest.raises(ValueError, match="k must be an integer"):

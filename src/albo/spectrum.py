@@ -65,8 +65,14 @@ ACCEPT_FRACTION = 0.5
 #: 6–44 s with 2 threads vs 3 s with 1, see benchmarks/README.md); small dense LAPACK
 #: problems (the "dense" solver) gain nothing from threads either.
 SOLVER_BLAS_THREADS = 1
-#: Rows per chunk when the basis is rotated onto Ritz vectors in place at a restart.
+#: Rows per chunk when the basis is rotated onto Ritz vectors in place at a restart
+#: (and when ΦᵀMΦ is summed); columns per chunk when the returned pairs are checked.
 ROTATION_ROWS = 2048
+CHECK_COLUMNS = 16
+#: A new block is normalized once (eigen-decomposition of its Gram matrix) when that
+#: matrix's eigenvalues spread by at most this factor, twice (Cholesky again) otherwise:
+#: one pass leaves ‖QᵀMQ − I‖ ≈ spread · ε (michael0, k = 100: median spread 2, 1e-15).
+SINGLE_PASS_SPREAD = 1e2
 
 NOT_POSITIVE_DEFINITE = (
     "the matrix to factorize (S − σM or M + tS) is not positive definite: the stiffness "
@@ -108,9 +114,9 @@ class Spectrum:
     params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        values = np.array(self.values, dtype=np.float64).reshape(-1)
-        vectors = np.array(self.vectors, dtype=np.float64)
-        residuals = np.array(self.residuals, dtype=np.float64).reshape(-1)
+        values = _read_only(self.values).reshape(-1)
+        vectors = _read_only(self.vectors)
+        residuals = _read_only(self.residuals).reshape(-1)
         if vectors.ndim != 2 or vectors.shape[1] != len(values):
             raise ValueError(
                 f"vectors must have shape (n, {len(values)}) to match {len(values)} values, "
@@ -123,7 +129,6 @@ class Spectrum:
         for name, array in (("values", values), ("vectors", vectors), ("residuals", residuals)):
             if not np.all(np.isfinite(array)):
                 raise ValueError(f"spectrum {name} contain NaN or infinite entries")
-            array.setflags(write=False)
             object.__setattr__(self, name, array)
         object.__setattr__(self, "params", dict(self.params))
 
@@ -184,6 +189,18 @@ class Spectrum:
                 data["residuals"],
                 json.loads(str(data["params"])),
             )
+
+
+def _read_only(value: Any) -> np.ndarray:
+    """``value`` as a read-only float64 array: shared if it already is one, else copied.
+
+    A writeable array is copied, never frozen, so the caller's array is left as it was.
+    """
+    array = np.asarray(value, dtype=np.float64)
+    if array.flags.writeable:
+        array = np.array(array, order="K")
+        array.setflags(write=False)
+    return array
 
 
 def shift_for(stiffness: sp.spmatrix, mass: sp.spmatrix) -> float:
@@ -282,12 +299,44 @@ def _start_vector(n: int) -> np.ndarray:
 MassProduct = Callable[[np.ndarray], np.ndarray]
 
 
+def _lumped_diagonal(mass: sp.csr_matrix) -> np.ndarray | None:
+    """M's diagonal (n,) when M is diagonal (lumped masses), else None."""
+    diagonal = mass.diagonal()
+    return diagonal if mass.nnz == np.count_nonzero(diagonal) else None
+
+
 def _mass_product(mass: sp.csr_matrix) -> MassProduct:
     """X ↦ MX, elementwise when M is diagonal (lumped masses)."""
-    diagonal = mass.diagonal()
-    if mass.nnz == np.count_nonzero(diagonal):
-        return lambda block: diagonal[:, None] * block
-    return lambda block: mass @ block
+    diagonal = _lumped_diagonal(mass)
+    if diagonal is None:
+        return lambda block: mass @ block
+    return lambda block: diagonal[:, None] * block
+
+
+def _unit(block: np.ndarray) -> np.ndarray:
+    """The identity as a :data:`MassProduct` (the mass of a symmetrically scaled pencil)."""
+    return block
+
+
+def _working_pencil(
+    shifted: sp.csr_matrix, mass: sp.csr_matrix
+) -> tuple[sp.csr_matrix, MassProduct, np.ndarray | None]:
+    """The pencil (A, B) the block Lanczos iteration runs on, and its row weights w.
+
+    With a diagonal M = W², A = W⁻¹(S − σM)W⁻¹ and B = I: the eigenvectors are
+    y = Wφ, every inner product is Euclidean and no mass product is ever taken
+    (the iteration would otherwise multiply by M six times per block). Otherwise
+    A = S − σM, B = M and w is None. In original units, (S − σM)φ = W·Ay and
+    Mφ = W·By for φ = W⁻¹y.
+    """
+    diagonal = _lumped_diagonal(mass)
+    if diagonal is None:
+        return shifted, _mass_product(mass), None
+    weights = np.sqrt(diagonal)
+    scaled = sp.csr_matrix(shifted, copy=True)
+    rows = np.repeat(np.arange(scaled.shape[0]), np.diff(scaled.indptr))
+    scaled.data /= weights[rows] * weights[scaled.indices]
+    return scaled, _unit, weights
 
 
 def _m_orthonormalize(
@@ -303,25 +352,33 @@ def _m_orthonormalize(
     with ``recent`` > 0, first against its last ``recent`` columns (the
     three-term block Lanczos recurrence), then one full pass; otherwise two
     full passes ("twice is enough"). Then an eigen-decomposition of the
-    block's Gram matrix (which detects lost rank) and a Cholesky
-    re-orthonormalization. Directions lost to rank deficiency are replaced by
-    fresh random directions with zero coupling (rows of r are zero).
+    block's Gram matrix, which detects lost rank and normalizes; a second,
+    Cholesky, normalization follows only when that Gram matrix's eigenvalues
+    spread by more than :data:`SINGLE_PASS_SPREAD` (one normalization loses
+    orthogonality in proportion to the spread). Directions lost to rank
+    deficiency are replaced by fresh random directions with zero coupling
+    (rows of r are zero). ``block`` is overwritten when it is Fortran-ordered.
     """
     n, width = block.shape
     j = basis.shape[1]
     coefficients = np.zeros((j, width))
-    remainder = np.array(block, order="F")
-    scale = float(np.einsum("ij,ij->j", block, times_mass(block)).max())
-    for start in (j - recent, 0) if recent else (0, 0):
+    remainder = np.asfortranarray(block)
+    mass_remainder = times_mass(remainder)
+    scale = float(np.einsum("ij,ij->j", remainder, mass_remainder).max())
+    for index, start in enumerate((j - recent, 0) if recent else (0, 0)):
         part = basis[:, start:]
-        projection = (times_mass(remainder).T @ part).T
+        if index:
+            mass_remainder = times_mass(remainder)
+        projection = (mass_remainder.T @ part).T
         remainder = blas.dgemm(-1.0, part, projection, 1.0, remainder, overwrite_c=True)
         coefficients[start:] += projection
     gram = remainder.T @ times_mass(remainder)
     spread, directions = scipy.linalg.eigh(0.5 * (gram + gram.T))
     kept = spread > RANK_RTOL * scale
-    q = remainder @ (directions[:, kept] / np.sqrt(spread[kept]))
+    q = blas.dgemm(1.0, remainder, directions[:, kept] / np.sqrt(spread[kept]))
     r = np.sqrt(spread[kept])[:, None] * directions[:, kept].T
+    if np.all(kept) and spread[-1] <= SINGLE_PASS_SPREAD * spread[0]:
+        return coefficients, q, r
     if not np.all(kept):
         fresh = rng.standard_normal((n, width - q.shape[1]))
         span = np.hstack([basis, q])
@@ -365,9 +422,9 @@ def _solve_block_lanczos(
     mass: sp.csr_matrix,
     k: int,
     sigma: float,
-    solve: Solve,
     tol: float,
-) -> tuple[np.ndarray, np.ndarray]:
+    factorization: str,
+) -> tuple[np.ndarray, np.ndarray, str]:
     """Thick-restart block Lanczos on the shift-inverted operator (S − σM)⁻¹M.
 
     The operator is self-adjoint in the M-inner product, so an M-orthonormal
@@ -391,20 +448,23 @@ def _solve_block_lanczos(
     vectors; the Krylov pre-test alone is not enough at small k, where
     (S − σM) amplifies the residual direction far more than λ does.
 
+    With lumped (diagonal) masses the iteration runs on the symmetrically
+    scaled pencil of :func:`_working_pencil`, where M is the identity.
+
     Parameters
     ----------
     shifted : scipy.sparse.csr_matrix, shape (n, n)
-        S − σM (the matrix behind ``solve``).
+        S − σM, symmetric positive definite.
     mass : scipy.sparse.csr_matrix, shape (n, n)
         M.
     k : int
         Number of eigenpairs.
     sigma : float
         The shift σ < 0 (units of λ).
-    solve : callable
-        b (n, c) ↦ (S − σM)⁻¹b.
     tol : float
         Largest acceptable relative residual of a returned pair.
+    factorization : {"auto", "cholmod", "scipy"}
+        Passed to :func:`factorize`.
 
     Returns
     -------
@@ -413,16 +473,30 @@ def _solve_block_lanczos(
     vectors : numpy.ndarray, shape (n, k)
         Ritz vectors, M-orthonormal to rounding. After :data:`MAX_RESTARTS`
         restarts without convergence, the current (unconverged) pairs.
+    backend : str
+        The factorization used ("cholmod" or "superlu").
     """
     n = mass.shape[0]
     width = _block_width(k)
-    times_mass = _mass_product(mass)
+    working, times_mass, weights = _working_pencil(shifted, mass)
+    solve, backend = factorize(working, factorization)
+
+    def in_original_units(block: np.ndarray) -> np.ndarray:
+        return block if weights is None else weights[:, None] * block
+
+    def mass_norms(vectors: np.ndarray) -> np.ndarray:
+        """‖Mφ‖₂ of every column of the (working) vectors, in original units."""
+        if weights is None:
+            return _column_norms(times_mass(vectors))
+        return np.sqrt(np.einsum("ij,ij,i->j", vectors, vectors, weights**2))
+
     keep = width * int(np.ceil((k + 2 * width) / width))
     size = keep + width * max(2, int(np.ceil(BASIS_GROWTH * keep / width)))
     if size + width > n:
         raise ValueError(f"block Lanczos needs more than {size + width} vertices, got {n}")
     rng = np.random.default_rng(START_SEED)
-    basis = np.empty((n, size + width), order="F")
+    storage = np.empty(n * (size + width))
+    basis = storage.reshape((n, size + width), order="F")
     projected = np.zeros((size, size))
     _, basis[:, :width], _ = _m_orthonormalize(
         rng.standard_normal((n, width)), times_mass, basis[:, :0], rng
@@ -431,7 +505,7 @@ def _solve_block_lanczos(
     for _ in range(MAX_RESTARTS):
         while True:
             current = slice(filled - width, filled)
-            expanded = solve(np.asfortranarray(times_mass(basis[:, current])))
+            expanded = solve(times_mass(basis[:, current]))
             coefficients, basis[:, filled : filled + width], coupling = _m_orthonormalize(
                 expanded, times_mass, basis[:, :filled], rng, recent
             )
@@ -445,27 +519,39 @@ def _solve_block_lanczos(
         theta, ritz = theta[::-1], ritz[:, ::-1]
         tail = coupling @ ritz[size - width : size]
         krylov = np.linalg.norm(tail[:, :k], axis=0)
+        _rotate_in_place(basis, size, ritz[:, :keep])
         if np.all(krylov <= KRYLOV_RTOL * tol * np.abs(theta[:k])):
-            values, vectors = sigma + 1.0 / theta[:k], basis[:, :size] @ ritz[:, :k]
+            values = sigma + 1.0 / theta[:k]
             residuals = _ritz_residuals(
-                shifted @ basis[:, size : size + width],
+                in_original_units(working @ basis[:, size : size + width]),
                 tail[:, :k],
                 theta[:k],
                 values,
-                vectors,
-                times_mass,
+                mass_norms(basis[:, :k]),
                 sigma,
             )
             if np.all(residuals <= ACCEPT_FRACTION * tol):
-                return values, vectors
-        _rotate_in_place(basis, size, ritz[:, :keep])
+                break
         basis[:, keep : keep + width] = basis[:, size : size + width]
         projected[:] = 0.0
         projected[np.arange(keep), np.arange(keep)] = theta[:keep]
         projected[keep : keep + width, :keep] = tail[:, :keep]
         projected[:keep, keep : keep + width] = tail[:, :keep].T
         filled, recent = keep + width, 0
-    return sigma + 1.0 / theta[:k], np.array(basis[:, :k])
+    # The Ritz vectors are basis[:, :k], the head of ``storage``: shrinking it in place
+    # (a realloc) needs neither a copy nor fresh memory, whose first touch is what an
+    # (n, k) result costs most on some machines (michael0, k = 100, on a virtual
+    # machine here: ≈ 0.15 s, against 0.01 s for a copy within touched memory). While
+    # any view of ``storage`` is alive, resize refuses, and the columns are copied.
+    del basis
+    try:
+        storage.resize(n * k)
+    except ValueError:
+        storage = np.array(storage[: n * k])
+    vectors = storage.reshape((n, k), order="F")
+    if weights is not None:
+        vectors /= weights[:, None]
+    return sigma + 1.0 / theta[:k], vectors, backend
 
 
 def _ritz_residuals(
@@ -473,8 +559,7 @@ def _ritz_residuals(
     tail: np.ndarray,
     theta: np.ndarray,
     values: np.ndarray,
-    vectors: np.ndarray,
-    times_mass: MassProduct,
+    mass_norms: np.ndarray,
     sigma: float,
 ) -> np.ndarray:
     """Upper estimate of the relative residuals of Ritz pairs from the Lanczos relation.
@@ -487,10 +572,8 @@ def _ritz_residuals(
         Coupling of every Ritz vector to Q (t = Cs).
     theta, values : numpy.ndarray, shape (k,)
         Ritz values θ of the shift-inverted operator and λ = σ + 1/θ.
-    vectors : numpy.ndarray, shape (n, k)
-        Ritz vectors y (M-normalized).
-    times_mass : callable
-        X ↦ MX.
+    mass_norms : numpy.ndarray, shape (k,)
+        ‖My‖₂ of every Ritz vector y (M-normalized).
     sigma : float
         The shift σ.
 
@@ -503,9 +586,7 @@ def _ritz_residuals(
     """
     gram = shifted_next.T @ shifted_next
     numerator = np.sqrt(np.maximum(np.einsum("ji,jl,li->i", tail, gram, tail), 0.0)) / theta
-    denominator = (2.0 * np.abs(values) + abs(sigma)) * _column_norms(
-        times_mass(vectors)
-    ) - numerator
+    denominator = (2.0 * np.abs(values) + abs(sigma)) * mass_norms - numerator
     positive = np.maximum(denominator, np.finfo(np.float64).tiny)
     return np.where(denominator > 0, numerator / positive, np.inf)
 
@@ -540,7 +621,6 @@ def _solve_dense(
 def _finalize(
     stiffness: sp.csr_matrix,
     mass: sp.csr_matrix,
-    values: np.ndarray,
     vectors: np.ndarray,
     sigma: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -550,26 +630,46 @@ def _finalize(
     on span(Φ) restores M-orthonormality. Eigenvalues are returned as the
     Rayleigh quotients φᵀSφ, and each vector's largest-magnitude entry is made
     positive (on a tie between +a and −a, +a stays). Residuals are
-    ‖Sφ − λMφ‖ / (‖Sφ‖ + (|λ| + |σ|)‖Mφ‖) per column.
+    ‖Sφ − λMφ‖ / (‖Sφ‖ + (|λ| + |σ|)‖Mφ‖) per column. ``vectors`` (n, k) is
+    overwritten; the products with S and M are taken :data:`CHECK_COLUMNS`
+    columns at a time, so no (n, k) temporary is made.
     """
-    gram = vectors.T @ (mass @ vectors)
-    if np.abs(gram - np.eye(len(values))).max() > ORTHONORMALITY_TOL:
+    times_mass = _mass_product(mass)
+    gram = _mass_gram(vectors, mass)
+    if np.abs(gram - np.eye(len(gram))).max() > ORTHONORMALITY_TOL:
         upper = scipy.linalg.cholesky(0.5 * (gram + gram.T))
         vectors = scipy.linalg.solve_triangular(upper, vectors.T, trans="T").T
         projected = vectors.T @ (stiffness @ vectors)
         vectors = vectors @ scipy.linalg.eigh(0.5 * (projected + projected.T))[1]
-    s_phi = stiffness @ vectors
-    values = np.einsum("ij,ij->j", vectors, s_phi)
+    k = vectors.shape[1]
+    values, s_norms, m_norms, r_norms = np.empty((4, k))
+    for start in range(0, k, CHECK_COLUMNS):
+        columns = slice(start, start + CHECK_COLUMNS)
+        block = np.ascontiguousarray(vectors[:, columns])
+        s_block, m_block = stiffness @ block, times_mass(block)
+        values[columns] = np.einsum("ij,ij->j", block, s_block)
+        s_norms[columns], m_norms[columns] = _column_norms(s_block), _column_norms(m_block)
+        m_block *= values[columns]
+        s_block -= m_block
+        r_norms[columns] = _column_norms(s_block)
     order = np.argsort(values, kind="stable")
-    if np.any(order != np.arange(len(order))):
-        values, vectors, s_phi = values[order], vectors[:, order], s_phi[:, order]
-    signs = np.where(vectors.max(axis=0) >= -vectors.min(axis=0), 1.0, -1.0)
-    vectors, s_phi = vectors * signs, s_phi * signs
-    m_phi = mass @ vectors
-    scale = _column_norms(s_phi) + (np.abs(values) + abs(sigma)) * _column_norms(m_phi)
-    m_phi *= values
-    s_phi -= m_phi
-    return values, vectors, _column_norms(s_phi) / scale
+    if np.any(order != np.arange(k)):
+        values, vectors = values[order], vectors[:, order]
+        s_norms, m_norms, r_norms = s_norms[order], m_norms[order], r_norms[order]
+    vectors *= np.where(vectors.max(axis=0) >= -vectors.min(axis=0), 1.0, -1.0)
+    return values, vectors, r_norms / (s_norms + (np.abs(values) + abs(sigma)) * m_norms)
+
+
+def _mass_gram(vectors: np.ndarray, mass: sp.csr_matrix) -> np.ndarray:
+    """ΦᵀMΦ (k, k); with a diagonal M in row chunks, without an (n, k) temporary."""
+    diagonal = _lumped_diagonal(mass)
+    if diagonal is None:
+        return vectors.T @ (mass @ vectors)
+    gram = np.zeros((vectors.shape[1], vectors.shape[1]))
+    for start in range(0, vectors.shape[0], ROTATION_ROWS):
+        rows = slice(start, start + ROTATION_ROWS)
+        gram += (diagonal[rows, None] * vectors[rows]).T @ vectors[rows]
+    return gram
 
 
 def _column_norms(block: np.ndarray) -> np.ndarray:
@@ -727,8 +827,10 @@ def eigen(
     if isinstance(k, bool) or int(k) != k or not 1 <= k <= len(active):
         raise ValueError(f"k must be an integer in [1, {len(active)}] (free vertices), got {k}")
     k = int(k)
-    s_active = stiffness[active][:, active]
-    m_active = mass[active][:, active]
+    if len(active) == n:
+        s_active, m_active = stiffness, mass
+    else:
+        s_active, m_active = stiffness[active][:, active], mass[active][:, active]
     sigma = shift_for(stiffness, mass) if sigma is None else float(sigma)
     if not sigma < 0:
         raise ValueError(f"sigma must be negative (S − σM must be positive definite), got {sigma}")
@@ -737,17 +839,23 @@ def eigen(
     backend = "lapack"
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
-            values, reduced = _solve_dense(s_active, m_active, k)
+            _, reduced = _solve_dense(s_active, m_active, k)
         else:
             shifted = s_active - sigma * m_active
-            solve, backend = factorize(shifted, factorization)
             if solver == "block":
-                values, reduced = _solve_block_lanczos(shifted, m_active, k, sigma, solve, tol)
+                _, reduced, backend = _solve_block_lanczos(
+                    shifted, m_active, k, sigma, tol, factorization
+                )
             else:
-                values, reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
-        values, reduced, residuals = _finalize(s_active, m_active, values, reduced, sigma)
-    vectors = np.zeros((n, k))
-    vectors[active] = reduced
+                solve, backend = factorize(shifted, factorization)
+                _, reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
+        values, reduced, residuals = _finalize(s_active, m_active, reduced, sigma)
+    if len(active) == n:
+        vectors = reduced
+    else:
+        vectors = np.zeros((n, k))
+        vectors[active] = reduced
+    vectors.setflags(write=False)
     n_zero = int(np.count_nonzero(values <= ZERO_RTOL * max(abs(sigma), np.abs(values).max())))
     _check(values, residuals, tol, n_zero, labels, free_components, boundary)
     params = {

@@ -69,10 +69,6 @@ SOLVER_BLAS_THREADS = 1
 #: (and when ΦᵀMΦ is summed); columns per chunk when the returned pairs are checked.
 ROTATION_ROWS = 2048
 CHECK_COLUMNS = 16
-#: A new block is normalized once (eigen-decomposition of its Gram matrix) when that
-#: matrix's eigenvalues spread by at most this factor, twice (Cholesky again) otherwise:
-#: one pass leaves ‖QᵀMQ − I‖ ≈ spread · ε (michael0, k = 100: median spread 2, 1e-15).
-SINGLE_PASS_SPREAD = 1e2
 
 NOT_POSITIVE_DEFINITE = (
     "the matrix to factorize (S − σM or M + tS) is not positive definite: the stiffness "
@@ -352,12 +348,12 @@ def _m_orthonormalize(
     with ``recent`` > 0, first against its last ``recent`` columns (the
     three-term block Lanczos recurrence), then one full pass; otherwise two
     full passes ("twice is enough"). Then an eigen-decomposition of the
-    block's Gram matrix, which detects lost rank and normalizes; a second,
-    Cholesky, normalization follows only when that Gram matrix's eigenvalues
-    spread by more than :data:`SINGLE_PASS_SPREAD` (one normalization loses
-    orthogonality in proportion to the spread). Directions lost to rank
-    deficiency are replaced by fresh random directions with zero coupling
-    (rows of r are zero). ``block`` is overwritten when it is Fortran-ordered.
+    block's Gram matrix (which detects lost rank) and a Cholesky
+    re-orthonormalization: skipping the second normalization leaves ‖QᵀMQ − I‖
+    at a few ε instead of one, which the zero eigenvalue's residual amplifies by
+    λ_max/|σ| (KIDS 0001: 4e-9 → 1.3e-8). Directions lost to rank deficiency are
+    replaced by fresh random directions with zero coupling (rows of r are zero).
+    ``block`` is overwritten when it is Fortran-ordered.
     """
     n, width = block.shape
     j = basis.shape[1]
@@ -377,8 +373,6 @@ def _m_orthonormalize(
     kept = spread > RANK_RTOL * scale
     q = blas.dgemm(1.0, remainder, directions[:, kept] / np.sqrt(spread[kept]))
     r = np.sqrt(spread[kept])[:, None] * directions[:, kept].T
-    if np.all(kept) and spread[-1] <= SINGLE_PASS_SPREAD * spread[0]:
-        return coefficients, q, r
     if not np.all(kept):
         fresh = rng.standard_normal((n, width - q.shape[1]))
         span = np.hstack([basis, q])

@@ -100,6 +100,14 @@ def _scaled_spectrum(spectrum: Spectrum, factor: float) -> Spectrum:
     )
 
 
+def test_sihks_is_the_fft_magnitude_of_the_log_hks_difference(wolf_spectra):
+    """Bronstein & Kokkinos' definition, with NumPy's FFT of every frequency as the oracle."""
+    spectrum = wolf_spectra[10.0]
+    taus = np.arange(-6.0, 10.0, 1.0 / 8.0)
+    reference = np.abs(np.fft.fft(np.diff(np.log(hks(spectrum, 2.0**taus)), axis=1), axis=1))
+    _close(sihks(spectrum, taus=taus, n_frequencies=9), reference[:, 1:10], rtol=1e-10)
+
+
 def test_sihks_is_scale_invariant_and_hks_is_not(wolf, wolf_spectra):
     spectrum = wolf_spectra[0.0]
     scaled_mesh = wolf.with_vertices(2.0 * wolf.vertices)

@@ -96,6 +96,25 @@ def test_few_pairs_on_a_fine_mesh_meet_the_residual_tolerance(request, mesh_name
     assert _m_orthonormality_error(spectrum, op.mass) <= 1e-10
 
 
+@pytest.mark.parametrize("alpha", [0.0, 10.0])
+def test_zero_pair_is_as_accurate_as_the_exact_constant_vector(horse, alpha):
+    """The zero pair's residual is measured against |σ|‖Mφ‖, so ε-sized traces of high
+    eigenvectors count λ_max/|σ| times over; the solver refines it to within a small factor
+    of the floor set by the exact null vector 1/√(1ᵀM1) in floating point (without the
+    refinement, horse0: 5–7× the floor)."""
+    op = albo.laplacian(horse) if alpha == 0 else albo.anisotropic_laplacian(horse, alpha=alpha)
+    constant = np.full(horse.n_vertices, 1.0 / np.sqrt(op.mass.sum()))
+    spectrum = eigen(op, k=20)
+    sigma = spectrum.params["sigma"]
+    s_constant = op.stiffness @ constant
+    floor = np.linalg.norm(s_constant) / (
+        np.linalg.norm(s_constant) + abs(sigma) * np.linalg.norm(op.mass @ constant)
+    )
+    assert spectrum.params["n_zero"] == 1
+    assert spectrum.residuals[0] <= 4.0 * floor
+    assert _m_orthonormality_error(spectrum, op.mass) <= 1e-10
+
+
 def test_many_pairs_use_a_wider_block_and_match_scipy(wolf_operators):
     """k = 200 runs the block solver with 12-column blocks (more pairs, wider blocks)."""
     from albo.spectrum import BLOCK_SIZE, _block_width

@@ -382,7 +382,7 @@ def _m_orthonormalize(
         r = np.vstack([r, np.zeros((width - r.shape[0], width))])
     gram = q.T @ times_mass(q)
     lower = scipy.linalg.cholesky(0.5 * (gram + gram.T), lower=True)
-    q = q @ scipy.linalg.solve_triangular(lower, np.eye(width), lower=True).T
+    q = blas.dtrsm(1.0, lower, q, side=1, lower=1, trans_a=1, overwrite_b=True)
     return coefficients, q, lower.T @ r
 
 
@@ -543,9 +543,32 @@ def _solve_block_lanczos(
     except ValueError:
         storage = np.array(storage[: n * k])
     vectors = storage.reshape((n, k), order="F")
+    values = sigma + 1.0 / theta[:k]
+    _refine_null_vectors(vectors, values, sigma, solve, times_mass)
     if weights is not None:
         vectors /= weights[:, None]
-    return sigma + 1.0 / theta[:k], vectors, backend
+    return values, vectors, backend
+
+
+def _refine_null_vectors(
+    vectors: np.ndarray, values: np.ndarray, sigma: float, solve: Solve, times_mass: MassProduct
+) -> None:
+    """One inverse-iteration step, in place, for the Ritz vectors of zero eigenvalues.
+
+    A zero pair's relative residual is measured against |σ|‖Mφ‖, so an ε-sized trace of a
+    high eigenvector in φ (rounding in the basis) shows up multiplied by λ_max/|σ|
+    (KIDS 0001: 1e-8 with a few ε of non-orthogonality). One solve with the factor damps
+    every trace of eigenvalue λ by |σ|/(λ − σ), bringing the residual to its
+    floating-point floor, for a few milliseconds; the null block is then M-orthonormalized
+    again. The zero pairs are the leading ones (largest θ): ``values`` ascending.
+    """
+    zero = int(np.count_nonzero(values <= ZERO_RTOL * max(abs(sigma), np.abs(values).max())))
+    if zero == 0:
+        return
+    refined = np.asfortranarray(solve(times_mass(vectors[:, :zero])))
+    gram = refined.T @ times_mass(refined)
+    lower = scipy.linalg.cholesky(0.5 * (gram + gram.T), lower=True)
+    vectors[:, :zero] = blas.dtrsm(1.0, lower, refined, side=1, lower=1, trans_a=1)
 
 
 def _ritz_residuals(

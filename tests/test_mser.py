@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from functools import lru_cache
 
 import numpy as np
@@ -351,6 +352,35 @@ def test_select_stable_variation_is_the_vlfeat_definition():
         assert variation[i] == pytest.approx((tree.area[top] - tree.area[i]) / tree.area[i])
 
 
+def test_two_sided_variation_spans_delta_below_on_the_larger_child_branch(wolf):
+    spectrum, mass = reference_spectrum(wolf, 30)
+    f = (spectrum.vectors**2) @ np.exp(-spectrum.values * 100.0)
+    tree = component_tree(wolf, f, mass=mass)
+    delta = 0.02 * (f.max() - f.min())
+    _, one_sided = select_stable(tree, delta)
+    _, two_sided = select_stable(tree, delta, stability="two-sided")
+    children = [[] for _ in range(len(tree))]
+    for child, parent in enumerate(tree.parent.tolist()):
+        if parent != child:
+            children[parent].append(child)
+    rng = np.random.default_rng(1)
+    for i in rng.choice(len(tree), 200, replace=False):
+        top = i
+        while tree.parent[top] != top and tree.level[tree.parent[top]] <= tree.level[i] + delta:
+            top = tree.parent[top]
+        # Walk down through the larger child (lower index on a tie) while above level - delta.
+        below = i
+        while below >= 0 and tree.level[below] > tree.level[i] - delta:
+            kids = children[below]
+            below = min(kids, key=lambda c: (-tree.area[c], c)) if kids else -1
+        lower = tree.area[below] if below >= 0 else 0.0
+        assert two_sided[i] == pytest.approx((tree.area[top] - lower) / tree.area[i])
+    assert np.all(two_sided >= one_sided)
+    assert np.count_nonzero(two_sided > one_sided) > len(tree) // 2
+    with pytest.raises(ValueError, match="stability must be one of"):
+        select_stable(tree, delta, stability="symmetric")
+
+
 def sequential_selection(tree, delta, min_area, max_area, max_variation, min_diversity):
     """VLFeat's vl_mser_process selection, literally: node by node, largest first."""
     parent, level, area = tree.parent.tolist(), tree.level.tolist(), tree.area.tolist()
@@ -473,6 +503,10 @@ def test_cli_segment_mser_writes_regions_and_colored_ply(tmp_path):
     colors = trimesh.load(output.with_suffix(".ply"), process=False).visual.vertex_colors
     assert len(np.unique(colors, axis=0)) >= 2
     assert main(["segment", "sample:wolf", "--method", "mser", "--kind", "commute"]) == 1
+    two_sided = tmp_path / "two_sided.npz"
+    arguments = ["--method", "mser", "-k", "20", "--stability", "two-sided", "-o", str(two_sided)]
+    assert main(["segment", "sample:wolf", *arguments]) == 0
+    assert json.loads(str(np.load(two_sided)["params"]))["stability"] == "two-sided"
 
 
 def test_edge_weights_match_their_spectral_definitions(wolf):

@@ -11,6 +11,7 @@ import numpy as np
 
 from albo.cli._common import add_mesh_argument, add_operator_arguments, build_operator, read_mesh
 from albo.cli.spectrum import add_eigen_arguments, eigenpairs
+from albo.regions.mser import STABILITIES
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -65,6 +66,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     mser.add_argument("--delta", type=float, default=0.02, help="level step, fraction of range")
     mser.add_argument("--max-area", type=float, default=0.75, help="largest area fraction")
+    mser.add_argument(
+        "--stability",
+        choices=STABILITIES,
+        default="one-sided",
+        help="area change over +delta (VLFeat, default) or across ±delta (Matas et al.)",
+    )
     parser.add_argument(
         "--min-area",
         type=float,
@@ -114,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
             min_area=0.005 if args.min_area is None else args.min_area,
             max_area=args.max_area,
             mass=op.mass,
+            stability=args.stability,
         )
         regions = result.vertices
         extra = {

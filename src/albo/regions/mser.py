@@ -12,7 +12,11 @@ The detector follows VLFeat's image MSER, transplanted to a mesh graph:
    (``_kruskal_children``), one compiled depth-first search a vertex order in which
    every component is contiguous (``_leaf_order``).
 2. The *variation* of a component C at level l: ``(area(C_top) - area(C)) / area(C)`` where
-   ``C_top`` is the largest ancestor with level ``<= l + delta`` (VLFeat's one-sided form).
+   ``C_top`` is the largest ancestor with level ``<= l + delta`` (VLFeat's one-sided form,
+   the default), or, with ``stability="two-sided"``, ``(area(C_top) - area(C_bottom)) /
+   area(C)`` across ``±delta`` (Matas et al.'s form): ``C_bottom`` is the component at level
+   ``l - delta`` on C's main branch, which follows the larger child at every merge (area 0
+   if the branch starts above that level).
 3. *Maximally stable*: for every node, the node or its parent loses (the parent if the node
    varies strictly less, the node otherwise); the root always loses. What remains are the
    local minima of the variation along each branch.
@@ -56,6 +60,9 @@ __all__ = [
 ]
 
 Polarity = Literal["min", "max", "both"]
+Stability = Literal["one-sided", "two-sided"]
+#: The variations :func:`select_stable` measures (see the module docstring, item 2).
+STABILITIES = ("one-sided", "two-sided")
 
 
 @dataclass(frozen=True, eq=False)
@@ -436,18 +443,47 @@ def edge_component_tree(mesh: MeshLike, edge_values: np.ndarray, mass: Any = Non
     return _merge_tree(mesh.n_vertices, edges, edge_level, vertex_level, _vertex_areas(mesh, mass))
 
 
-def _ancestor_within(tree: ComponentTree, limit: np.ndarray) -> np.ndarray:
-    """For every node, its highest ancestor (or itself) whose level is ``<= limit[node]``."""
-    jump = tree.parent
+def _farthest_along(pointer: np.ndarray, holds: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """For every node, the farthest node on its ``pointer`` path where ``holds`` still holds.
+
+    Binary lifting: ``pointer`` (N,) maps each node to the next one on its path (a path ends
+    at a node pointing to itself), and ``holds(nodes)`` (bool, per node) must hold on a
+    prefix of every path, the start included.
+    """
+    jump = pointer
     tables = [jump]
-    for _ in range(max(int(len(tree)).bit_length(), 1)):
+    for _ in range(max(int(len(pointer)).bit_length(), 1)):
         jump = jump[jump]
         tables.append(jump)
-    current = np.arange(len(tree))
+    current = np.arange(len(pointer))
     for jump in reversed(tables):
         candidate = jump[current]
-        current = np.where(tree.level[candidate] <= limit, candidate, current)
+        current = np.where(holds(candidate), candidate, current)
     return current
+
+
+def _ancestor_within(tree: ComponentTree, limit: np.ndarray) -> np.ndarray:
+    """For every node, its highest ancestor (or itself) whose level is ``<= limit[node]``."""
+    return _farthest_along(tree.parent, lambda nodes: tree.level[nodes] <= limit)
+
+
+def _main_branch_below(tree: ComponentTree, limit: np.ndarray) -> np.ndarray:
+    """For every node, the node of its main branch alive at level ``limit[node]``, or -1.
+
+    The main branch descends from a node through the larger child (by area; the lower
+    index on a tie) at every merge. The node alive at level ``l`` is the highest one on
+    that branch whose level is ``<= l``; -1 when the branch's leaf appears above ``l``.
+    """
+    node = np.arange(len(tree))
+    children = np.flatnonzero(tree.parent != node)
+    by_parent = children[np.lexsort((children, -tree.area[children], tree.parent[children]))]
+    parents, first = np.unique(tree.parent[by_parent], return_index=True)
+    larger_child = node.copy()  # leaves point to themselves
+    larger_child[parents] = by_parent[first]
+    # levels only fall down a branch, so "above the limit" holds on a prefix of it
+    lowest_above = _farthest_along(larger_child, lambda nodes: tree.level[nodes] > limit)
+    below = larger_child[lowest_above]
+    return np.where(below == lowest_above, -1, below)
 
 
 def select_stable(
@@ -458,6 +494,7 @@ def select_stable(
     max_variation: float = 0.25,
     min_diversity: float = 0.2,
     total_area: float | None = None,
+    stability: Stability = "one-sided",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Maximally stable nodes of a component tree (VLFeat's selection and filters).
 
@@ -478,6 +515,10 @@ def select_stable(
         min_diversity`` is dropped.
     total_area : float, optional
         Area the fractions refer to; default the summed area of the tree's roots.
+    stability : {"one-sided", "two-sided"}, default "one-sided"
+        ``"one-sided"``: VLFeat's variation above. ``"two-sided"``: ``(area(top) -
+        area(bottom)) / area`` with ``bottom`` the component at ``level - delta`` on the
+        node's main branch (the larger child at every merge; area 0 if none).
 
     Returns
     -------
@@ -488,12 +529,18 @@ def select_stable(
     """
     if not delta > 0:
         raise ValueError(f"delta must be positive, got {delta}")
+    if stability not in STABILITIES:
+        raise ValueError(f"stability must be one of {STABILITIES}, got {stability!r}")
     node = np.arange(len(tree))
     is_root = tree.parent == node
     if total_area is None:
         total_area = float(tree.area[is_root].sum())
     top = _ancestor_within(tree, tree.level + delta)
-    variation = (tree.area[top] - tree.area) / tree.area
+    lower = tree.area
+    if stability == "two-sided":
+        bottom = _main_branch_below(tree, tree.level - delta)
+        lower = np.where(bottom >= 0, tree.area[bottom], 0.0)
+    variation = (tree.area[top] - lower) / tree.area
 
     # Each node competes with its parent; the loser is not maximally stable. The root
     # compares with itself and always loses.
@@ -560,6 +607,8 @@ class _Selection:
         Duplicate suppression threshold.
     polarity : {"both", "min", "max"}
         Which sublevel (``"min"``) or superlevel (``"max"``) trees to search.
+    stability : {"one-sided", "two-sided"}
+        The variation measured (:func:`select_stable`).
     """
 
     delta: float
@@ -568,6 +617,7 @@ class _Selection:
     max_variation: float
     min_diversity: float
     polarity: str
+    stability: str
 
     def params(self, **leading: Any) -> dict[str, Any]:
         """The ``Regions.params`` record: ``leading`` entries first, then the settings.
@@ -581,7 +631,7 @@ class _Selection:
         -------
         dict
             ``leading`` followed by delta, min_area, max_area, max_variation,
-            min_diversity and polarity, as given.
+            min_diversity, polarity and stability, as given.
         """
         return {
             **leading,
@@ -591,6 +641,7 @@ class _Selection:
             "max_variation": self.max_variation,
             "min_diversity": self.min_diversity,
             "polarity": self.polarity,
+            "stability": self.stability,
         }
 
 
@@ -641,6 +692,7 @@ def _detect(
             max_variation=selection.max_variation,
             min_diversity=selection.min_diversity,
             total_area=total_area,
+            stability=selection.stability,
         )
         vertices.extend(tree.members(i) for i in nodes)
         level.append(sign * tree.level[nodes])
@@ -667,6 +719,7 @@ def mser(
     min_diversity: float = 0.2,
     polarity: Polarity = "both",
     mass: Any = None,
+    stability: Stability = "one-sided",
 ) -> Regions:
     """Maximally stable components of the level sets of a vertex function.
 
@@ -690,6 +743,9 @@ def mser(
     mass : sparse matrix (n, n) or array_like (n,), optional
         Lumped mass whose diagonal gives the vertex areas (e.g. ``Operator.mass``); default
         the mesh's barycentric vertex areas.
+    stability : {"one-sided", "two-sided"}, default "one-sided"
+        VLFeat's variation over ``+delta``, or the area change across ``±delta``
+        (:func:`select_stable`).
 
     Returns
     -------
@@ -699,7 +755,9 @@ def mser(
     mesh = as_mesh(mesh)
     f = _function_values(f, mesh.n_vertices, "f")
     areas = _vertex_areas(mesh, mass)
-    selection = _Selection(delta, min_area, max_area, max_variation, min_diversity, polarity)
+    selection = _Selection(
+        delta, min_area, max_area, max_variation, min_diversity, polarity, stability
+    )
     return _detect(
         lambda values: component_tree(mesh, values, mass=areas),
         f,
@@ -795,6 +853,7 @@ def diffusion_mser(
     polarity: Polarity | None = None,
     mass: Any = None,
     n_eigen: int = 100,
+    stability: Stability = "one-sided",
 ) -> Regions:
     """Diffusion-geometric maximally stable components of a shape.
 
@@ -831,6 +890,8 @@ def diffusion_mser(
         barycentric vertex areas.
     n_eigen : int, default 100
         Number of eigenpairs computed when an Operator is given.
+    stability : {"one-sided", "two-sided"}, default "one-sided"
+        As in :func:`mser`.
 
     Returns
     -------
@@ -844,7 +905,9 @@ def diffusion_mser(
     if not t > 0:
         raise ValueError(f"diffusion time t must be positive, got {t}")
     polarity = polarity or ("both" if weighting == "vertex" else "min")
-    selection = _Selection(delta, min_area, max_area, max_variation, min_diversity, polarity)
+    selection = _Selection(
+        delta, min_area, max_area, max_variation, min_diversity, polarity, stability
+    )
     if weighting == "vertex":
         function = hks(spectrum, times=[t])[:, 0]
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
 
 import numpy as np
@@ -271,6 +272,28 @@ def test_head_keeps_the_first_pairs(wolf_spectra):
     assert np.array_equal(head.vectors, wolf_spectra[0.0].vectors[:, :5])
     with pytest.raises(ValueError, match="k must be in"):
         wolf_spectra[0.0].head(0)
+
+
+def test_pairs_are_the_same_when_the_basis_cannot_shrink_in_place(wolf_operators, wolf_spectra):
+    """The solver returns its Ritz vectors by shrinking the basis buffer in place, which
+    NumPy refuses while anything else references the buffer (a debugger, a profiler):
+    then the vectors are copied out instead, with the same result."""
+    held = []
+
+    def hold_the_basis_buffer(frame, event, arg):
+        if frame.f_code.co_name == "_solve_block_lanczos" and "storage" in frame.f_locals:
+            held.append(frame.f_locals["storage"])
+        return hold_the_basis_buffer
+
+    sys.settrace(hold_the_basis_buffer)
+    try:
+        spectrum = eigen(wolf_operators[10.0], k=60)
+    finally:
+        sys.settrace(None)
+    assert held, "the tracer must have seen the solver's buffer"
+    expected = wolf_spectra[10.0]
+    np.testing.assert_array_equal(spectrum.values, expected.values)
+    np.testing.assert_array_equal(spectrum.vectors, expected.vectors)
 
 
 def test_spectrum_copies_writeable_arrays_and_shares_read_only_ones(wolf_spectra):

@@ -116,6 +116,37 @@ def test_zero_pair_is_as_accurate_as_the_exact_constant_vector(horse, alpha):
     assert _m_orthonormality_error(spectrum, op.mass) <= 1e-10
 
 
+def test_zero_pair_at_its_floating_point_floor_is_not_reported(horse, monkeypatch):
+    """With tol below what the exact null vector reaches in floating point (horse0: its
+    residual is 1.4e-10), the zero pair cannot meet tol; it is reported only when it is
+    more than ZERO_FLOOR_FACTOR times that floor (on a 164k-vertex mesh the floor is
+    1.8e-9, so a fine enough mesh would otherwise warn at the default tol)."""
+    op = albo.laplacian(horse)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SpectrumWarning)
+        spectrum = eigen(op, k=20, tol=1e-10)
+    floor = spectrum.params["zero_residual_floor"]
+    assert spectrum.residuals[0] > 1e-10, "the case must be one where the zero pair misses tol"
+    assert floor > 0 and spectrum.residuals[0] <= albo.spectrum.ZERO_FLOOR_FACTOR * floor
+    assert spectrum.residuals[1:].max() <= 1e-10
+    monkeypatch.setattr(albo.spectrum, "ZERO_FLOOR_FACTOR", 1.0)
+    with pytest.warns(SpectrumWarning, match="1 eigenpair.*at index 0"):
+        eigen(op, k=20, tol=1e-10)
+
+
+def test_null_vector_floor_is_only_taken_from_true_null_vectors(wolf_operators):
+    from albo.spectrum import _null_vector_floor
+
+    op = wolf_operators[0.0]
+    labels, components = np.zeros(op.stiffness.shape[0], dtype=int), np.array([0])
+    sigma = albo.spectrum.shift_for(op.stiffness, op.mass)
+    floor = _null_vector_floor(op.stiffness, op.mass, labels, components, sigma)
+    assert 0 < floor < 1e-9  # wolf0: 3.5e-11
+    shifted = op.stiffness + 1e-3 * op.mass  # constants are no longer in the null space
+    assert _null_vector_floor(shifted, op.mass, labels, components, sigma) == 0.0
+    assert _null_vector_floor(op.stiffness, op.mass, labels, components[:0], sigma) == 0.0
+
+
 def test_many_pairs_use_a_wider_block_and_match_scipy(wolf_operators):
     """k = 200 runs the block solver with 12-column blocks (more pairs, wider blocks)."""
     from albo.spectrum import BLOCK_SIZE, _block_width

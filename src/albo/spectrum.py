@@ -38,6 +38,14 @@ __all__ = ["Spectrum", "SpectrumWarning", "eigen", "factorize", "shift_for"]
 
 #: Eigenvalues at most this fraction of max(|σ|, largest |λ| returned) count as zero.
 ZERO_RTOL = 1e-8
+#: A zero pair is not reported above ``tol`` while its residual is within this factor of
+#: the floor: the residual that the exact null vector (the M-normalized indicator of its
+#: component) has in floating point. The floor is ≈ ε·λ_max/|σ| and grows with the mesh
+#: (6e-10 at 50k vertices, 1.8e-9 at 164k), so that a fine mesh would otherwise always warn.
+ZERO_FLOOR_FACTOR = 4.0
+#: The floor is used only when S annihilates the indicators to this relative level
+#: (a Laplacian: S·1 = 0); for other pencils the zero pairs are held to ``tol``.
+NULL_VECTOR_RTOL = 1e-6
 #: σ = −SHIFT_FRACTION · (mean diagonal of S) / (1ᵀM1): a small fraction of λ₁'s scale.
 SHIFT_FRACTION = 1e-2
 #: Below this many active vertices (or when k is a large part of them) solve densely.
@@ -101,7 +109,9 @@ class Spectrum:
     params : dict
         JSON-serializable record of what produced the spectrum: the operator's
         params under ``"operator"``, and ``k``, ``sigma``, ``boundary``,
-        ``solver``, ``factorization``, ``tol``, ``n_components``, ``n_zero``.
+        ``solver``, ``factorization``, ``tol``, ``n_components``, ``n_zero``,
+        ``zero_residual_floor`` (the residual of the exact null vectors in floating
+        point, see :data:`ZERO_FLOOR_FACTOR`).
     """
 
     values: np.ndarray
@@ -815,7 +825,9 @@ def eigen(
     SpectrumWarning
         If the operator has several connected components (one zero eigenvalue
         each; the message names them), if the number of zero eigenvalues found
-        differs from the number of components, or if a residual exceeds ``tol``.
+        differs from the number of components, or if a residual exceeds ``tol``
+        (for a zero pair: exceeds both ``tol`` and :data:`ZERO_FLOOR_FACTOR` times
+        what the exact null vector reaches in floating point).
 
     Notes
     -----
@@ -874,7 +886,8 @@ def eigen(
         vectors[active] = reduced
     vectors.setflags(write=False)
     n_zero = int(np.count_nonzero(values <= ZERO_RTOL * max(abs(sigma), np.abs(values).max())))
-    _check(values, residuals, tol, n_zero, labels, free_components, boundary)
+    floor = _null_vector_floor(s_active, m_active, labels[active], free_components, sigma)
+    _check(values, residuals, tol, n_zero, labels, free_components, boundary, floor)
     params = {
         "operator": operator_params,
         "k": k,
@@ -885,9 +898,33 @@ def eigen(
         "tol": tol,
         "n_components": int(n_components),
         "n_zero": n_zero,
+        "zero_residual_floor": floor,
         "n_boundary_vertices": int(n - len(active)),
     }
     return Spectrum(values, vectors, residuals, params)
+
+
+def _null_vector_floor(
+    stiffness: sp.csr_matrix,
+    mass: sp.csr_matrix,
+    labels: np.ndarray,
+    components: np.ndarray,
+    sigma: float,
+) -> float:
+    """Largest relative residual of the exact null vectors in floating point (0 if none).
+
+    The null vectors are the M-normalized indicators of the ``components`` (labels (n,)
+    of the free vertices); their residual ‖Sv‖ / (‖Sv‖ + |σ|‖Mv‖) is what rounding leaves
+    of S·v = 0. Returns 0 when some indicator is not a null vector to
+    :data:`NULL_VECTOR_RTOL` (S does not annihilate constants).
+    """
+    if components.size == 0:
+        return 0.0
+    indicators = (labels[:, None] == components[None, :]).astype(np.float64)
+    indicators /= np.sqrt(np.einsum("ij,ij->j", indicators, mass @ indicators))
+    s_norms = _column_norms(stiffness @ indicators)
+    floors = s_norms / (s_norms + abs(sigma) * _column_norms(mass @ indicators))
+    return float(floors.max()) if floors.max() <= NULL_VECTOR_RTOL else 0.0
 
 
 def _check(
@@ -898,8 +935,13 @@ def _check(
     labels: np.ndarray,
     free_components: np.ndarray,
     boundary: str,
+    floor: float,
 ) -> None:
-    """Warn about several components, unexpected zero eigenvalues and large residuals."""
+    """Warn about several components, unexpected zero eigenvalues and large residuals.
+
+    The zero pairs (when their number is the expected one) are held to
+    max(tol, :data:`ZERO_FLOOR_FACTOR` · ``floor``), see :func:`_null_vector_floor`.
+    """
     expected_zero = min(len(free_components), len(values))
     if len(free_components) > 1:
         warnings.warn(
@@ -918,11 +960,15 @@ def _check(
             SpectrumWarning,
             stacklevel=3,
         )
-    bad = np.flatnonzero(residuals > tol)
+    limits = np.full(len(residuals), tol)
+    if n_zero == expected_zero:
+        limits[:n_zero] = max(tol, ZERO_FLOOR_FACTOR * floor)
+    bad = np.flatnonzero(residuals > limits)
     if bad.size:
+        worst = int(bad[residuals[bad].argmax()])
         warnings.warn(
             f"{bad.size} eigenpair(s) have a relative residual above tol={tol:.1e} "
-            f"(worst {residuals.max():.2e} at index {int(residuals.argmax())})",
+            f"(worst {residuals[worst]:.2e} at index {worst})",
             SpectrumWarning,
             stacklevel=3,
         )

@@ -33,15 +33,21 @@ its normal, so no output is ever NaN.
 from __future__ import annotations
 
 import os
-import weakref
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
-from albo.mesh import EdgeTopology, Mesh, MeshLike, as_mesh, cross_rows, row_norms
+from albo.mesh import (
+    EdgeTopology,
+    Mesh,
+    MeshLike,
+    as_mesh,
+    cached_derived,
+    cross_rows,
+    row_norms,
+)
 
 CURVATURE_METHODS = ("normal_cycle", "reference")
 # Symmetric 3×3 tensors are stored component-major: their 6 entries xx, yy, zz, xy, xz, yz
@@ -131,22 +137,6 @@ def load_curvature(path: str | os.PathLike) -> Curvature:
     """
     with np.load(path, allow_pickle=False) as data:
         return Curvature.from_arrays(data)
-
-
-_DERIVED: weakref.WeakKeyDictionary[Any, dict[Any, Any]] = weakref.WeakKeyDictionary()
-
-
-def cached_derived(owner: Any, key: Any, compute: Callable[[], Any]) -> Any:
-    """Return ``compute()``, cached on the immutable object ``owner`` under ``key``.
-
-    The entry lives as long as ``owner`` does (a :class:`~albo.Mesh` or
-    :class:`Curvature`, whose arrays are read-only), so building several
-    operators on one mesh derives its edges and face geometry once.
-    """
-    store = _DERIVED.setdefault(owner, {})
-    if key not in store:
-        store[key] = compute()
-    return store[key]
 
 
 def _edge_vectors(mesh: Mesh, edges: EdgeTopology) -> np.ndarray:

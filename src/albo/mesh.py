@@ -11,6 +11,8 @@ Mesh *checking* (what is wrong with a mesh and how badly) lives in
 
 from __future__ import annotations
 
+import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -401,3 +403,19 @@ def as_mesh(obj: MeshLike) -> Mesh:
         f"cannot make a Mesh from {type(obj).__name__}; "
         "pass an albo.Mesh, a (vertices, faces) pair or a trimesh.Trimesh"
     )
+
+
+_DERIVED: weakref.WeakKeyDictionary[Any, dict[Any, Any]] = weakref.WeakKeyDictionary()
+
+
+def cached_derived(owner: Any, key: Any, compute: Callable[[], Any]) -> Any:
+    """Return ``compute()``, cached on the immutable object ``owner`` under ``key``.
+
+    The entry lives as long as ``owner`` does (a :class:`~albo.Mesh` or
+    :class:`~albo.curvature.Curvature`, whose arrays are read-only), so building several
+    operators on one mesh derives its edges and face geometry once.
+    """
+    store = _DERIVED.setdefault(owner, {})
+    if key not in store:
+        store[key] = compute()
+    return store[key]

@@ -29,11 +29,10 @@ import scipy.sparse as sp
 from albo._threads import run_both
 from albo.curvature import (
     Curvature,
-    cached_derived,
     principal_curvature,
     vertex_frames,
 )
-from albo.mesh import Mesh, MeshLike, as_mesh, sort_with_order
+from albo.mesh import Mesh, MeshLike, as_mesh, cached_derived, sort_with_order
 from albo.tensor import (
     FaceTensors,
     PsiLike,

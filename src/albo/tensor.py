@@ -39,12 +39,11 @@ import numpy as np
 
 from albo.curvature import (
     Curvature,
-    cached_derived,
     eigen_in_plane,
     half_angle,
     symmetric_outer,
 )
-from albo.mesh import Mesh, MeshLike, as_mesh, cross_rows, row_norms
+from albo.mesh import Mesh, MeshLike, as_mesh, cached_derived, cross_rows, row_norms
 
 PsiLike = str | Callable[[np.ndarray, float], np.ndarray]
 CURVATURE_SCALES = ("mean_edge", "sqrt_area", "none")

@@ -175,7 +175,7 @@ def sihks(
         )
     # |DFT| of the forward difference of log h at the kept frequencies only: the
     # difference and the DFT are one (T, 2F) matrix, applied in one product instead of
-    # an FFT of all T − 1 frequencies (michael0, k = 100, T ≈ 310: 0.8–3 s → 0.2 s).
+    # an FFT of all T − 1 frequencies (michael0, k = 100, T ≈ 310: 1.7–3.2 s → 0.3 s).
     log_signature = np.log(signature, out=signature)
     steps = taus.size - 1
     angles = (2 * np.pi / steps) * np.outer(np.arange(steps), np.arange(1, n_frequencies + 1))

@@ -428,7 +428,7 @@ def _solve_block_lanczos(
     sigma: float,
     tol: float,
     factorization: str,
-) -> tuple[np.ndarray, np.ndarray, str]:
+) -> tuple[np.ndarray, str]:
     """Thick-restart block Lanczos on the shift-inverted operator (S − σM)⁻¹M.
 
     The operator is self-adjoint in the M-inner product, so an M-orthonormal
@@ -472,11 +472,10 @@ def _solve_block_lanczos(
 
     Returns
     -------
-    values : numpy.ndarray, shape (k,)
-        Ritz values λ = σ + 1/θ, ascending.
     vectors : numpy.ndarray, shape (n, k)
-        Ritz vectors, M-orthonormal to rounding. After :data:`MAX_RESTARTS`
-        restarts without convergence, the current (unconverged) pairs.
+        Ritz vectors of the eigenvalues λ = σ + 1/θ in ascending order, M-orthonormal
+        to rounding. After :data:`MAX_RESTARTS` restarts without convergence, the
+        current (unconverged) pairs.
     backend : str
         The factorization used ("cholmod" or "superlu").
     """
@@ -553,15 +552,19 @@ def _solve_block_lanczos(
     except ValueError:
         storage = np.array(storage[: n * k])
     vectors = storage.reshape((n, k), order="F")
-    values = sigma + 1.0 / theta[:k]
-    _refine_null_vectors(vectors, values, sigma, solve, times_mass)
+    _refine_null_vectors(vectors, _zero_count(sigma + 1.0 / theta[:k], sigma), solve, times_mass)
     if weights is not None:
         vectors /= weights[:, None]
-    return values, vectors, backend
+    return vectors, backend
+
+
+def _zero_count(values: np.ndarray, sigma: float) -> int:
+    """How many of the ascending eigenvalues count as zero (see :data:`ZERO_RTOL`)."""
+    return int(np.count_nonzero(values <= ZERO_RTOL * max(abs(sigma), np.abs(values).max())))
 
 
 def _refine_null_vectors(
-    vectors: np.ndarray, values: np.ndarray, sigma: float, solve: Solve, times_mass: MassProduct
+    vectors: np.ndarray, zero: int, solve: Solve, times_mass: MassProduct
 ) -> None:
     """One inverse-iteration step, in place, for the Ritz vectors of zero eigenvalues.
 
@@ -570,9 +573,8 @@ def _refine_null_vectors(
     (KIDS 0001: 1e-8 with a few ε of non-orthogonality). One solve with the factor damps
     every trace of eigenvalue λ by |σ|/(λ − σ), bringing the residual to its
     floating-point floor, for a few milliseconds; the null block is then M-orthonormalized
-    again. The zero pairs are the leading ones (largest θ): ``values`` ascending.
+    again. The ``zero`` null vectors are the leading columns (largest θ).
     """
-    zero = int(np.count_nonzero(values <= ZERO_RTOL * max(abs(sigma), np.abs(values).max())))
     if zero == 0:
         return
     refined = np.asfortranarray(solve(times_mass(vectors[:, :zero])))
@@ -620,11 +622,11 @@ def _ritz_residuals(
 
 def _solve_arpack(
     stiffness: sp.csr_matrix, mass: sp.csr_matrix, k: int, sigma: float, solve: Solve, tol: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Shift-invert implicitly restarted Lanczos (ARPACK) driven by the factor."""
+) -> np.ndarray:
+    """Eigenvectors (n, k) by shift-invert implicitly restarted Lanczos (ARPACK) on the factor."""
     n = stiffness.shape[0]
     inverse = sla.LinearOperator((n, n), matvec=solve, matmat=solve, dtype=np.float64)
-    values, vectors = sla.eigsh(
+    _, vectors = sla.eigsh(
         stiffness,
         k=k,
         M=mass,
@@ -635,14 +637,12 @@ def _solve_arpack(
         ncv=min(n, int(1.5 * k) + 1),
         tol=tol,
     )
-    return values, vectors
+    return vectors
 
 
-def _solve_dense(
-    stiffness: sp.csr_matrix, mass: sp.csr_matrix, k: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """LAPACK generalized symmetric solver for small problems."""
-    return scipy.linalg.eigh(stiffness.toarray(), mass.toarray(), subset_by_index=[0, k - 1])
+def _solve_dense(stiffness: sp.csr_matrix, mass: sp.csr_matrix, k: int) -> np.ndarray:
+    """Eigenvectors (n, k) from LAPACK's generalized symmetric solver (small problems)."""
+    return scipy.linalg.eigh(stiffness.toarray(), mass.toarray(), subset_by_index=[0, k - 1])[1]
 
 
 def _finalize(
@@ -868,16 +868,16 @@ def eigen(
     backend = "lapack"
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
-            _, reduced = _solve_dense(s_active, m_active, k)
+            reduced = _solve_dense(s_active, m_active, k)
         else:
             shifted = s_active - sigma * m_active
             if solver == "block":
-                _, reduced, backend = _solve_block_lanczos(
+                reduced, backend = _solve_block_lanczos(
                     shifted, m_active, k, sigma, tol, factorization
                 )
             else:
                 solve, backend = factorize(shifted, factorization)
-                _, reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
+                reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
         values, reduced, residuals = _finalize(s_active, m_active, reduced, sigma)
     if len(active) == n:
         vectors = reduced
@@ -885,7 +885,7 @@ def eigen(
         vectors = np.zeros((n, k))
         vectors[active] = reduced
     vectors.setflags(write=False)
-    n_zero = int(np.count_nonzero(values <= ZERO_RTOL * max(abs(sigma), np.abs(values).max())))
+    n_zero = _zero_count(values, sigma)
     floor = _null_vector_floor(s_active, m_active, labels[active], free_components, sigma)
     _check(values, residuals, tol, n_zero, labels, free_components, boundary, floor)
     params = {

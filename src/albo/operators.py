@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -416,9 +417,25 @@ def _require_surface(mesh: Mesh) -> None:
         raise ValueError("the mesh has no face of positive area; an operator needs surface")
 
 
-def _geometry_and_mass(mesh: Mesh, kind: str) -> tuple[_FaceGeometry, sp.csr_matrix]:
-    geometry = _FaceGeometry.of(mesh)
-    return geometry, _mass(mesh, geometry, kind)
+def _geometry_and_mass(
+    mesh: Mesh, kind: str, warm: Callable[[], Any] = lambda: None
+) -> tuple[_FaceGeometry, sp.csr_matrix]:
+    """The first phase of a build: face geometry and mass beside the matrix pattern.
+
+    The pattern is built on a second core while this thread runs ``warm`` (caches the
+    next phase needs), the face geometry and a lumped mass; the FEM mass is assembled on
+    the pattern, so it waits for it instead of building it a second time.
+    """
+
+    def geometry_and_lumped_mass() -> tuple[_FaceGeometry, sp.csr_matrix | None]:
+        warm()
+        geometry = _FaceGeometry.of(mesh)
+        return geometry, None if kind == "fem" else _mass(mesh, geometry, kind)
+
+    _, (geometry, mass_matrix) = run_both(
+        lambda: _SymmetricPattern.of(mesh), geometry_and_lumped_mass
+    )
+    return geometry, _mass(mesh, geometry, kind) if mass_matrix is None else mass_matrix
 
 
 def _curvature_for(
@@ -463,9 +480,7 @@ def laplacian(mesh: MeshLike, mass: str = "voronoi", normalize_area: bool = Fals
     _check_mass(mass)
     mesh, _ = _prepare(mesh, normalize_area)
     # the integer work on the faces alone (edges, matrix pattern) on a second core
-    _, (geometry, mass_matrix) = run_both(
-        lambda: _SymmetricPattern.of(mesh), lambda: _geometry_and_mass(mesh, mass)
-    )
+    geometry, mass_matrix = _geometry_and_mass(mesh, mass)
     _require_surface(mesh)
     params = {
         "kind": "lb",
@@ -517,17 +532,18 @@ def _curvature_operator(
     # the vertex and face geometry and the mass, then the curvature-free parts of the
     # curvature, the tensors and the stiffness beside the curvature
 
-    def geometry_for_curvature() -> tuple[_FaceGeometry, sp.csr_matrix]:
-        _ = mesh.vertex_normals, mesh.vertex_areas  # cached for the curvature
-        return _geometry_and_mass(mesh, mass)
+    estimating = curvature is None
 
-    _, (geometry, mass_matrix) = run_both(
-        lambda: _SymmetricPattern.of(mesh), geometry_for_curvature
-    )
+    def warm_for_curvature() -> None:
+        if estimating:
+            _ = mesh.vertex_normals, mesh.vertex_areas  # cached for principal_curvature
+
+    geometry, mass_matrix = _geometry_and_mass(mesh, mass, warm_for_curvature)
     _require_surface(mesh)
 
     def curvature_free_parts() -> None:
-        vertex_frames(mesh)
+        if estimating:  # the vertex frames are only needed to estimate the curvature
+            vertex_frames(mesh)
         face_basis(mesh)
         _ = geometry.deviator_stiffness if kind == "alb" else geometry.basis_coordinates
 

@@ -220,3 +220,8 @@ def test_warns_about_vertices_that_strong_exp_damping_decouples(wolf, wolf_curva
         warnings.simplefilter("error", albo.tensor.TensorWarning)
         albo.anisotropic_laplacian(wolf, alpha=100.0, psi="rational", curvature=wolf_curvature)
         albo.anisotropic_laplacian(wolf, alpha=5.0, psi="exp", curvature=wolf_curvature)
+        # unit-determinant tensors keep every vertex coupled: no warning, no vanishing row
+        normalized = albo.anisotropic_laplacian(
+            wolf, alpha=100.0, psi="exp", curvature=wolf_curvature, normalize_tensor=True
+        )
+    assert normalized.stiffness[example, example] > 1e-3 * lb.stiffness[example, example]

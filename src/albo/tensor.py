@@ -369,12 +369,14 @@ def face_tensors(
     psi_m = _diffusivities(psi, face.kappa_m * scale, alpha)
     psi_M = _diffusivities(psi, face.kappa_M * scale, alpha)
     along_m, along_M = (psi_m, psi_M) if pairing == "own" else (psi_M, psi_m)
-    _warn_about_decoupled_vertices(mesh, np.maximum(along_m, along_M), psi, alpha)
+    largest = np.maximum(along_m, along_M)
     if normalize_tensor:
         root_det = np.sqrt(along_m * along_M)
         positive = root_det > 0
         along_m = np.divide(along_m, root_det, out=np.zeros_like(along_m), where=positive)
         along_M = np.divide(along_M, root_det, out=np.zeros_like(along_M), where=positive)
+        largest = positive.astype(np.float64)  # unit determinant: only a zeroed face insulates
+    _warn_about_decoupled_vertices(mesh, largest, psi, alpha)
     cos_t, sin_t = np.cos(2 * angle), np.sin(2 * angle)
     return FaceTensors(
         mean=0.5 * (along_m + along_M),

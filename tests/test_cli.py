@@ -156,6 +156,26 @@ def test_match_recovers_a_vertex_permutation_and_reports_against_the_truth(tmp_p
     assert written.n_vertices == wolf.n_vertices
 
 
+def test_match_carries_a_ref_truth_through_repair(tmp_path, wolf, capsys):
+    """The truth refers to the files' vertices: with --repair it follows the index maps,
+    and a _ref.txt may leave out its trailing vertices (no match), as KIDS files do."""
+    n = wolf.n_vertices
+    outside = wolf.vertices.max(axis=0) + 1.0
+    # unreferenced vertices first and last: repair drops them, shifting every index by one
+    stray = np.vstack([outside, wolf.vertices, outside + 1.0])
+    albo.save_mesh(tmp_path / "target.off", albo.Mesh(stray, wolf.faces + 1))
+    truth = tmp_path / "target_ref.txt"  # file vertex i + 2 ↔ wolf vertex i + 1 (1-based)
+    pairs = np.column_stack([np.arange(2, n + 2), np.arange(1, n + 1)])  # the last left out
+    np.savetxt(truth, pairs, fmt="%d")
+    output = tmp_path / "matches.csv"
+    argv = ["match", "sample:wolf", str(tmp_path / "target.off"), "--truth", str(truth)]
+    assert main([*argv, "--repair", "-k", "20", "-o", str(output)]) == 0
+    printed = capsys.readouterr().out
+    report = json.loads(printed[printed.index("{") : printed.index("}") + 1])
+    assert report["exact_share"] > 0.99 and report["hit_ratio_1%"] == 1.0
+    assert len(np.loadtxt(output, delimiter=",", skiprows=1)) == n  # the repaired target
+
+
 def test_match_refuses_an_identity_truth_between_different_vertex_counts(tmp_path, capsys):
     albo.save_mesh(tmp_path / "ico.off", icosphere(1))
     argv = ["match", "sample:wolf", str(tmp_path / "ico.off"), "--truth", "identity"]

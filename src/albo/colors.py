@@ -2,7 +2,8 @@
 
 Scalars use a perceptually ordered ramp from dark blue through teal and green to
 yellow (interpolated between a few anchor colors); labels get well-separated hues
-from the golden-angle sequence, with −1 (no label) in gray.
+from the golden-angle sequence, with −1 (no label) in gray; positions map the bounding
+box to RGB (a visual check of a correspondence).
 """
 
 from __future__ import annotations
@@ -86,3 +87,22 @@ def label_colors(labels: np.ndarray) -> np.ndarray:
         )
         out[valid, :3] = np.round(255 * palette[labels[valid]]).astype(np.uint8)
     return out
+
+
+def position_colors(vertices: np.ndarray) -> np.ndarray:
+    """RGBA uint8 per vertex from its place in the bounding box (x: red, y: green, z: blue).
+
+    Parameters
+    ----------
+    vertices : numpy.ndarray, shape (n, 3)
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 4), uint8
+        Opaque colors; a flat extent maps to 0.
+    """
+    low, high = vertices.min(axis=0), vertices.max(axis=0)
+    unit = (vertices - low) / np.where(high > low, high - low, 1.0)
+    colors = np.full((len(vertices), 4), 255, dtype=np.uint8)
+    colors[:, :3] = np.round(255 * unit).astype(np.uint8)
+    return colors

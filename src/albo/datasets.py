@@ -117,26 +117,12 @@ class ShapePair:
             ``_ref.txt`` file gives no match).
 
         """
-        from albo.io import load_labels, load_ref
-
-        n_deformed = off_vertex_count(self.deformed_path)
-        n_null = off_vertex_count(self.null_path)
-        if self.correspondence_path is None:
-            return np.arange(n_deformed, dtype=np.int64)
-        if self.correspondence == "labels":
-            labels = load_labels(self.correspondence_path, n_null=n_null)
-        else:
-            labels = load_ref(self.correspondence_path, n_null=n_null)
-            if len(labels) < n_deformed:  # trailing vertices without a match
-                labels = np.concatenate(
-                    [labels, np.full(n_deformed - len(labels), -1, dtype=np.int64)]
-                )
-        if len(labels) != n_deformed:
-            raise ValueError(
-                f"{self.correspondence_path.name} has {len(labels)} entries but "
-                f"{self.deformed_path.name} has {n_deformed} vertices"
-            )
-        return labels
+        return read_correspondence(
+            self.correspondence_path,
+            off_vertex_count(self.deformed_path),
+            off_vertex_count(self.null_path),
+            self.deformed_path.name,
+        )
 
     def load(self, repair: bool = True) -> tuple[Mesh, Mesh, np.ndarray]:
         """Load both meshes and the ground truth, consistent with each other.
@@ -163,8 +149,58 @@ class ShapePair:
             return load_mesh(self.null_path), load_mesh(self.deformed_path), labels
         null, null_map = load_mesh(self.null_path, repair=True)
         deformed, deformed_map = load_mesh(self.deformed_path, repair=True)
-        kept = labels[deformed_map >= 0]
-        return null, deformed, np.where(kept >= 0, null_map[kept], -1)
+        return null, deformed, remap_labels(labels, null_map, deformed_map)
+
+
+def read_correspondence(
+    path: Path | None, n_deformed: int, n_null: int, deformed_name: str = "the deformed mesh"
+) -> np.ndarray:
+    """Ground-truth correspondence deformed → null from a ``.labels`` or ``_ref.txt`` file.
+
+    Parameters
+    ----------
+    path : Path or None
+        KIDS/SHREC'16 ``*_ref.txt`` file, or any other name: SHREC'10 ``.labels`` (1-based
+        null vertex per line); None for one shared vertex order (the identity).
+    n_deformed, n_null : int
+        Vertex counts of the two files the correspondence refers to.
+    deformed_name : str
+        How an error message names the deformed mesh.
+
+    Returns
+    -------
+    ndarray of int64, shape (n_deformed,)
+        0-based null vertex of every deformed vertex (−1 where a ``_ref.txt`` file gives
+        no match; its trailing vertices without one may be left out of the file).
+    """
+    from albo.io import load_labels, load_ref
+
+    if path is None:
+        return np.arange(n_deformed, dtype=np.int64)
+    path = Path(path)
+    if not path.name.endswith("_ref.txt"):
+        labels = load_labels(path, n_null=n_null)
+    else:
+        labels = load_ref(path, n_null=n_null)
+        if len(labels) < n_deformed:  # trailing vertices without a match
+            labels = np.concatenate([labels, np.full(n_deformed - len(labels), -1, dtype=np.int64)])
+    if len(labels) != n_deformed:
+        raise ValueError(
+            f"{path.name} has {len(labels)} entries but {deformed_name} has {n_deformed} vertices"
+        )
+    return labels
+
+
+def remap_labels(labels: np.ndarray, null_map: np.ndarray, deformed_map: np.ndarray) -> np.ndarray:
+    """Carry labels between file vertices through the index maps of ``load_mesh(repair=True)``.
+
+    ``labels`` (n_deformed_file,) gives the null file vertex of every deformed file vertex;
+    the maps give each file vertex's index in the repaired mesh (−1 if removed). Returns
+    the labels of the repaired deformed mesh's vertices in repaired null indices, a
+    removed null vertex becoming −1.
+    """
+    kept = labels[deformed_map >= 0]
+    return np.where(kept >= 0, null_map[kept], -1)
 
 
 def off_vertex_count(path: str | Path) -> int:

@@ -60,20 +60,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def read_truth(spec: str, n_target: int, n_source: int) -> np.ndarray:
-    """Ground-truth labels TARGET → SOURCE, shape (n_target,), −1 = no correspondent."""
-    from albo.io import load_labels, load_ref
+    """Ground-truth labels TARGET → SOURCE, shape (n_target,), −1 = no correspondent.
+
+    ``n_target`` and ``n_source`` are the vertex counts of the files, as the truth
+    file refers to them.
+    """
+    from albo.datasets import read_correspondence
     from albo.matching import check_labels
 
-    if spec == "identity":
-        if n_target != n_source:
-            raise ValueError(
-                f"--truth identity needs one vertex order, but TARGET has {n_target} "
-                f"vertices and SOURCE {n_source}"
-            )
-        return np.arange(n_target)
-    path = Path(spec)
-    reader = load_ref if path.name.endswith("_ref.txt") else load_labels
-    return check_labels(reader(path, n_null=n_source), n_deformed=n_target, n_null=n_source)
+    if spec == "identity" and n_target != n_source:
+        raise ValueError(
+            f"--truth identity needs one vertex order, but TARGET has {n_target} "
+            f"vertices and SOURCE {n_source}"
+        )
+    path = None if spec == "identity" else Path(spec)
+    labels = check_labels(
+        read_correspondence(path, n_target, n_source), n_deformed=n_target, n_null=n_source
+    )
+    if not np.any(labels >= 0):
+        raise ValueError(f"{spec} gives no TARGET vertex a SOURCE correspondent")
+    return labels
 
 
 def descriptors(kind: str, source_spectrum, target_spectrum, samples: int):
@@ -108,17 +114,10 @@ def evaluate(source, desc_source, desc_target, matches, truth, metric) -> dict[s
     return summary
 
 
-def position_colors(mesh) -> np.ndarray:
-    """RGBA uint8 per vertex from its place in the bounding box (x: red, y: green, z: blue)."""
-    low, high = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
-    unit = (mesh.vertices - low) / np.where(high > low, high - low, 1.0)
-    colors = np.full((mesh.n_vertices, 4), 255, dtype=np.uint8)
-    colors[:, :3] = np.round(255 * unit).astype(np.uint8)
-    return colors
-
-
 def run(args: argparse.Namespace) -> int:
     """Compute both spectra and descriptors, match, write the CSV (and PLY), report."""
+    from albo.colors import position_colors
+    from albo.datasets import remap_labels
     from albo.io import load_mesh, save_mesh
     from albo.matching import match_descriptors
 
@@ -128,14 +127,19 @@ def run(args: argparse.Namespace) -> int:
     )
     try:
         with stages.stage("loading meshes"):
-            loaded = [
-                load_mesh(mesh_path(spec), repair=args.repair)
+            (source, source_map), (target, target_map) = (
+                load_mesh(mesh_path(spec), repair=True)
+                if args.repair
+                else (load_mesh(mesh_path(spec)), None)
                 for spec in (args.source, args.target)
-            ]
-            source, target = (mesh[0] if args.repair else mesh for mesh in loaded)
+            )
             truth = None
             if args.truth is not None:
-                truth = read_truth(args.truth, target.n_vertices, source.n_vertices)
+                if args.repair:  # the truth refers to the files' vertices
+                    file_truth = read_truth(args.truth, len(target_map), len(source_map))
+                    truth = remap_labels(file_truth, source_map, target_map)
+                else:
+                    truth = read_truth(args.truth, target.n_vertices, source.n_vertices)
         spectra = []
         for name, mesh in (("source", source), ("target", target)):
             with stages.stage(f"{name} spectrum"):
@@ -153,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
                 header="target_vertex,source_vertex", comments="",
             )  # fmt: skip
             if args.ply:
-                colors = position_colors(source)[matches]
+                colors = position_colors(source.vertices)[matches]
                 save_mesh(args.ply, target, vertex_colors=colors, vertex_data={"match": matches})
     finally:
         stages.close()

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 import scipy.sparse as sp
@@ -62,7 +62,7 @@ __all__ = [
 Polarity = Literal["min", "max", "both"]
 Stability = Literal["one-sided", "two-sided"]
 #: The variations :func:`select_stable` measures (see the module docstring, item 2).
-STABILITIES = ("one-sided", "two-sided")
+STABILITIES: tuple[str, ...] = get_args(Stability)
 
 
 @dataclass(frozen=True, eq=False)
@@ -249,9 +249,9 @@ def _kruskal_children(
     highest = np.full(n_vertices, n_edges, dtype=np.int32)  # parent edge rank; roots: m
     highest[child] = rank
     tables = [(ancestor, highest)]
-    while not np.array_equal(ancestor[ancestor], ancestor):
+    while not np.array_equal(jumped := ancestor[ancestor], ancestor):
         highest = np.maximum(highest, highest[ancestor])
-        ancestor = ancestor[ancestor]
+        ancestor = jumped
         tables.append((ancestor, highest))
 
     def climb(start: np.ndarray, below: np.ndarray) -> np.ndarray:

@@ -90,7 +90,9 @@ def test_camera_sees_every_vertex_and_follows_translation(wolf):
     assert moved.view_up == camera.view_up
 
 
-def test_camera_looks_along_thinnest_axis_with_z_up(wolf):
+def test_camera_sees_a_z_up_quadruped_from_its_side(wolf):
+    """wolf0 faces −y and is longer front to back than side to side, so it is seen from
+    its left side, along x, which is also its thinnest axis."""
     camera = viz.shape_camera(wolf, elevation=0.0)
     extent = np.ptp(wolf.vertices, axis=0)
     direction = np.array(camera.position) - np.array(camera.focal_point)

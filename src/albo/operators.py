@@ -190,6 +190,8 @@ class _FaceGeometry:
         sin_part = y * xb
         sin_part += x * yb
         sin_part /= -quarter_area
+        for part in (cos_part, sin_part):
+            part.setflags(write=False)  # cached and shared, like identity_stiffness
         return cos_part, sin_part
 
     @cached_property

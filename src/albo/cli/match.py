@@ -25,7 +25,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "descriptor (HKS with log-L2 distance, or WKS with L2), both computed from the "
             "same operator and on the same time/energy samples (those of SOURCE). Writes a "
             "CSV with one row per TARGET vertex (target_vertex, source_vertex, 0-based). "
-            "With --truth, also prints the hit ratio at 0.25 %%, 0.5 %% and 1 %% of the "
+            "With --truth, also prints the hit ratio at 0.25 %, 0.5 % and 1 % of the "
             "ranks (paper Fig. 7, 1000 farthest-point samples of SOURCE), the share of "
             "exactly matched vertices and the mean Euclidean error over √area(SOURCE)."
         ),
@@ -33,7 +33,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("source", metavar="SOURCE", help="shape matched to (the null shape X)")
     parser.add_argument("target", metavar="TARGET", help="shape whose vertices are matched (Y)")
     parser.add_argument(
-        "--repair", action="store_true", help="repair both meshes (see albo info --help)"
+        "--repair",
+        action="store_true",
+        help="repair both meshes (see albo info --help); the CSV and PLY then index the "
+        "repaired vertices, and --truth (which indexes the files' vertices) is carried over",
     )
     parser.add_argument("--kind", choices=["hks", "wks"], default="hks", help="descriptor")
     parser.add_argument(

@@ -33,6 +33,15 @@ from scipy.spatial.distance import cdist
 
 from albo.mesh import MeshLike, as_mesh
 
+__all__ = [
+    "DEFAULT_CHUNK",
+    "METRICS",
+    "check_labels",
+    "correspondence_ranks",
+    "farthest_point_sampling",
+    "match_descriptors",
+]
+
 METRICS = ("l2", "log-l2", "l1")
 """Descriptor distances understood by :func:`correspondence_ranks` and :func:`match_descriptors`."""
 

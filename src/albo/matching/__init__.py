@@ -1,0 +1,51 @@
+"""Correspondences between shapes: descriptor matching and functional maps.
+
+- :mod:`albo.matching.nearest`: farthest point sampling, nearest descriptors, ranks of the
+  true correspondents (the SHREC'10 protocol of the paper);
+- :mod:`albo.matching.shape`: a mesh with the eigenbasis and mass matrix of one operator;
+- :mod:`albo.matching.terms`, :mod:`albo.matching.fmap`: functional maps by least squares
+  (``docs/matching.md``);
+- :mod:`albo.matching.pointwise`: point maps ↔ functional maps, ZoomOut.
+
+Correspondences follow the SHREC'10 convention used everywhere in albo: one entry per
+vertex of the target (deformed) shape Y, the 0-based vertex of the source (null) shape X,
+−1 for "no correspondent".
+"""
+
+from albo.matching.fmap import (
+    DEFAULT_WEIGHTS,
+    FunctionalMap,
+    MapEnergy,
+    functional_map,
+    map_energy,
+)
+from albo.matching.nearest import (
+    DEFAULT_CHUNK,
+    METRICS,
+    check_labels,
+    correspondence_ranks,
+    farthest_point_sampling,
+    match_descriptors,
+)
+from albo.matching.pointwise import ZOOMOUT_STEPS, fmap_from_pointwise, pointwise_map, zoomout
+from albo.matching.shape import SpectralShape, spectral_shape
+
+__all__ = [
+    "DEFAULT_CHUNK",
+    "DEFAULT_WEIGHTS",
+    "METRICS",
+    "ZOOMOUT_STEPS",
+    "FunctionalMap",
+    "MapEnergy",
+    "SpectralShape",
+    "check_labels",
+    "correspondence_ranks",
+    "farthest_point_sampling",
+    "fmap_from_pointwise",
+    "functional_map",
+    "map_energy",
+    "match_descriptors",
+    "pointwise_map",
+    "spectral_shape",
+    "zoomout",
+]

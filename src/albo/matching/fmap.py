@@ -6,12 +6,13 @@ The energy of a map C (k_y, k_x) from X to Y is, with reduced descriptors A = Φ
     E(C) = μ_d/2 ‖C A − B‖² + μ_l/2 Σ W ⊙ C²
          + μ_c/2 Σᵢ ‖C Xᵢ − Yᵢ C‖² + μ_o/2 Σᵢ ‖C Gₓᵢ − G_yᵢ C‖²,
 
-descriptor preservation, Laplacian commutativity (mask W, :func:`~albo.matching.terms.laplacian_mask`),
-commutativity with the descriptors' multiplication operators Xᵢ, Yᵢ and with their
-orientation operators G. The first column of C, the image of the constant function, is
-fixed to ±√(area_Y / area_X) e₁. The weights follow pyFM 1.3's ``FunctionalMapping.fit``:
-the user weights w are divided by their sum and every term by a normalizer τ that makes
-it O(1) at C = I (``canonical_taus``), μ = w / τ.
+descriptor preservation, Laplacian commutativity (mask W,
+:func:`~albo.matching.terms.laplacian_mask`), commutativity with the descriptors'
+multiplication operators Xᵢ, Yᵢ and with their orientation operators G. The first
+column of C, the image of the constant function, is fixed to ±√(area_Y / area_X) e₁.
+The weights follow pyFM 1.3's ``FunctionalMapping.fit``: the user weights w are divided
+by their sum and every term by a normalizer τ that makes it O(1) at C = I
+(``canonical_taus``), μ = w / τ.
 
 Every term is quadratic in C, so E has one minimizer (when its Hessian is definite), found
 here exactly: the Hessian is assembled from Kronecker products in O(p k⁴) and the normal
@@ -312,10 +313,7 @@ def map_energy(
             root = np.sqrt(weight / taus[name])
             blocks_x.append(root * ox)
             blocks_y.append(root * oy)
-    scales = {
-        name: float(w / taus[name])
-        for name, w in zip(("descriptor", "laplacian", "commutativity", "orientation"), weights)
-    }
+    scales = {name: float(w / taus[name]) for name, w in zip(DEFAULT_WEIGHTS, weights, strict=True)}
     sign = np.sign(x.spectrum.vectors[0, 0] * y.spectrum.vectors[0, 0])
     first_column = np.zeros(k_y)
     first_column[0] = sign * np.sqrt(y.area / x.area)
@@ -323,7 +321,7 @@ def map_energy(
     params = {
         "k_x": k_x,
         "k_y": k_y,
-        "weights": dict(zip(DEFAULT_WEIGHTS, weights.tolist())),
+        "weights": dict(zip(DEFAULT_WEIGHTS, weights.tolist(), strict=True)),
         "orientation_reversing": orientation_reversing,
         "mask": mask,
         "gamma": gamma,

@@ -15,6 +15,7 @@ from albo.evaluation.deformations import (
     deform,
     generate,
 )
+from albo.evaluation.geodesic import error_curve, geodesic_distances, geodesic_errors
 from albo.evaluation.protocols import (
     DEFAULT_FRACTIONS,
     DEFAULT_THRESHOLDS,
@@ -37,6 +38,9 @@ __all__ = [
     "DeformationUnavailable",
     "Deformed",
     "deform",
+    "error_curve",
+    "geodesic_distances",
+    "geodesic_errors",
     "generate",
     "best_overlaps",
     "correspondence_ranks",

@@ -1,0 +1,190 @@
+"""Geodesic error of dense correspondences (Kim, Lipman, Funkhouser 2011).
+
+A correspondence Y → X gives, for a vertex i of Y, a matched vertex p(i) of X; the ground
+truth gives the true vertex t(i). The error of i is the geodesic distance on X between
+p(i) and t(i), divided by √area(X), so that it does not change when both shapes are
+scaled. Distances come from potpourri3d's heat method (Crane et al. 2013, on its
+intrinsic Delaunay "robust" Laplacian; boundaries get its default boundary condition):
+one heat solve per distinct true vertex, all with one prefactored solver. Evaluating
+every vertex of a large shape would take one solve per vertex (≈ 0.06 s each on 52,565
+vertices), so errors are evaluated, as is usual in the field, on a sample: by default
+the vertices of Y whose truths are :data:`DEFAULT_SAMPLES` farthest-point samples of X.
+Several maps of the same pair share the solves.
+
+The mesh X must be connected: between components the geodesic distance is infinite, and
+the heat method would return a finite, meaningless value, so a mesh with several
+components is refused (evaluate each component on its own).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from albo.matching import check_labels, farthest_point_sampling
+from albo.mesh import Mesh, MeshLike, as_mesh
+
+__all__ = [
+    "DEFAULT_SAMPLES",
+    "ERROR_THRESHOLDS",
+    "error_curve",
+    "geodesic_distances",
+    "geodesic_errors",
+]
+
+DEFAULT_SAMPLES = 1000
+"""Target vertices evaluated by default (farthest point samples among those with a truth)."""
+
+ERROR_THRESHOLDS = np.linspace(0.0, 0.25, 101)
+"""Default error thresholds of the cumulative curve (units √area), 0 to 0.25 as in the
+functional-map literature."""
+
+
+def _solver(mesh: Mesh):
+    try:
+        import potpourri3d
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "geodesic errors need potpourri3d: pip install 'albo[evaluation]'"
+        ) from exc
+    if mesh.n_components != 1:
+        raise ValueError(
+            f"geodesic errors need a connected shape; {mesh.name or 'the mesh'} has "
+            f"{mesh.n_components} components (evaluate each component on its own)"
+        )
+    return potpourri3d.MeshHeatMethodDistanceSolver(mesh.vertices, mesh.faces)
+
+
+def geodesic_distances(mesh: MeshLike, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Heat-method geodesic distances between vertex pairs (sources[j], targets[..., j]).
+
+    Parameters
+    ----------
+    mesh : Mesh-like
+        A connected triangle mesh.
+    sources : array_like of int, shape (s,)
+        Source vertices.
+    targets : array_like of int, shape (s,) or (m, s)
+        One target per source, or m targets per source (several maps).
+
+    Returns
+    -------
+    ndarray, shape of ``targets``
+        Distances in the mesh's length unit; 0 where target == source.
+    """
+    mesh = as_mesh(mesh)
+    sources = np.asarray(sources, dtype=np.int64).ravel()
+    targets = np.asarray(targets, dtype=np.int64)
+    if targets.shape[-1] != len(sources):
+        raise ValueError(f"need targets of shape (..., {len(sources)}), got {targets.shape}")
+    for name, values in (("sources", sources), ("targets", targets)):
+        if values.size and (values.min() < 0 or values.max() >= mesh.n_vertices):
+            raise ValueError(f"{name} must be vertices in [0, {mesh.n_vertices})")
+    distances = np.zeros(targets.shape)
+    if not len(sources):
+        return distances
+    solver = _solver(mesh)
+    flat = targets.reshape(-1, len(sources))
+    out = distances.reshape(-1, len(sources))
+    unique, inverse = np.unique(sources, return_inverse=True)
+    order = np.argsort(inverse, kind="stable")
+    bounds = np.searchsorted(inverse[order], np.arange(len(unique) + 1))
+    for position, source in enumerate(unique):  # one heat solve per distinct source
+        columns = order[bounds[position] : bounds[position + 1]]
+        field = solver.compute_distance(int(source))
+        out[:, columns] = field[flat[:, columns]]
+    distances[targets == sources] = 0.0
+    return np.maximum(distances, 0.0)
+
+
+def geodesic_errors(
+    mesh_x: MeshLike,
+    labels: np.ndarray,
+    maps: np.ndarray | Sequence[np.ndarray],
+    *,
+    samples: int | np.ndarray | None = DEFAULT_SAMPLES,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Normalized geodesic errors of one or several point maps Y → X.
+
+    Parameters
+    ----------
+    mesh_x : Mesh-like
+        The source X, where matched and true points live (connected).
+    labels : array_like of int, shape (n_y,)
+        Ground truth: true vertex of X for every vertex of Y, −1 for none.
+    maps : array_like of int, shape (n_y,) or (m, n_y)
+        Matched vertex of X for every vertex of Y, for one or m maps.
+    samples : int, array of int or None, default 1000
+        Vertices of Y evaluated: a number of farthest-point samples of X (Euclidean), each
+        giving the first vertex of Y whose truth it is (samples that are nobody's truth are
+        skipped; every vertex with a truth when there are fewer), explicit vertices of Y,
+        or None for every vertex with a truth.
+    seed : int, default 0
+        Seeds the farthest point sampling.
+
+    Returns
+    -------
+    errors : ndarray, shape (s,) or (m, s)
+        d_X(p(i), t(i)) / √area(X) for each evaluated vertex i (dimensionless).
+    evaluated : ndarray of int64, shape (s,)
+        The vertices of Y evaluated.
+    """
+    mesh_x = as_mesh(mesh_x)
+    matched = np.asarray(maps)
+    single = matched.ndim == 1
+    matched = np.atleast_2d(matched)
+    if not np.issubdtype(matched.dtype, np.integer):
+        raise ValueError(f"point maps must hold integer vertex indices, got {matched.dtype}")
+    labels = check_labels(labels, matched.shape[1], mesh_x.n_vertices)
+    known = np.flatnonzero(labels >= 0)
+    if not len(known):
+        raise ValueError("the ground truth gives no vertex a correspondent")
+    if samples is None:
+        evaluated = known
+    elif np.ndim(samples) == 0:
+        count = int(samples)
+        if count < 1:
+            raise ValueError(f"samples must be ≥ 1, got {samples}")
+        evaluated = known
+        if count < len(known):
+            # spread over X, where the errors are measured: the first vertex of Y whose
+            # truth is each farthest-point sample of X (samples without one are skipped)
+            picked = farthest_point_sampling(mesh_x, min(count, mesh_x.n_vertices), seed)
+            first = np.full(mesh_x.n_vertices, -1)
+            first[labels[known[::-1]]] = known[::-1]
+            evaluated = np.sort(first[picked][first[picked] >= 0])
+    else:
+        evaluated = np.asarray(samples, dtype=np.int64).ravel()
+        if evaluated.size and (evaluated.min() < 0 or evaluated.max() >= len(labels)):
+            raise ValueError(f"samples must be vertices of Y in [0, {len(labels)})")
+        if np.any(labels[evaluated] < 0):
+            raise ValueError("some sampled vertices of Y have no ground-truth correspondent")
+    distances = geodesic_distances(mesh_x, labels[evaluated], matched[:, evaluated])
+    errors = distances / np.sqrt(mesh_x.area)
+    return (errors[0] if single else errors), evaluated
+
+
+def error_curve(errors: np.ndarray, thresholds: np.ndarray = ERROR_THRESHOLDS) -> np.ndarray:
+    """Cumulative error curve: share of errors ≤ each threshold.
+
+    Parameters
+    ----------
+    errors : array_like, shape (s,) or (m, s)
+        Normalized geodesic errors.
+    thresholds : array_like, shape (t,), default :data:`ERROR_THRESHOLDS`
+
+    Returns
+    -------
+    ndarray, shape (t,) or (m, t)
+        Fractions in [0, 1], non-decreasing in the threshold.
+    """
+    errors = np.asarray(errors, dtype=np.float64)
+    thresholds = np.asarray(thresholds, dtype=np.float64).ravel()
+    if errors.shape[-1] == 0 or not np.all(np.isfinite(errors)):
+        raise ValueError("error_curve needs at least one finite error")
+    ordered = np.sort(errors, axis=-1)
+    rows = ordered.reshape(-1, ordered.shape[-1])
+    ranks = np.stack([np.searchsorted(row, thresholds, side="right") for row in rows])
+    return (ranks / errors.shape[-1]).reshape(*errors.shape[:-1], len(thresholds))

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from shapes import grid_plane, icosphere, two_spheres
 
 import albo
 from albo.evaluation.geodesic import error_curve, geodesic_distances, geodesic_errors
+from shapes import grid_plane, icosphere, two_spheres
 
 pytest.importorskip("potpourri3d")
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from albo.spectrum import Spectrum
 
-__all__ = ["default_energies", "default_times", "gps", "hks", "sihks", "wks"]
+__all__ = ["default_energies", "default_times", "gps", "hks", "multi_angle", "sihks", "wks"]
 
 #: Default number of HKS times and WKS energies (SPEC §6).
 N_SAMPLES = 100
@@ -257,3 +257,75 @@ def gps(spectrum: Spectrum, dims: int | None = None) -> np.ndarray:
     if isinstance(dims, bool) or int(dims) != dims or not 1 <= dims <= len(values):
         raise ValueError(f"dims must be an integer in [1, {len(values)}], got {dims!r}")
     return vectors[:, :dims] / np.sqrt(values[:dims])
+
+
+#: Default tensor angles θ of :func:`multi_angle` (radians; θ and θ + π give the same tensor).
+MULTI_ANGLES = (0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4)
+
+
+def multi_angle(
+    mesh: object,
+    angles: tuple[float, ...] | list[float] = MULTI_ANGLES,
+    *,
+    kind: str = "wks",
+    k: int = 100,
+    n_samples: int = N_SAMPLES,
+    alpha: float = 10.0,
+    **operator_options: object,
+) -> np.ndarray:
+    """HKS or WKS of the ALB at several rotations θ of its principal frame, side by side.
+
+    The anisotropic diffusion descriptors of Boscaini et al. (2016): the ALB tensor
+    (paper Eq. 9) rotated by θ about the normal (``angle`` of
+    :func:`albo.anisotropic_laplacian`) diffuses along different directions, and the
+    signatures of the rotated operators tell apart points that one isotropic signature
+    confuses. The curvature is estimated once and shared by all angles.
+
+    Parameters
+    ----------
+    mesh : Mesh-like
+        The shape (n vertices).
+    angles : sequence of float, default :data:`MULTI_ANGLES`
+        Rotations θ in radians.
+    kind : {"wks", "hks"}, default "wks"
+        Signature, on its default energies or times (:func:`default_energies`,
+        :func:`default_times`) of each operator's spectrum.
+    k : int, default 100
+        Eigenpairs per operator.
+    n_samples : int, default 100
+        Energies or times per angle.
+    alpha : float, default 10.0
+        Anisotropy strength of the ALB.
+    **operator_options
+        Further options of :func:`albo.anisotropic_laplacian` (``psi``, ``mass``, ...).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, len(angles) · n_samples)
+        The signatures of angle θ₀ first, then θ₁, ...; units as :func:`wks` / :func:`hks`.
+    """
+    from albo.curvature import principal_curvature
+    from albo.mesh import as_mesh
+    from albo.operators import anisotropic_laplacian
+    from albo.spectrum import eigen
+
+    if kind not in ("wks", "hks"):
+        raise ValueError(f"multi_angle: kind must be 'wks' or 'hks', got {kind!r}")
+    angles = np.asarray(angles, dtype=np.float64).reshape(-1)
+    if angles.size == 0 or not np.all(np.isfinite(angles)):
+        raise ValueError(f"multi_angle needs at least one finite angle, got {angles!r}")
+    if "angle" in operator_options or "curvature" in operator_options:
+        raise ValueError("multi_angle sets 'angle' and 'curvature' itself; pass angles=")
+    mesh = as_mesh(mesh)
+    curvature = principal_curvature(mesh)
+    blocks = []
+    for angle in angles:
+        op = anisotropic_laplacian(
+            mesh, alpha=alpha, angle=float(angle), curvature=curvature, **operator_options
+        )
+        spectrum = eigen(op, k)
+        if kind == "wks":
+            blocks.append(wks(spectrum, default_energies(spectrum, n_samples)))
+        else:
+            blocks.append(hks(spectrum, default_times(spectrum, n_samples)))
+    return np.hstack(blocks)

@@ -63,7 +63,13 @@ import albo  # noqa: E402
 from albo.datasets import read_correspondence  # noqa: E402
 from albo.descriptors import multi_angle  # noqa: E402
 from albo.evaluation.geodesic import geodesic_errors  # noqa: E402
-from albo.matching import functional_map, pointwise_map, spectral_shape, zoomout  # noqa: E402
+from albo.matching import (  # noqa: E402
+    fmap_wks,
+    functional_map,
+    pointwise_map,
+    spectral_shape,
+    zoomout,
+)
 
 PAIRS = {
     "wolf01": ("tosca/wolf0.off", "tosca/wolf1.off", None),
@@ -81,13 +87,8 @@ WEIGHTS = {"w_descr": 1.0, "w_lap": 1e-2, "w_dcomm": 1e-1}
 
 
 def pyfm_wks(spectrum: albo.Spectrum) -> np.ndarray:
-    """pyFM 1.3's auto_WKS recipe on albo's eigenpairs (first WKS_PAIRS), every 5th kept."""
-    head = spectrum.head(WKS_PAIRS)
-    values = head.values[~head.zero_mask]
-    low, high = np.log(values[0]), np.log(values[-1])
-    sigma = 7 * (high - low) / 100
-    energies = np.linspace(low + 2 * sigma, high - 2 * sigma, 100)
-    return albo.wks(head, energies, sigma=sigma)[:, ::5]
+    """pyFM 1.3's WKS on albo's first WKS_PAIRS eigenpairs, every 5th energy kept."""
+    return fmap_wks(spectrum.head(WKS_PAIRS))
 
 
 def fmap_stage(x, y, desc_x, desc_y, orientation: float):

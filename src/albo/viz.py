@@ -187,11 +187,17 @@ def _polydata(pv: Any, mesh: Mesh) -> Any:
 
 def _checked_field(mesh: Mesh, values: Any, kind: str) -> np.ndarray:
     values = np.asarray(values)
-    if values.shape != (mesh.n_vertices,):
+    if kind != "rgb" and values.shape != (mesh.n_vertices,):
         raise ValueError(
             f"a {kind} field needs one value per vertex: shape ({mesh.n_vertices},), "
             f"got {values.shape}"
         )
+    if kind == "rgb":
+        if values.shape[1:] not in {(3,), (4,)} or len(values) != mesh.n_vertices:
+            raise ValueError(
+                f"rgb colours need shape ({mesh.n_vertices}, 3 or 4), got {values.shape}"
+            )
+        return values
     if kind == "labels":
         if not np.issubdtype(values.dtype, np.integer):
             raise ValueError("labels must be integers (−1 for unlabelled vertices)")
@@ -228,8 +234,8 @@ def render_panels(
         Output PNG file (parent folders are created).
     titles : sequence of str, optional
         A caption per panel.
-    kind : {"scalar", "labels"}
-        How to colour the fields.
+    kind : {"scalar", "labels", "rgb"}
+        How to colour the fields (``"rgb"``: fields are (n_p, 3 or 4) uint8 colours).
     cmap : str
         Matplotlib colormap name for scalar fields.
     clim : (low, high), or a sequence of them (None = own range), optional
@@ -247,8 +253,8 @@ def render_panels(
     Path
         The PNG written.
     """
-    if kind not in {"scalar", "labels"}:
-        raise ValueError(f"kind must be 'scalar' or 'labels', got {kind!r}")
+    if kind not in {"scalar", "labels", "rgb"}:
+        raise ValueError(f"kind must be 'scalar', 'labels' or 'rgb', got {kind!r}")
     meshes = [as_mesh(m) for m in meshes]
     if not meshes or len(fields) != len(meshes):
         raise ValueError(f"need one field per mesh, got {len(meshes)} meshes, {len(fields)} fields")
@@ -278,8 +284,9 @@ def render_panels(
             plotter.subplot(0, column)
             values = _checked_field(mesh, field, kind)
             polydata = _polydata(pv, mesh)
-            if kind == "labels":
-                polydata.point_data["rgba"] = label_colors(values)
+            if kind in {"labels", "rgb"}:
+                colors = label_colors(values) if kind == "labels" else values
+                polydata.point_data["rgba"] = colors
                 plotter.add_mesh(polydata, scalars="rgba", rgba=True, smooth_shading=True)
             else:
                 polydata.point_data["value"] = values

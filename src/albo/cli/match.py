@@ -1,4 +1,4 @@
-"""``albo match``: a dense correspondence between two shapes by nearest spectral descriptors."""
+"""``albo match``: dense correspondence TARGET → SOURCE by nearest descriptors or functional map."""
 
 from __future__ import annotations
 
@@ -11,36 +11,45 @@ import numpy as np
 from albo.cli._common import add_operator_arguments, build_operator, mesh_path
 from albo.cli.spectrum import Stages, add_eigen_arguments, eigenpairs
 
-HIT_FRACTIONS = (0.0025, 0.005, 0.01)
-"""Fractions of the target's vertices at which the hit ratio is reported (paper Fig. 7)."""
+__all__ = ["read_truth", "register", "run"]
+
+DESCRIPTION = """\
+Match every vertex of TARGET to a vertex of SOURCE, from the eigenpairs of the chosen
+operator on both shapes.
+
+--method nearest (default): the SOURCE vertex with the nearest spectral descriptor (HKS
+with log-L2 distance, or WKS with L2) on SOURCE's times/energies.
+--method fmap: a functional map (Ovsjanikov et al. 2012) from WKS descriptors with
+Laplacian commutativity, descriptor commutativity and orientation terms, refined by
+ZoomOut (Melzi et al. 2019), then nearest neighbours in the aligned spectral embedding
+(docs/matching.md); the map is also written as an .npz file.
+
+Writes a CSV with one row per TARGET vertex (target_vertex, source_vertex, 0-based).
+With --truth, prints the share of exactly matched vertices, the mean Euclidean and
+geodesic errors over √area(SOURCE) (heat-method geodesics on 1000 farthest-point samples
+of SOURCE, Kim et al. 2011) and for --method nearest the hit ratios at 0.25 %, 0.5 % and
+1 % of the ranks (paper Fig. 7), and writes the cumulative geodesic error curve (CSV).
+"""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``match`` subcommand."""
     parser = subparsers.add_parser(
         "match",
-        help="correspondence TARGET → SOURCE by nearest HKS or WKS descriptors",
-        description=(
-            "Match every vertex of TARGET to the SOURCE vertex with the nearest spectral "
-            "descriptor (HKS with log-L2 distance, or WKS with L2), both computed from the "
-            "same operator and on the same time/energy samples (those of SOURCE). Writes a "
-            "CSV with one row per TARGET vertex (target_vertex, source_vertex, 0-based). "
-            "With --truth, also prints the hit ratio at 0.25 %, 0.5 % and 1 % of the "
-            "ranks (paper Fig. 7, 1000 farthest-point samples of SOURCE), the share of "
-            "exactly matched vertices and the mean Euclidean error over √area(SOURCE)."
-        ),
+        help="correspondence TARGET → SOURCE by nearest descriptors or a functional map",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("source", metavar="SOURCE", help="shape matched to (the null shape X)")
     parser.add_argument("target", metavar="TARGET", help="shape whose vertices are matched (Y)")
     parser.add_argument(
         "--repair",
         action="store_true",
-        help="repair both meshes (see albo info --help); the CSV and PLY then index the "
+        help="repair both meshes (see albo info --help); the outputs then index the "
         "repaired vertices, and --truth (which indexes the files' vertices) is carried over",
     )
-    parser.add_argument("--kind", choices=["hks", "wks"], default="hks", help="descriptor")
     parser.add_argument(
-        "--samples", type=int, default=100, metavar="N", help="HKS times / WKS energies (100)"
+        "--method", choices=["nearest", "fmap"], default="nearest", help="(default nearest)"
     )
     parser.add_argument(
         "--truth",
@@ -48,16 +57,44 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="ground truth TARGET → SOURCE: a SHREC'10 .labels file, a SHREC'16 _ref.txt "
         "file, or 'identity' for shapes with one vertex order (TOSCA poses, KIDS)",
     )
+    nearest = parser.add_argument_group("--method nearest")
+    nearest.add_argument("--kind", choices=["hks", "wks"], help="descriptor (default hks)")
+    nearest.add_argument("--samples", type=int, metavar="N", help="HKS times / WKS energies (100)")
+    fmap = parser.add_argument_group("--method fmap")
+    fmap.add_argument("--size", type=int, metavar="K", help="functional map size k (35)")
+    fmap.add_argument("--refine", choices=["zoomout", "none"], help="refinement (default zoomout)")
+    fmap.add_argument("--steps", type=int, metavar="N", help="ZoomOut iterations (15)")
+    fmap.add_argument(
+        "--orientation-weight",
+        type=float,
+        metavar="W",
+        help="weight of the orientation term (1; 0 lets symmetric shapes flip)",
+    )
     add_operator_arguments(parser)
     add_eigen_arguments(parser)
-    parser.add_argument(
-        "-o", "--output", default="matches.csv", metavar="CSV", help="output file (.csv)"
+    outputs = parser.add_argument_group("outputs")
+    outputs.add_argument(
+        "-o", "--output", default="matches.csv", metavar="CSV", help="vertex map (.csv)"
     )
-    parser.add_argument(
+    outputs.add_argument(
+        "--fmap", metavar="NPZ", help="functional map file (default: the CSV's name, .npz)"
+    )
+    outputs.add_argument(
         "--ply",
         metavar="PLY",
         help="also write TARGET with the colors of its matched SOURCE positions (a visual "
         "check of the map) and the matched vertex as the 'match' property",
+    )
+    outputs.add_argument(
+        "--png",
+        metavar="PNG",
+        help="render SOURCE coloured by position and TARGET by its matched positions "
+        "(needs albo[viz]); with --truth also the error curve as PNG_errors.png",
+    )
+    outputs.add_argument(
+        "--curve",
+        metavar="CSV",
+        help="with --truth: the error curve (default: the CSV's name + _errors.csv)",
     )
     parser.set_defaults(func=run)
 
@@ -85,45 +122,55 @@ def read_truth(spec: str, n_target: int, n_source: int) -> np.ndarray:
     return labels
 
 
-def descriptors(kind: str, source_spectrum, target_spectrum, samples: int):
-    """Descriptors of both shapes on SOURCE's samples, and the metric to compare them."""
-    from albo import descriptors as signatures
-
-    if samples < 1:
-        raise ValueError(f"--samples must be positive, got {samples}")
-    if kind == "hks":
-        times = signatures.default_times(source_spectrum, samples)
-        pair = (signatures.hks(spectrum, times) for spectrum in (source_spectrum, target_spectrum))
-        return (*pair, "log-l2")
-    energies = signatures.default_energies(source_spectrum, samples)
-    pair = (signatures.wks(spectrum, energies) for spectrum in (source_spectrum, target_spectrum))
-    return (*pair, "l2")
-
-
-def evaluate(source, desc_source, desc_target, matches, truth, metric) -> dict[str, float]:
-    """Hit ratios (paper Fig. 7), exact-match share and mean error of the dense map."""
-    from albo.evaluation.protocols import hit_ratio
-    from albo.matching import farthest_point_sampling
-
-    samples = farthest_point_sampling(source, min(1000, source.n_vertices))
-    hits = hit_ratio(desc_source, desc_target, samples, truth, np.array(HIT_FRACTIONS), metric)
-    known = truth >= 0
-    error = np.linalg.norm(source.vertices[matches[known]] - source.vertices[truth[known]], axis=1)
-    summary = {
-        f"hit_ratio_{100 * p:g}%": float(h) for p, h in zip(HIT_FRACTIONS, hits, strict=True)
+def _given(args: argparse.Namespace, names: dict[str, str]) -> dict:
+    """The library keywords of the options given on the command line (None = not given)."""
+    return {
+        key: getattr(args, name) for name, key in names.items() if getattr(args, name) is not None
     }
-    summary["exact_share"] = float(np.mean(matches[known] == truth[known]))
-    summary["mean_error_over_sqrt_area"] = float(error.mean() / np.sqrt(source.area))
-    return summary
+
+
+NEAREST_OPTIONS = {"kind": "kind", "samples": "n_samples"}
+FMAP_OPTIONS = {
+    "size": "k_x",
+    "refine": "refine",
+    "steps": "steps",
+    "orientation_weight": "orientation_weight",
+}
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    other = FMAP_OPTIONS if args.method == "nearest" else NEAREST_OPTIONS
+    given = [name for name in other if getattr(args, name) is not None]
+    if given:
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        raise ValueError(f"{flags} do(es) not apply to --method {args.method}")
+    if args.method == "nearest" and args.fmap is not None:
+        raise ValueError("--fmap needs --method fmap")
+
+
+def _correspondence(args: argparse.Namespace, meshes: list, spectra: list, operators: list):
+    from albo.matching import SpectralShape, match_fmap, match_nearest
+
+    if args.method == "nearest":
+        return match_nearest(*spectra, **_given(args, NEAREST_OPTIONS))
+    shapes = [
+        SpectralShape(mesh, spectrum, op.mass)
+        for mesh, spectrum, op in zip(meshes, spectra, operators, strict=True)
+    ]
+    return match_fmap(*shapes, **_given(args, FMAP_OPTIONS))
+
+
+def _sibling(path: str, suffix: str) -> Path:
+    output = Path(path)
+    return output.with_name(output.stem + suffix)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Compute both spectra and descriptors, match, write the CSV (and PLY), report."""
-    from albo.colors import position_colors
+    """Compute both spectra, match, write the outputs, report."""
     from albo.datasets import remap_labels
-    from albo.io import load_mesh, save_mesh
-    from albo.matching import match_descriptors
+    from albo.io import load_mesh
 
+    _check_options(args)
     stages = Stages(
         ["loading meshes", "source spectrum", "target spectrum", "matching", "saving"],
         "albo match",
@@ -143,33 +190,74 @@ def run(args: argparse.Namespace) -> int:
                     truth = remap_labels(file_truth, source_map, target_map)
                 else:
                     truth = read_truth(args.truth, target.n_vertices, source.n_vertices)
-        spectra = []
+        spectra, operators = [], []
         for name, mesh in (("source", source), ("target", target)):
             with stages.stage(f"{name} spectrum"):
-                spectra.append(eigenpairs(mesh, build_operator(mesh, args), args))
+                operators.append(build_operator(mesh, args))
+                spectra.append(eigenpairs(mesh, operators[-1], args))
         with stages.stage("matching"):
-            desc_source, desc_target, metric = descriptors(args.kind, *spectra, args.samples)
-            matches = match_descriptors(desc_target, desc_source, metric=metric)
-            summary = None
+            correspondence = _correspondence(args, [source, target], spectra, operators)
+            summary = curve = None
             if truth is not None:
-                summary = evaluate(source, desc_source, desc_target, matches, truth, metric)
+                from albo.evaluation.geodesic import correspondence_summary
+
+                summary, curve = correspondence_summary(source, correspondence, truth)
         with stages.stage("saving"):
-            table = np.column_stack([np.arange(target.n_vertices), matches])
-            np.savetxt(
-                args.output, table, fmt="%d", delimiter=",",
-                header="target_vertex,source_vertex", comments="",
-            )  # fmt: skip
-            if args.ply:
-                colors = position_colors(source.vertices)[matches]
-                save_mesh(args.ply, target, vertex_colors=colors, vertex_data={"match": matches})
+            written = _save(args, source, target, correspondence, curve)
     finally:
         stages.close()
+    operator = spectra[0].params["operator"].get("kind", "?")
     print(
         f"{target.name or args.target} → {source.name or args.source}: "
-        f"{target.n_vertices} vertices matched by {args.kind} "
-        f"({args.eigenpairs} eigenpairs, {spectra[0].params['operator'].get('kind', '?')})"
+        f"{target.n_vertices} vertices matched by {args.method} "
+        f"({args.eigenpairs} eigenpairs, {operator})"
     )
     if summary is not None:
         print(json.dumps(summary, indent=2))
-    print(f"wrote {args.output}" + (f" and {args.ply}" if args.ply else ""))
+    print("wrote " + ", ".join(str(path) for path in written))
     return 0
+
+
+def _save(args: argparse.Namespace, source, target, correspondence, curve) -> list:
+    """Write the CSV and the requested files; return their paths."""
+    from albo.colors import position_colors
+    from albo.io import save_mesh
+
+    matches = correspondence.p2p
+    table = np.column_stack([np.arange(target.n_vertices), matches])
+    np.savetxt(
+        args.output, table, fmt="%d", delimiter=",",
+        header="target_vertex,source_vertex", comments="",
+    )  # fmt: skip
+    written = [args.output]
+    if correspondence.fmap is not None:
+        path = args.fmap or _sibling(args.output, ".npz")
+        correspondence.fmap.save(path)
+        written.append(path)
+    colors = position_colors(source.vertices)
+    if args.ply:
+        save_mesh(args.ply, target, vertex_colors=colors[matches], vertex_data={"match": matches})
+        written.append(args.ply)
+    if curve is not None:
+        from albo.evaluation.geodesic import ERROR_THRESHOLDS
+
+        path = args.curve or _sibling(args.output, "_errors.csv")
+        np.savetxt(
+            path, np.column_stack([ERROR_THRESHOLDS, curve]), delimiter=",",
+            header="geodesic_error_over_sqrt_area,share_of_vertices", comments="",
+        )  # fmt: skip
+        written.append(path)
+    if args.png:
+        from albo import viz
+
+        titles = [source.name or "SOURCE", f"{target.name or 'TARGET'} (matched colours)"]
+        viz.render_panels([source, target], [colors, colors[matches]], args.png, titles, kind="rgb")
+        written.append(args.png)
+        if curve is not None:
+            path = _sibling(args.png, "_errors.png")
+            viz.plot_curves(
+                ERROR_THRESHOLDS, {args.method: curve}, path,
+                "geodesic error / √area", "share of vertices",
+            )  # fmt: skip
+            written.append(path)
+    return written

@@ -22,12 +22,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from albo.matching import check_labels, farthest_point_sampling
+from albo.evaluation.experiments import HIT_FRACTIONS_REPORTED
+from albo.evaluation.protocols import hit_ratio
+from albo.matching import Correspondence, check_labels, farthest_point_sampling
 from albo.mesh import Mesh, MeshLike, as_mesh
 
 __all__ = [
     "DEFAULT_SAMPLES",
     "ERROR_THRESHOLDS",
+    "correspondence_summary",
     "error_curve",
     "geodesic_distances",
     "geodesic_errors",
@@ -188,3 +191,61 @@ def error_curve(errors: np.ndarray, thresholds: np.ndarray = ERROR_THRESHOLDS) -
     rows = ordered.reshape(-1, ordered.shape[-1])
     ranks = np.stack([np.searchsorted(row, thresholds, side="right") for row in rows])
     return (ranks / errors.shape[-1]).reshape(*errors.shape[:-1], len(thresholds))
+
+
+def correspondence_summary(
+    mesh_x: MeshLike,
+    correspondence: Correspondence,
+    labels: np.ndarray,
+    *,
+    samples: int | np.ndarray | None = DEFAULT_SAMPLES,
+    thresholds: np.ndarray = ERROR_THRESHOLDS,
+) -> tuple[dict[str, float], np.ndarray]:
+    """What ``albo match --truth`` reports for a correspondence Y → X.
+
+    Parameters
+    ----------
+    mesh_x : Mesh-like
+        The source X (connected, for the geodesic error).
+    correspondence : Correspondence
+        From :func:`albo.matching.match_nearest` or :func:`albo.matching.match_fmap`.
+    labels : array_like of int, shape (n_y,)
+        Ground truth Y → X, −1 for none.
+    samples : int, array or None, default 1000
+        Vertices of Y for the geodesic error (:func:`geodesic_errors`).
+    thresholds : ndarray, shape (t,)
+        Abscissae of the returned error curve (units √area).
+
+    Returns
+    -------
+    summary : dict
+        ``exact_share`` (share of vertices with a truth matched exactly),
+        ``mean_euclidean_error`` (over all of them, / √area(X)), ``mean_geodesic_error``
+        (on the samples, / √area(X)) and, for descriptor matching, the hit ratios at
+        :data:`albo.evaluation.experiments.HIT_FRACTIONS_REPORTED` of the ranks (paper
+        Fig. 7, 1000 farthest-point samples of X), keys ``hit_ratio_<p>%``.
+    curve : ndarray, shape (t,)
+        Cumulative geodesic error curve (:func:`error_curve`).
+    """
+    mesh_x = as_mesh(mesh_x)
+    matches = correspondence.p2p
+    labels = check_labels(labels, len(matches), mesh_x.n_vertices)
+    known = labels >= 0
+    if not np.any(known):
+        raise ValueError("the ground truth gives no vertex a correspondent")
+    summary: dict[str, float] = {}
+    if correspondence.metric is not None:
+        hit_samples = farthest_point_sampling(mesh_x, min(1000, mesh_x.n_vertices))
+        hits = hit_ratio(
+            correspondence.desc_x, correspondence.desc_y, hit_samples, labels,
+            np.array(HIT_FRACTIONS_REPORTED), correspondence.metric,
+        )  # fmt: skip
+        for fraction, hit in zip(HIT_FRACTIONS_REPORTED, hits, strict=True):
+            summary[f"hit_ratio_{100 * fraction:g}%"] = float(hit)
+    positions = mesh_x.vertices
+    euclidean = np.linalg.norm(positions[matches[known]] - positions[labels[known]], axis=1)
+    summary["exact_share"] = float(np.mean(matches[known] == labels[known]))
+    summary["mean_euclidean_error"] = float(euclidean.mean() / np.sqrt(mesh_x.area))
+    errors, _ = geodesic_errors(mesh_x, labels, matches, samples=samples)
+    summary["mean_geodesic_error"] = float(errors.mean())
+    return summary, error_curve(errors, thresholds)

@@ -5,7 +5,8 @@
 - :mod:`albo.matching.shape`: a mesh with the eigenbasis and mass matrix of one operator;
 - :mod:`albo.matching.terms`, :mod:`albo.matching.fmap`: functional maps by least squares
   (``docs/matching.md``);
-- :mod:`albo.matching.pointwise`: point maps ↔ functional maps, ZoomOut.
+- :mod:`albo.matching.pointwise`: point maps ↔ functional maps, ZoomOut;
+- :mod:`albo.matching.pipeline`: the whole nearest-descriptor and functional-map pipelines.
 
 Correspondences follow the SHREC'10 convention used everywhere in albo: one entry per
 vertex of the target (deformed) shape Y, the 0-based vertex of the source (null) shape X,
@@ -27,6 +28,13 @@ from albo.matching.nearest import (
     farthest_point_sampling,
     match_descriptors,
 )
+from albo.matching.pipeline import (
+    Correspondence,
+    descriptor_pair,
+    fmap_wks,
+    match_fmap,
+    match_nearest,
+)
 from albo.matching.pointwise import ZOOMOUT_STEPS, fmap_from_pointwise, pointwise_map, zoomout
 from albo.matching.shape import SpectralShape, spectral_shape
 
@@ -35,16 +43,21 @@ __all__ = [
     "DEFAULT_WEIGHTS",
     "METRICS",
     "ZOOMOUT_STEPS",
+    "Correspondence",
     "FunctionalMap",
     "MapEnergy",
     "SpectralShape",
     "check_labels",
     "correspondence_ranks",
+    "descriptor_pair",
     "farthest_point_sampling",
     "fmap_from_pointwise",
+    "fmap_wks",
     "functional_map",
     "map_energy",
     "match_descriptors",
+    "match_fmap",
+    "match_nearest",
     "pointwise_map",
     "spectral_shape",
     "zoomout",

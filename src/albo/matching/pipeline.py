@@ -1,0 +1,194 @@
+"""Whole matching pipelines on two computed eigenbases: nearest descriptors, or a functional map.
+
+These are what ``albo match`` runs (``--method nearest`` and ``--method fmap``); the
+settings and their measured effect are in ``docs/matching.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from albo import descriptors as signatures
+from albo.matching.fmap import FunctionalMap, functional_map
+from albo.matching.nearest import match_descriptors
+from albo.matching.pointwise import ZOOMOUT_STEPS, pointwise_map, zoomout
+from albo.matching.shape import SpectralShape
+from albo.spectrum import Spectrum
+
+__all__ = [
+    "DESCRIPTOR_KINDS",
+    "REFINEMENTS",
+    "WKS_EVERY",
+    "Correspondence",
+    "descriptor_pair",
+    "fmap_wks",
+    "match_fmap",
+    "match_nearest",
+]
+
+DESCRIPTOR_KINDS = ("hks", "wks")
+"""Descriptors of :func:`match_nearest`: HKS compared in log-L2, WKS in L2."""
+
+REFINEMENTS = ("zoomout", "none")
+"""Refinements of :func:`match_fmap`."""
+
+WKS_EVERY = 5
+"""Every WKS_EVERY-th energy of :func:`fmap_wks` is kept (20 of 100 by default)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Correspondence:
+    """A dense map Y → X and what produced it.
+
+    Attributes
+    ----------
+    p2p : ndarray of int64, shape (n_y,)
+        Matched vertex of X for every vertex of Y.
+    fmap : FunctionalMap or None
+        The (refined) functional map, for ``match_fmap``.
+    desc_x, desc_y : ndarray, shapes (n_x, d), (n_y, d)
+        The descriptors used.
+    metric : str or None
+        Descriptor distance (``match_nearest``; see :data:`albo.matching.nearest.METRICS`).
+    params : dict
+        JSON-serializable settings.
+    """
+
+    p2p: np.ndarray
+    fmap: FunctionalMap | None
+    desc_x: np.ndarray
+    desc_y: np.ndarray
+    metric: str | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+def descriptor_pair(
+    kind: str, spectrum_x: Spectrum, spectrum_y: Spectrum, n_samples: int = signatures.N_SAMPLES
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """HKS or WKS of both shapes on X's times or energies, and the metric to compare them.
+
+    Parameters
+    ----------
+    kind : {"hks", "wks"}
+    spectrum_x, spectrum_y : Spectrum
+        Eigenpairs of the same operator kind on X and Y.
+    n_samples : int, default 100
+        Number of times or energies (chosen from X's spectrum, used for both).
+
+    Returns
+    -------
+    desc_x, desc_y : ndarray, shapes (n_x, n_samples), (n_y, n_samples)
+    metric : {"log-l2", "l2"}
+        Log-L2 for HKS (its values span orders of magnitude), L2 for WKS.
+    """
+    if kind not in DESCRIPTOR_KINDS:
+        raise ValueError(f"unknown descriptor {kind!r}; choose one of {DESCRIPTOR_KINDS}")
+    if n_samples < 1:
+        raise ValueError(f"the number of times/energies must be positive, got {n_samples}")
+    if kind == "hks":
+        times = signatures.default_times(spectrum_x, n_samples)
+        return signatures.hks(spectrum_x, times), signatures.hks(spectrum_y, times), "log-l2"
+    energies = signatures.default_energies(spectrum_x, n_samples)
+    return signatures.wks(spectrum_x, energies), signatures.wks(spectrum_y, energies), "l2"
+
+
+def match_nearest(
+    spectrum_x: Spectrum,
+    spectrum_y: Spectrum,
+    *,
+    kind: str = "hks",
+    n_samples: int = signatures.N_SAMPLES,
+) -> Correspondence:
+    """Match every vertex of Y to the X vertex with the nearest descriptor (Sun et al. 2009).
+
+    Parameters
+    ----------
+    spectrum_x, spectrum_y : Spectrum
+        Eigenpairs of the same operator on X and Y.
+    kind : {"hks", "wks"}, default "hks"
+    n_samples : int, default 100
+        Times or energies (:func:`descriptor_pair`).
+
+    Returns
+    -------
+    Correspondence
+        With ``fmap=None`` and the metric used.
+    """
+    desc_x, desc_y, metric = descriptor_pair(kind, spectrum_x, spectrum_y, n_samples)
+    p2p = match_descriptors(desc_y, desc_x, metric=metric)
+    params = {"method": "nearest", "kind": kind, "n_samples": n_samples, "metric": metric}
+    return Correspondence(p2p, None, desc_x, desc_y, metric, params)
+
+
+def fmap_wks(spectrum: Spectrum, n_energies: int = 100, every: int = WKS_EVERY) -> np.ndarray:
+    """WKS for functional maps, pyFM 1.3's recipe: σ = 7 (e_max − e_min) / n_energies.
+
+    Log-energies are evenly spaced in [log λ₁ + 2σ, log λ_max − 2σ] over the non-zero
+    eigenvalues of the spectrum (each shape its own), and every ``every``-th is kept.
+
+    Parameters
+    ----------
+    spectrum : Spectrum
+    n_energies : int, default 100
+    every : int, default 5
+
+    Returns
+    -------
+    ndarray, shape (n, ⌈n_energies / every⌉)
+    """
+    if n_energies < 2 or every < 1:
+        raise ValueError(f"need n_energies ≥ 2 and every ≥ 1, got {n_energies} and {every}")
+    values = spectrum.values[~spectrum.zero_mask]
+    if len(values) < 2:
+        raise ValueError("the WKS needs at least two non-zero eigenvalues")
+    low, high = np.log(values[0]), np.log(values[-1])
+    sigma = 7 * (high - low) / n_energies
+    energies = np.linspace(low + 2 * sigma, high - 2 * sigma, n_energies)
+    return signatures.wks(spectrum, energies, sigma=sigma)[:, ::every]
+
+
+def match_fmap(
+    x: SpectralShape,
+    y: SpectralShape,
+    *,
+    desc_x: np.ndarray | None = None,
+    desc_y: np.ndarray | None = None,
+    refine: str = "zoomout",
+    steps: int = ZOOMOUT_STEPS,
+    **fmap_options: Any,
+) -> Correspondence:
+    """Functional map (:func:`~albo.matching.functional_map`), ZoomOut, point map.
+
+    Parameters
+    ----------
+    x, y : SpectralShape
+        Source and target with their eigenbases (k_x + steps eigenpairs at least when
+        refining).
+    desc_x, desc_y : ndarray, optional
+        Descriptors (n_x, p), (n_y, p); default :func:`fmap_wks` of each spectrum.
+    refine : {"zoomout", "none"}, default "zoomout"
+    steps : int, default 15
+        ZoomOut iterations.
+    **fmap_options
+        Keyword options of :func:`~albo.matching.functional_map` (``k_x``, weights, ...).
+
+    Returns
+    -------
+    Correspondence
+        The point map of the refined functional map, which is kept in ``fmap``.
+    """
+    if refine not in REFINEMENTS:
+        raise ValueError(f"unknown refinement {refine!r}; choose one of {REFINEMENTS}")
+    if (desc_x is None) != (desc_y is None):
+        raise ValueError("give descriptors for both shapes, or for neither")
+    if desc_x is None:
+        desc_x, desc_y = fmap_wks(x.spectrum), fmap_wks(y.spectrum)
+    fmap = functional_map(x, y, desc_x, desc_y, **fmap_options)
+    if refine == "zoomout":
+        fmap = zoomout(fmap, x, y, steps=steps)
+    p2p = pointwise_map(fmap, x, y)
+    params = {"method": "fmap", "refine": refine, **fmap.params}
+    return Correspondence(p2p, fmap, desc_x, desc_y, None, params)

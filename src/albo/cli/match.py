@@ -26,8 +26,8 @@ ZoomOut (Melzi et al. 2019), then nearest neighbours in the aligned spectral emb
 
 Writes a CSV with one row per TARGET vertex (target_vertex, source_vertex, 0-based).
 With --truth, prints the share of exactly matched vertices, the mean Euclidean and
-geodesic errors over √area(SOURCE) (heat-method geodesics on 1000 farthest-point samples
-of SOURCE, Kim et al. 2011) and for --method nearest the hit ratios at 0.25 %, 0.5 % and
+geodesic errors over √area(SOURCE) (heat-method geodesics on --error-samples farthest-point
+samples of SOURCE, Kim et al. 2011) and for --method nearest the hit ratios at 0.25 %, 0.5 % and
 1 % of the ranks (paper Fig. 7), and writes the cumulative geodesic error curve (CSV).
 """
 
@@ -72,6 +72,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_operator_arguments(parser)
     add_eigen_arguments(parser)
+    parser.add_argument(
+        "--error-samples",
+        type=int,
+        metavar="N",
+        help="with --truth: farthest-point samples of SOURCE for the geodesic error (1000)",
+    )
     outputs = parser.add_argument_group("outputs")
     outputs.add_argument(
         "-o", "--output", default="matches.csv", metavar="CSV", help="vertex map (.csv)"
@@ -201,7 +207,8 @@ def run(args: argparse.Namespace) -> int:
             if truth is not None:
                 from albo.evaluation.geodesic import correspondence_summary
 
-                summary, curve = correspondence_summary(source, correspondence, truth)
+                samples = _given(args, {"error_samples": "samples"})
+                summary, curve = correspondence_summary(source, correspondence, truth, **samples)
         with stages.stage("saving"):
             written = _save(args, source, target, correspondence, curve)
     finally:

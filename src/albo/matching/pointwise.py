@@ -7,9 +7,9 @@ A point map is given, like every correspondence in albo, from the target Y to th
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from albo.matching.fmap import FunctionalMap
+from albo.matching.nearest import match_descriptors
 from albo.matching.shape import SpectralShape
 
 __all__ = ["ZOOMOUT_STEPS", "fmap_from_pointwise", "pointwise_map", "zoomout"]
@@ -31,7 +31,10 @@ def pointwise_map(
     """Nearest neighbours in the aligned spectral embedding: vertex of X for each vertex of Y.
 
     Vertex i of Y is matched to the vertex j of X whose row of Φₓ Cᵀ (X's basis carried to
-    Y's by the map) is nearest to row i of Φ_y (a k-d tree, Euclidean, first on ties).
+    Y's by the map) is nearest to row i of Φ_y (Euclidean, first on ties). The search is
+    exhaustive, by blocks of matrix products (:func:`albo.matching.match_descriptors`): in
+    the 35–50 dimensions of a functional map a k-d tree visits most of its leaves and was
+    15× slower here (horse0 → horse5, ZoomOut from k = 35 to 50).
 
     Parameters
     ----------
@@ -45,9 +48,7 @@ def pointwise_map(
     """
     matrix = _matrix(fmap)
     k_y, k_x = matrix.shape
-    embedded_x = x.basis(k_x) @ matrix.T
-    _, nearest = cKDTree(embedded_x).query(np.ascontiguousarray(y.basis(k_y)), k=1)
-    return nearest.astype(np.int64)
+    return match_descriptors(y.basis(k_y), x.basis(k_x) @ matrix.T, metric="l2")
 
 
 def fmap_from_pointwise(

@@ -32,9 +32,9 @@ def pointwise_map(
 
     Vertex i of Y is matched to the vertex j of X whose row of Φₓ Cᵀ (X's basis carried to
     Y's by the map) is nearest to row i of Φ_y (Euclidean, first on ties). The search is
-    exhaustive, by blocks of matrix products (:func:`albo.matching.match_descriptors`): in
-    the 35–50 dimensions of a functional map a k-d tree visits most of its leaves and was
-    15× slower here (horse0 → horse5, ZoomOut from k = 35 to 50).
+    exhaustive, by blocks of matrix products (:func:`albo.matching.match_descriptors`), as
+    pyFM's is above 8 dimensions: a k-d tree was no faster in the 35–50 dimensions of a
+    ZoomOut (horse0 → horse5: 230 s against 222 s for the 15 steps, loaded machine).
 
     Parameters
     ----------

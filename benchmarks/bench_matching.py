@@ -60,7 +60,7 @@ import warnings  # noqa: E402
 import numpy as np  # noqa: E402
 
 import albo  # noqa: E402
-from albo.datasets import read_correspondence  # noqa: E402
+from albo.datasets import read_correspondence, remap_labels  # noqa: E402
 from albo.descriptors import multi_angle  # noqa: E402
 from albo.evaluation.geodesic import geodesic_errors  # noqa: E402
 from albo.matching import (  # noqa: E402
@@ -160,12 +160,14 @@ def main() -> int:
     warnings.simplefilter("ignore")
     for name in ARGS.pairs.split(","):
         source_file, target_file, truth_file = PAIRS[name]
-        source = albo.load_mesh(os.path.join(data, source_file))
-        target = albo.load_mesh(os.path.join(data, target_file))
+        # repaired (SHREC'16 kid00 has a duplicate face); the truth follows the index maps
+        source, source_map = albo.load_mesh(os.path.join(data, source_file), repair=True)
+        target, target_map = albo.load_mesh(os.path.join(data, target_file), repair=True)
         truth_path = None
         if truth_file:
             truth_path = os.path.join(data, os.path.dirname(source_file), truth_file)
-        labels = read_correspondence(truth_path, target.n_vertices, source.n_vertices)
+        file_labels = read_correspondence(truth_path, len(target_map), len(source_map))
+        labels = remap_labels(file_labels, source_map, target_map)
         load = os.getloadavg()[0]
         maps, times = {}, {}
         if not ARGS.skip_pyfm:

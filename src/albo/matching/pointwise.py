@@ -7,7 +7,7 @@ A point map is given, like every correspondence in albo, from the target Y to th
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
+from sklearn.neighbors import NearestNeighbors
 
 from albo.matching.fmap import FunctionalMap
 from albo.matching.shape import SpectralShape
@@ -31,11 +31,11 @@ def pointwise_map(
     """Nearest neighbours in the aligned spectral embedding: vertex of X for each vertex of Y.
 
     Vertex i of Y is matched to the vertex j of X whose row of Φₓ Cᵀ (X's basis carried to
-    Y's by the map) is nearest to row i of Φ_y (Euclidean; SciPy's k-d tree). The
-    embedded vertices lie near a 2-D surface in the 35–50 dimensions of a map, where the
-    tree beat pyFM's exhaustive search: the whole albo LB pipeline on wolf0 → wolf1 took
-    4.9 s with the tree and 42.6 s with exhaustive blocked search (loaded machine); on
-    horse0 → horse5 the 15 ZoomOut steps took 230 s and 222 s.
+    Y's by the map) is nearest to row i of Φ_y (Euclidean, exhaustive: scikit-learn's
+    chunked brute-force search, as pyFM's above 8 dimensions). In the 35–50 dimensions of a
+    map a k-d tree is far slower: one query on horse0 → horse5 took 96 s (k = 35) and 170 s
+    (k = 50) with SciPy's ``cKDTree`` against 8.2 s and 10.0 s (loaded machine, same
+    answers).
 
     Parameters
     ----------
@@ -49,9 +49,9 @@ def pointwise_map(
     """
     matrix = _matrix(fmap)
     k_y, k_x = matrix.shape
-    embedded_x = x.basis(k_x) @ matrix.T
-    _, nearest = cKDTree(embedded_x).query(np.ascontiguousarray(y.basis(k_y)), k=1)
-    return nearest.astype(np.int64)
+    search = NearestNeighbors(n_neighbors=1, algorithm="brute").fit(x.basis(k_x) @ matrix.T)
+    nearest = search.kneighbors(np.ascontiguousarray(y.basis(k_y)), return_distance=False)
+    return nearest[:, 0].astype(np.int64)
 
 
 def fmap_from_pointwise(

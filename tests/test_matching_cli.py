@@ -81,3 +81,19 @@ def test_too_few_eigenpairs_for_zoomout_is_a_clear_error(tmp_path, capsys):
     argv = ["match", "sample:wolf", "sample:wolf", "--method", "fmap", "-k", "40"]
     assert main(argv + ["-o", str(tmp_path / "m.csv")]) == 1
     assert "compute more eigenpairs" in capsys.readouterr().err
+
+
+def test_help_states_the_library_defaults(capsys):
+    from albo.descriptors import N_SAMPLES
+    from albo.evaluation.geodesic import DEFAULT_SAMPLES
+    from albo.matching import DEFAULT_WEIGHTS, ZOOMOUT_STEPS
+    from albo.matching.fmap import DEFAULT_SIZE
+
+    with pytest.raises(SystemExit):
+        main(["match", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"functional map size k ({DEFAULT_SIZE})" in text
+    assert f"ZoomOut iterations ({ZOOMOUT_STEPS})" in text
+    assert f"orientation term ({DEFAULT_WEIGHTS['orientation']:g};" in text
+    assert f"geodesic error ({DEFAULT_SAMPLES})" in text
+    assert f"WKS energies ({N_SAMPLES})" in text

@@ -42,6 +42,7 @@ from albo.matching.terms import (
 )
 
 __all__ = [
+    "DEFAULT_SIZE",
     "DEFAULT_WEIGHTS",
     "EXACT_LIMIT",
     "SOLVERS",
@@ -55,6 +56,9 @@ DEFAULT_WEIGHTS = {"descriptor": 1.0, "laplacian": 1e-2, "commutativity": 1e-1, 
 """Default weights w (only their ratios matter). Descriptor, Laplacian and descriptor
 commutativity weights are the usual pyFM example settings; the orientation term is on because
 left–right symmetric shapes flip without it (measured in ``docs/matching.md``)."""
+
+DEFAULT_SIZE = 35
+"""Default functional map size k (source and target)."""
 
 EXACT_LIMIT = 4096
 """Largest number of unknowns k_y (k_x − 1) solved exactly (a dense Hessian of ≤ 134 MB)."""
@@ -261,7 +265,7 @@ def map_energy(
     desc_x: np.ndarray,
     desc_y: np.ndarray,
     *,
-    k_x: int = 35,
+    k_x: int = DEFAULT_SIZE,
     k_y: int | None = None,
     descriptor_weight: float = DEFAULT_WEIGHTS["descriptor"],
     laplacian_weight: float = DEFAULT_WEIGHTS["laplacian"],
@@ -346,7 +350,7 @@ def functional_map(
     desc_x: np.ndarray,
     desc_y: np.ndarray,
     *,
-    k_x: int = 35,
+    k_x: int = DEFAULT_SIZE,
     k_y: int | None = None,
     descriptor_weight: float = DEFAULT_WEIGHTS["descriptor"],
     laplacian_weight: float = DEFAULT_WEIGHTS["laplacian"],
@@ -367,7 +371,7 @@ def functional_map(
         one constant: one connected component, Neumann boundary).
     desc_x, desc_y : array_like, shapes (n_x, p), (n_y, p)
         The same p descriptors on both shapes (e.g. WKS on the same number of energies).
-    k_x : int, default 35
+    k_x : int, default 35 (:data:`DEFAULT_SIZE`)
         Source basis size.
     k_y : int, optional
         Target basis size (default k_x).

@@ -14,7 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from albo.matching.shape import SpectralShape
-from albo.mesh import cross_rows
+from albo.mesh import Mesh, cross_rows
 
 __all__ = [
     "LAPLACIAN_MASKS",
@@ -132,11 +132,11 @@ def multiplication_operators(shape: SpectralShape, descriptors: np.ndarray, k: i
     return np.stack([projector @ (column[:, None] * basis) for column in descriptors.T])
 
 
-def _face_gradient_weights(mesh) -> tuple[np.ndarray, np.ndarray]:
-    """Unit face normals (m, 3) and J_c = n × e_c / 2 (m, 3, 3), e_c the edge opposite c.
+def _face_gradient_weights(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit face normals (m, 3), areas (m,) and J_c = n × e_c / 2 (m, 3, 3), e_c opposite c.
 
     J_c is A_f ∇φ_c, the area-weighted gradient of corner c's hat function; zero-area faces
-    get J = 0 (they carry no gradient).
+    get n = 0 and so J = 0 (they carry no gradient).
     """
     corners = mesh.vertices[mesh.faces]  # (m, 3 corners, 3)
     normals = cross_rows(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
@@ -146,7 +146,7 @@ def _face_gradient_weights(mesh) -> tuple[np.ndarray, np.ndarray]:
     )
     opposite = corners[:, [2, 0, 1]] - corners[:, [1, 2, 0]]  # e_c = x_{c+2} − x_{c+1}
     weights = np.stack([cross_rows(normals, opposite[:, c]) for c in range(3)], axis=1) / 2
-    return normals, weights
+    return normals, lengths / 2, weights
 
 
 def orientation_operators(
@@ -174,14 +174,7 @@ def orientation_operators(
     """
     mesh, basis = shape.mesh, shape.basis(k)
     faces = mesh.faces
-    normals, weights = _face_gradient_weights(mesh)
-    areas = (
-        np.linalg.norm(
-            cross_rows(*(mesh.vertices[faces[:, c]] - mesh.vertices[faces[:, 0]] for c in (1, 2))),
-            axis=1,
-        )
-        / 2
-    )
+    normals, areas, weights = _face_gradient_weights(mesh)
     inverse_area = np.divide(1.0, areas, out=np.zeros_like(areas), where=areas > 0)
     # A_f ∇φ for every basis function on every face: (m, 3, k)
     basis_gradients = np.einsum("fcd,fck->fdk", weights, basis[faces])

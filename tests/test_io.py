@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import albo
-from albo.io import load_labels, load_mesh, load_ref, parse_mesh, save_mesh
+from albo.io import load_labels, load_mesh, load_ref, load_repaired, parse_mesh, save_mesh
 from albo.validation import MeshWarning, validate
 
 TETRA_V = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]
@@ -34,10 +34,16 @@ def off(tmp_path):
     return make
 
 
-def load_quietly(path, **kwargs):
+def load_quietly(path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MeshWarning)
-        return load_mesh(path, **kwargs)
+        return load_mesh(path)
+
+
+def repaired_quietly(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MeshWarning)
+        return load_repaired(path)
 
 
 # -- real data -------------------------------------------------------------
@@ -73,7 +79,7 @@ def test_shrec10_variant_and_labels_give_an_isometry(shared_data):
 def test_shrec16_ref(shared_data):
     folder = shared_data / "shrec16_topology"
     kid = load_quietly(folder / "kid01.off")
-    null, index_map = load_quietly(folder / "kid00.off", repair=True)  # 1 duplicate face
+    null, index_map = repaired_quietly(folder / "kid00.off")  # 1 duplicate face
     np.testing.assert_array_equal(index_map, np.arange(null.n_vertices))
     labels = load_ref(folder / "kid01_ref.txt", n_null=null.n_vertices)
     assert labels.shape == (kid.n_vertices,)
@@ -92,7 +98,7 @@ def test_obj_keeps_vertex_order(shared_data, name):
 def test_every_shared_mesh_loads_and_repair_keeps_every_vertex(shared_data):
     for path in sorted(shared_data.rglob("*")):
         if path.suffix in {".off", ".obj"}:
-            mesh, index_map = load_quietly(path, repair=True)
+            mesh, index_map = repaired_quietly(path)
             assert mesh.n_faces > 0 and np.isfinite(mesh.vertices).all()
             np.testing.assert_array_equal(index_map, np.arange(len(index_map)))
             assert validate(mesh).usable
@@ -172,7 +178,7 @@ def test_zero_area_face_fatal_then_repaired(off):
     path = off(vertices=vertices, faces=faces)
     with pytest.raises(albo.MeshError, match="1 zero-area faces"):
         load_mesh(path)
-    mesh, index_map = load_quietly(path, repair=True)
+    mesh, index_map = repaired_quietly(path)
     assert mesh.n_faces == 6
     np.testing.assert_array_equal(index_map, np.arange(5))
 
@@ -181,7 +187,7 @@ def test_duplicate_face(off):
     path = off(faces=[*TETRA_F, [2, 1, 0]])
     with pytest.raises(albo.MeshError, match="1 duplicate faces"):
         load_mesh(path)
-    mesh, _ = load_quietly(path, repair=True)
+    mesh, _ = repaired_quietly(path)
     np.testing.assert_array_equal(mesh.faces, TETRA_F)
 
 
@@ -191,7 +197,7 @@ def test_unreferenced_and_isolated_vertex(off):
     path = off(vertices=vertices, faces=faces)
     with pytest.raises(albo.MeshError, match="1 vertices are used by no face"):
         load_mesh(path)
-    mesh, index_map = load_mesh(path, repair=True)
+    mesh, index_map = load_repaired(path)
     np.testing.assert_array_equal(index_map, [-1, 0, 1, 2, 3])
     np.testing.assert_array_equal(mesh.vertices, TETRA_V)  # order of the rest kept
     np.testing.assert_array_equal(mesh.faces, TETRA_F)
@@ -238,7 +244,7 @@ def test_flipped_face_fatal_then_repaired(off):
     path = off(faces=faces)
     with pytest.raises(albo.MeshError, match="1 faces are oriented against"):
         load_mesh(path)
-    mesh, index_map = load_mesh(path, repair=True)
+    mesh, index_map = load_repaired(path)
     np.testing.assert_array_equal(index_map, np.arange(4))
     assert validate(mesh).findings == []
     np.testing.assert_array_equal(mesh.faces[3], TETRA_F[3])
@@ -248,7 +254,7 @@ def test_inward_closed_mesh_is_turned_outward(off):
     faces = [f[::-1] for f in TETRA_F]
     with pytest.warns(MeshWarning, match="inward-facing"):
         load_mesh(off(faces=faces))
-    mesh, _ = load_quietly(off(faces=faces, name="inward.off"), repair=True)
+    mesh, _ = repaired_quietly(off(faces=faces, name="inward.off"))
     np.testing.assert_array_equal(mesh.faces, TETRA_F)
 
 
@@ -362,3 +368,22 @@ def test_ply_colors_and_scalars(tmp_path, wolf):
     assert tm.visual.vertex_colors.shape == (wolf.n_vertices, 4)
     assert len(np.unique(tm.visual.vertex_colors[:, :3], axis=0)) > 10
     np.testing.assert_array_equal(tm.metadata["_ply_raw"]["vertex"]["data"]["height"], values)
+
+
+def test_load_mesh_repair_flag_is_deprecated(off):
+    path = off(faces=[*TETRA_F, [2, 1, 0]])  # a duplicate face
+    with pytest.warns(DeprecationWarning, match="load_repaired"):
+        mesh, index_map = load_mesh(path, repair=True)
+    expected = load_repaired(path)
+    np.testing.assert_array_equal(mesh.faces, expected.mesh.faces)
+    np.testing.assert_array_equal(index_map, expected.index_map)
+    with pytest.warns(DeprecationWarning, match="load_repaired"), pytest.raises(albo.MeshError):
+        load_mesh(path, repair=False)
+    assert isinstance(load_mesh(off()), albo.Mesh)
+
+
+def test_load_repaired_returns_one_result_type(off):
+    result = load_repaired(off(faces=[*TETRA_F, [2, 1, 0]]))
+    assert isinstance(result, albo.ReindexedMesh)
+    assert result.mesh.n_faces == 4
+    np.testing.assert_array_equal(result.kept, np.arange(4))

@@ -73,3 +73,27 @@ def test_sort_with_order_is_a_stable_sort(values, bound):
     sorted_keys, order = sort_with_order(keys.copy(), bound)
     assert np.array_equal(order, expected_order)
     assert np.array_equal(sorted_keys, keys[expected_order])
+
+
+def test_submesh_drops_unused_vertices_and_maps_them():
+    mesh = icosphere(1)
+    keep = np.ones(mesh.n_faces, dtype=bool)
+    keep[np.any(mesh.faces == 0, axis=1)] = False  # the star of vertex 0: a hole
+    holed = mesh.submesh(keep)
+    assert holed.index_map[0] == -1
+    np.testing.assert_array_equal(holed.kept, np.arange(1, mesh.n_vertices))
+    np.testing.assert_array_equal(holed.index_map[holed.kept], np.arange(mesh.n_vertices - 1))
+    np.testing.assert_array_equal(holed.mesh.vertices, mesh.vertices[1:])
+    np.testing.assert_array_equal(holed.kept[holed.mesh.faces], mesh.faces[keep])
+    assert mesh.n_boundary_loops == 0 and holed.mesh.n_boundary_loops == 1
+    whole = mesh.submesh()
+    np.testing.assert_array_equal(whole.mesh.faces, mesh.faces)
+
+
+def test_boundary_loops_touching_at_a_vertex_count_once():
+    # two triangles sharing only vertex 0: one boundary-edge graph component
+    vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]]
+    mesh = albo.Mesh(vertices, [[0, 1, 2], [0, 3, 4]])
+    assert mesh.n_boundary_loops == 1
+    apart = albo.Mesh([*vertices, [5, 5, 0]], [[0, 1, 2], [3, 4, 5]])
+    assert apart.n_boundary_loops == 2

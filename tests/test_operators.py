@@ -12,7 +12,6 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from sksparse.cholmod import CholmodNotPositiveDefiniteError, analyze
 
 import albo
 from albo.cli import main
@@ -80,6 +79,9 @@ class _PsdChecker:
     """Checks operators of one mesh; the symbolic Cholesky analysis is shared by all of them."""
 
     def __init__(self) -> None:
+        cholmod = pytest.importorskip("sksparse.cholmod", reason="the PSD proof uses CHOLMOD")
+        self.analyze = cholmod.analyze
+        self.not_positive_definite = cholmod.CholmodNotPositiveDefiniteError
         self.factor = None
         self.pattern: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -110,11 +112,11 @@ class _PsdChecker:
             for mine, theirs in zip(pattern, self.pattern, strict=True)
         ):
             # supernodal = LLᵀ, which fails on a non-positive pivot (simplicial LDLᵀ would not)
-            self.factor = analyze(shifted, mode="supernodal")
+            self.factor = self.analyze(shifted, mode="supernodal")
             self.pattern = pattern
         try:
             self.factor.cholesky_inplace(shifted)
-        except CholmodNotPositiveDefiniteError:  # pragma: no cover - the failure being tested
+        except self.not_positive_definite:  # pragma: no cover - the failure being tested
             pytest.fail(f"not PSD: {op.params}")
 
 
@@ -387,3 +389,46 @@ def test_cli_operator_writes_a_loadable_operator(tmp_path, wolf, capsys):
     isotropic = load_operator(path)
     assert isotropic.params["kind"] == "lb" and isotropic.curvature is not None
     assert main(["operator", "sample:wolf", "-o", str(tmp_path / "op.mat")]) == 1
+
+
+# -- registry and operator-like input -------------------------------------------------
+
+
+def test_build_goes_through_the_registry(wolf):
+    from albo.operators import OPERATOR_KINDS, build
+
+    assert dict(OPERATOR_KINDS) == {
+        "alb": anisotropic_laplacian,
+        "lb": laplacian,
+        "kim": kim_laplacian,
+    }
+    built = build("alb", wolf, alpha=3.0, mass="barycentric")
+    direct = anisotropic_laplacian(wolf, alpha=3.0, mass="barycentric")
+    assert built.params == direct.params
+    assert (built.stiffness != direct.stiffness).nnz == 0
+    assert (built.mass != direct.mass).nnz == 0
+    assert build("lb", wolf).params["kind"] == "lb"
+    with pytest.raises(ValueError, match=r"unknown operator kind 'alpha'.*'alb', 'lb', 'kim'"):
+        build("alpha", wolf)
+    with pytest.raises(ValueError, match=r"'lb' takes no option 'alpha'.*mass"):
+        build("lb", wolf, alpha=1.0)
+
+
+def test_as_operator_is_the_one_conversion(wolf):
+    from albo.operators import as_operator
+
+    op = laplacian(wolf)
+    assert as_operator(op) is op
+    pair = as_operator((op.stiffness, op.mass))
+    assert isinstance(pair, Operator) and pair.params == {}
+    assert (pair.stiffness != op.stiffness).nnz == 0
+    with pytest.raises(TypeError, match=r"\(stiffness, mass\) pair"):
+        as_operator(op.stiffness)
+    # eigen and heat_diffusion read the same forms
+    u0 = np.zeros(wolf.n_vertices)
+    u0[0] = 1.0
+    from_pair = albo.heat_diffusion((op.stiffness, op.mass), u0, 1.0, method="implicit")
+    from_op = albo.heat_diffusion(op, u0, 1.0, method="implicit")
+    np.testing.assert_array_equal(from_pair, from_op)
+    with pytest.raises(TypeError, match="as an operator"):
+        albo.heat_diffusion(op.stiffness, u0, 1.0)

@@ -3,7 +3,7 @@
 The public API is flat, in the style of libigl::
 
     import albo
-    mesh = albo.load_mesh("horse0.off")
+    mesh = albo.load_mesh("horse0.off")  # albo.load_repaired: (mesh, index_map)
     op = albo.anisotropic_laplacian(mesh, alpha=10.0)
     spec = albo.eigen(op, k=100)
     h = albo.hks(spec)
@@ -22,8 +22,10 @@ _PUBLIC = {
     # mesh and input
     "Mesh": "mesh",
     "MeshError": "mesh",
+    "ReindexedMesh": "mesh",
     "as_mesh": "mesh",
     "load_mesh": "io",
+    "load_repaired": "io",
     "save_mesh": "io",
     "load_labels": "io",
     "load_ref": "io",
@@ -39,6 +41,7 @@ _PUBLIC = {
     "laplacian": "operators",
     "kim_laplacian": "operators",
     "load_operator": "operators",
+    "as_operator": "operators",
     # spectral analysis
     "Spectrum": "spectrum",
     "eigen": "spectrum",

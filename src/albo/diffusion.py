@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from albo.operators import OperatorLike, as_operator
 from albo.spectrum import Spectrum, eigen, factorize
 
 __all__ = ["heat_diffusion", "heat_kernel"]
@@ -28,14 +29,8 @@ def _times(t: Any) -> tuple[np.ndarray, bool]:
     return times, scalar
 
 
-def _matrices(op: Any) -> tuple[Any, Any]:
-    if not (hasattr(op, "stiffness") and hasattr(op, "mass")):
-        raise TypeError("op must be an albo Operator (with .stiffness and .mass)")
-    return op.stiffness, op.mass
-
-
 def heat_diffusion(
-    op: Any,
+    op: OperatorLike,
     u0: np.ndarray,
     t: float | np.ndarray,
     method: str = "spectral",
@@ -47,8 +42,9 @@ def heat_diffusion(
 
     Parameters
     ----------
-    op : Operator
-        The operator (S, M); heat flows by M ∂u/∂t = −S u.
+    op : Operator or (stiffness, mass) pair
+        The operator (S, M), as :func:`albo.operators.as_operator` reads it; heat flows
+        by M ∂u/∂t = −S u.
     u0 : array_like, shape (n,) or (n, c)
         Initial temperature per vertex (c independent columns).
     t : float or array_like, shape (T,)
@@ -72,7 +68,8 @@ def heat_diffusion(
     numpy.ndarray
         u(t), shape of ``u0`` for scalar ``t``, else (T, *u0.shape).
     """
-    stiffness, mass = _matrices(op)
+    op = as_operator(op)
+    stiffness, mass = op.stiffness, op.mass
     n = stiffness.shape[0]
     initial = np.asarray(u0, dtype=np.float64)
     if initial.ndim not in (1, 2) or initial.shape[0] != n:

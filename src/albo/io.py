@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from albo.mesh import Mesh, MeshError, as_mesh
+from albo.mesh import Mesh, MeshError, ReindexedMesh, as_mesh
 from albo.validation import MeshWarning, check
 from albo.validation import repair as repair_mesh
 
@@ -31,25 +31,21 @@ READ_FORMATS = (".off", ".obj", ".ply", ".stl")
 WRITE_FORMATS = (".off", ".ply", ".obj", ".stl")
 
 
-def load_mesh(path: str | Path, repair: bool = False) -> Mesh | tuple[Mesh, np.ndarray]:
+def load_mesh(path: str | Path, repair: bool | None = None) -> Mesh:
     """Load a triangle mesh, validate it, and keep its vertex order.
 
     Parameters
     ----------
     path : str or Path
         An ``.off`` (standard or SHREC'10 variant), ``.obj``, ``.ply`` or ``.stl`` file.
-    repair : bool, default False
-        Remove what can be removed safely (duplicate and zero-area faces, vertices no
-        face uses) and make face orientation consistent, then validate.
+    repair : bool, optional
+        Deprecated: use :func:`load_repaired`. ``repair=True`` still returns its
+        ``(mesh, index_map)`` result for one release, with a ``DeprecationWarning``.
 
     Returns
     -------
     Mesh
-        When ``repair`` is False.
-    (Mesh, ndarray of int64, shape (n_file,))
-        When ``repair`` is True: the repaired mesh and the map from each vertex of the
-        file to its index in the repaired mesh (−1 where it was removed), so that
-        correspondences given as vertex indices survive.
+        The mesh as in the file.
 
     Raises
     ------
@@ -57,7 +53,8 @@ def load_mesh(path: str | Path, repair: bool = False) -> Mesh | tuple[Mesh, np.n
         If the file does not exist.
     MeshError
         If the file cannot be parsed, or the mesh has a fatal problem (see
-        :func:`albo.validation.validate`).
+        :func:`albo.validation.validate`); :func:`load_repaired` removes the
+        problems that can be removed safely.
 
     Warns
     -----
@@ -66,14 +63,54 @@ def load_mesh(path: str | Path, repair: bool = False) -> Mesh | tuple[Mesh, np.n
         triangulated, ...).
 
     """
+    if repair is not None:
+        warnings.warn(
+            "load_mesh(path, repair=...) is deprecated; use albo.load_repaired(path), which "
+            "returns (mesh, index_map), or load_mesh(path) for the mesh as in the file",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        if repair:
+            return load_repaired(path)  # type: ignore[return-value]
     path = Path(path)
     mesh = parse_mesh(path)
-    if repair:
-        mesh, index_map = repair_mesh(mesh)
-        check(mesh, source=path.name)
-        return mesh, index_map
     check(mesh, source=path.name)
     return mesh
+
+
+def load_repaired(path: str | Path) -> ReindexedMesh:
+    """Load a mesh, repair what can be repaired safely, validate it.
+
+    Duplicate and zero-area faces and vertices no face uses are removed and face
+    orientation is made consistent (:func:`albo.validation.repair`); the remaining
+    vertices keep their relative order.
+
+    Parameters
+    ----------
+    path : str or Path
+        As for :func:`load_mesh`.
+
+    Returns
+    -------
+    ReindexedMesh
+        ``(mesh, index_map)``: the repaired mesh and, for every vertex of the file, its
+        index in the repaired mesh (−1 where it was removed), so that correspondences
+        given as vertex indices survive.
+
+    Raises
+    ------
+    FileNotFoundError, MeshError
+        As for :func:`load_mesh`, for the problems repair cannot remove.
+
+    Warns
+    -----
+    MeshWarning
+        As for :func:`load_mesh`.
+    """
+    path = Path(path)
+    repaired = repair_mesh(parse_mesh(path))
+    check(repaired.mesh, source=path.name)
+    return repaired
 
 
 def parse_mesh(path: str | Path) -> Mesh:
@@ -480,4 +517,4 @@ def _write_ply(
         out.write(face.tobytes())
 
 
-__all__ = ["load_mesh", "parse_mesh", "save_mesh", "load_labels", "load_ref"]
+__all__ = ["load_labels", "load_mesh", "load_ref", "load_repaired", "parse_mesh", "save_mesh"]

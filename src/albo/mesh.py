@@ -15,7 +15,7 @@ import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -341,6 +341,19 @@ class Mesh:
         return self.edges[self.edge_face_count == 1]
 
     @cached_property
+    def n_boundary_loops(self) -> int:
+        """Components of the boundary-edge graph (loops that touch at a vertex count once)."""
+        boundary = self.boundary_edges
+        if len(boundary) == 0:
+            return 0
+        ends, local = np.unique(boundary, return_inverse=True)
+        local = local.reshape(-1, 2)
+        graph = sp.coo_matrix(
+            (np.ones(len(local)), (local[:, 0], local[:, 1])), shape=(len(ends), len(ends))
+        )
+        return int(connected_components(graph, directed=False)[0])
+
+    @cached_property
     def adjacency(self) -> sp.csr_matrix:
         """Symmetric vertex adjacency matrix of the edge graph, shape (n, n), 0/1 entries."""
         e = self.edges
@@ -373,6 +386,49 @@ class Mesh:
     def with_vertices(self, vertices: np.ndarray) -> Mesh:
         """Return a mesh with the same faces and new vertex positions, shape (n, 3)."""
         return Mesh(vertices, self.faces, name=self.name)
+
+    def submesh(self, face_mask: np.ndarray | None = None) -> ReindexedMesh:
+        """The mesh on the selected faces, without the vertices none of them uses.
+
+        Parameters
+        ----------
+        face_mask : ndarray of bool, shape (m,), optional
+            Faces to keep; all of them by default (then only unreferenced vertices go).
+
+        Returns
+        -------
+        ReindexedMesh
+            The new mesh (kept vertices in their original relative order, same name) and
+            the map from every vertex of this mesh to its new index (−1 if dropped).
+        """
+        faces = self.faces if face_mask is None else self.faces[np.asarray(face_mask, dtype=bool)]
+        used = np.zeros(self.n_vertices, dtype=bool)
+        used[faces.ravel()] = True
+        index_map = np.full(self.n_vertices, -1, dtype=np.int64)
+        index_map[used] = np.arange(np.count_nonzero(used))
+        index_map.setflags(write=False)
+        return ReindexedMesh(Mesh(self.vertices[used], index_map[faces], name=self.name), index_map)
+
+
+class ReindexedMesh(NamedTuple):
+    """A mesh derived from another by dropping vertices, and where each vertex went.
+
+    Attributes
+    ----------
+    mesh : Mesh
+        The derived mesh.
+    index_map : ndarray of int64, shape (n_original,)
+        New index of every original vertex, −1 where it was dropped, so that
+        correspondences given as vertex indices can be carried over. Read-only.
+    """
+
+    mesh: Mesh
+    index_map: np.ndarray
+
+    @property
+    def kept(self) -> np.ndarray:
+        """Original indices of the vertices of :attr:`mesh`, ascending, shape (n,)."""
+        return np.flatnonzero(self.index_map >= 0)
 
 
 MeshLike = Any

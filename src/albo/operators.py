@@ -17,11 +17,13 @@ The operator is L = −M⁻¹S; eigenpairs solve S φ = λ M φ.
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -678,3 +680,81 @@ def kim_laplacian(
         "kim", mesh, alpha, psi, pairing, angle, curvature, curvature_method, mass,
         normalize_area, normalize_tensor, curvature_scale, rings, smoothing,
     )  # fmt: skip
+
+
+OPERATOR_KINDS: Mapping[str, Callable[..., Operator]] = MappingProxyType(
+    {"alb": anisotropic_laplacian, "lb": laplacian, "kim": kim_laplacian}
+)
+"""The operator kinds (``Operator.params["kind"]``) and the function that builds each."""
+
+
+def build(kind: str, mesh: MeshLike, /, **options: Any) -> Operator:
+    """Build the operator of the given kind: the one registry every caller goes through.
+
+    Parameters
+    ----------
+    kind : {"alb", "lb", "kim"}
+        :func:`anisotropic_laplacian`, :func:`laplacian` or :func:`kim_laplacian`.
+    mesh : Mesh, (V, F) tuple or trimesh.Trimesh
+        Mesh with n vertices.
+    **options
+        Keyword options of that function (``alpha``, ``mass``, ...); omitted ones take
+        the function's defaults.
+
+    Returns
+    -------
+    Operator
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind, or an option the kind does not take.
+    """
+    if kind not in OPERATOR_KINDS:
+        raise ValueError(f"unknown operator kind {kind!r}; choose one of {tuple(OPERATOR_KINDS)}")
+    builder = OPERATOR_KINDS[kind]
+    accepted = list(inspect.signature(builder).parameters)[1:]
+    unknown = sorted(set(options) - set(accepted))
+    if unknown:
+        raise ValueError(
+            f"operator kind {kind!r} takes no option {', '.join(map(repr, unknown))}; "
+            f"its options are {', '.join(accepted)}"
+        )
+    return builder(mesh, **options)
+
+
+OperatorLike = Any
+"""Anything :func:`as_operator` accepts: an Operator or a ``(stiffness, mass)`` pair."""
+
+
+def as_operator(obj: OperatorLike) -> Operator:
+    """The one conversion of operator-like input, used by :func:`albo.eigen` and diffusion.
+
+    Parameters
+    ----------
+    obj : Operator, tuple of (sparse (n, n), sparse (n, n)), or an object with ``stiffness``
+        and ``mass`` (and optionally ``params`` and ``curvature``) attributes
+        The operator; a pair is read as (S, M) with empty params.
+
+    Returns
+    -------
+    Operator
+        ``obj`` itself when it is one. Shapes and values are checked by the consumers
+        (:func:`albo.eigen` refuses NaN and a non-positive mass diagonal).
+
+    Raises
+    ------
+    TypeError
+        For anything else.
+    """
+    if isinstance(obj, Operator):
+        return obj
+    if isinstance(obj, tuple) and len(obj) == 2:
+        return Operator(obj[0], obj[1])
+    if hasattr(obj, "stiffness") and hasattr(obj, "mass"):
+        params = dict(getattr(obj, "params", None) or {})
+        return Operator(obj.stiffness, obj.mass, params, getattr(obj, "curvature", None))
+    raise TypeError(
+        f"cannot use {type(obj).__name__} as an operator; pass an albo Operator or a "
+        "(stiffness, mass) pair of sparse matrices"
+    )

@@ -33,6 +33,7 @@ from scipy.sparse.csgraph import connected_components
 from threadpoolctl import threadpool_limits
 
 from albo.mesh import MeshLike, as_mesh
+from albo.operators import OperatorLike, as_operator
 
 __all__ = ["Spectrum", "SpectrumWarning", "eigen", "factorize", "shift_for"]
 
@@ -743,13 +744,9 @@ def _describe_components(labels: np.ndarray, which: np.ndarray) -> str:
     return "; ".join(f"component {c}: {sizes[c]} vertices (e.g. vertex {first[c]})" for c in which)
 
 
-def _operator_matrices(op: Any) -> tuple[sp.csr_matrix, sp.csr_matrix, dict[str, Any]]:
-    if isinstance(op, tuple) and len(op) == 2:
-        stiffness, mass, params = op[0], op[1], {}
-    elif hasattr(op, "stiffness") and hasattr(op, "mass"):
-        stiffness, mass, params = op.stiffness, op.mass, dict(getattr(op, "params", {}))
-    else:
-        raise TypeError("op must be an albo Operator or a (stiffness, mass) tuple")
+def _operator_matrices(op: OperatorLike) -> tuple[sp.csr_matrix, sp.csr_matrix, dict[str, Any]]:
+    operator = as_operator(op)
+    stiffness, mass, params = operator.stiffness, operator.mass, dict(operator.params)
     stiffness, mass = (
         sp.csr_matrix(stiffness, dtype=np.float64),
         sp.csr_matrix(mass, dtype=np.float64),
@@ -772,7 +769,7 @@ def _operator_matrices(op: Any) -> tuple[sp.csr_matrix, sp.csr_matrix, dict[str,
 
 
 def eigen(
-    op: Any,
+    op: OperatorLike,
     k: int = 100,
     *,
     sigma: float | None = None,

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from albo.mesh import Mesh, MeshError, MeshLike, as_mesh
+from albo.mesh import Mesh, MeshError, MeshLike, ReindexedMesh, as_mesh
 
 ZERO_AREA_RTOL = 1e-12
 """A face is degenerate when 2·area ≤ ZERO_AREA_RTOL · (longest edge)² (scale-free)."""
@@ -171,18 +171,6 @@ def _face_components(mesh: Mesh) -> np.ndarray:
     return mesh.component_labels[mesh.faces[:, 0]]
 
 
-def _boundary_loops(mesh: Mesh) -> int:
-    edges = mesh.boundary_edges
-    if len(edges) == 0:
-        return 0
-    verts, local = np.unique(edges, return_inverse=True)
-    local = local.reshape(-1, 2)
-    graph = sp.coo_matrix(
-        (np.ones(len(local)), (local[:, 0], local[:, 1])), shape=(len(verts), len(verts))
-    )
-    return int(connected_components(graph, directed=False)[0])
-
-
 def validate(mesh: MeshLike) -> ValidationReport:
     """List every problem of a mesh with its count.
 
@@ -256,7 +244,7 @@ def validate(mesh: MeshLike) -> ValidationReport:
         "are not meaningful",
     )
     n_boundary = len(mesh.boundary_edges)
-    loops = _boundary_loops(mesh)
+    loops = mesh.n_boundary_loops
     add(
         "boundary_edges",
         n_boundary,
@@ -318,7 +306,7 @@ def check(mesh: MeshLike, source: str = "") -> ValidationReport:
     return report
 
 
-def repair(mesh: MeshLike) -> tuple[Mesh, np.ndarray]:
+def repair(mesh: MeshLike) -> ReindexedMesh:
     """Remove what can be removed safely and orient faces consistently.
 
     Removes faces that are degenerate (zero area or repeated vertex) or duplicates of
@@ -333,9 +321,9 @@ def repair(mesh: MeshLike) -> tuple[Mesh, np.ndarray]:
 
     Returns
     -------
-    repaired : Mesh
-    index_map : ndarray of int64, shape (n,)
-        New index of each original vertex, −1 where the vertex was removed.
+    ReindexedMesh
+        ``(mesh, index_map)``: the repaired mesh and the new index of each original
+        vertex, −1 where the vertex was removed.
 
     """
     mesh = as_mesh(mesh)
@@ -353,7 +341,4 @@ def repair(mesh: MeshLike) -> tuple[Mesh, np.ndarray]:
         inward = _signed_volumes(mesh, component) < 0
         turn = inward[component]
         faces[turn] = faces[turn][:, ::-1]
-    used = ~unreferenced_vertices(Mesh(mesh.vertices, faces))
-    index_map = np.full(mesh.n_vertices, -1, dtype=np.int64)
-    index_map[used] = np.arange(np.count_nonzero(used))
-    return Mesh(mesh.vertices[used], index_map[faces], name=mesh.name), index_map
+    return Mesh(mesh.vertices, faces, name=mesh.name).submesh()

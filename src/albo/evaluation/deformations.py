@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
 from albo.matching import farthest_point_sampling
@@ -143,17 +143,6 @@ def _edge_graph(mesh: Mesh) -> sp.csr_matrix:
 def _referenced(mesh: Mesh) -> np.ndarray:
     """Sorted indices of the vertices used by a face."""
     return np.unique(mesh.faces)
-
-
-def _submesh(
-    mesh: Mesh, faces: np.ndarray, vertices: np.ndarray | None = None
-) -> tuple[Mesh, np.ndarray]:
-    """Mesh on the given faces without unreferenced vertices, and the kept original indices."""
-    vertices = mesh.vertices if vertices is None else vertices
-    kept = np.unique(faces)
-    new_index = np.full(len(vertices), -1, dtype=np.int64)
-    new_index[kept] = np.arange(len(kept))
-    return Mesh(vertices[kept], new_index[faces], name=mesh.name), kept
 
 
 def _same_connectivity(
@@ -325,17 +314,6 @@ def _carve(mesh: Mesh, centers: np.ndarray, area_fraction: float) -> np.ndarray:
     return counted & take[np.minimum(face_rank, len(order) - 1)]
 
 
-def _boundary_loops(mesh: Mesh) -> int:
-    """Connected components of the boundary-edge graph (holes touching at a vertex count once)."""
-    boundary = mesh.boundary_edges
-    if len(boundary) == 0:
-        return 0
-    n = mesh.n_vertices
-    graph = sp.csr_matrix((np.ones(len(boundary)), (boundary[:, 0], boundary[:, 1])), shape=(n, n))
-    labels = connected_components(graph, directed=False)[1]
-    return len(np.unique(labels[boundary.ravel()]))
-
-
 def _hole_centers(mesh: Mesh, n_holes: int, target: float, rng: np.random.Generator) -> np.ndarray:
     """Random, well-separated hole centres.
 
@@ -378,13 +356,14 @@ def _holes_result(
     """
     rng = np.random.default_rng(seed)
     target = area_fraction * mesh.area / n_holes
-    loops = _boundary_loops(mesh)
+    loops = mesh.n_boundary_loops
     for attempt in range(HOLE_ATTEMPTS):
         centers = _hole_centers(mesh, n_holes, target, rng)
         removed = _carve(mesh, centers, area_fraction)
-        holed, kept = _submesh(mesh, mesh.faces[~removed])
+        holed = mesh.submesh(~removed)
         draws = attempt + 1
-        if holed.n_components <= mesh.n_components and _boundary_loops(holed) == loops + n_holes:
+        pieces, holes = holed.mesh.n_components, holed.mesh.n_boundary_loops
+        if pieces <= mesh.n_components and holes == loops + n_holes:
             break
     else:
         raise DeformationUnavailable(
@@ -399,7 +378,7 @@ def _holes_result(
         "draws": draws,
         "seed": seed,
     }
-    return Deformed(holed, kept, kind, int(strength), params=params)
+    return Deformed(holed.mesh, holed.kept, kind, int(strength), params=params)
 
 
 def holes(mesh: MeshLike, strength: int = 3, seed: int = 0) -> Deformed:
@@ -576,7 +555,7 @@ def _decimate(mesh: Mesh, target_vertices: int) -> Mesh:
         if collapsed == 0:
             break
         remaining -= collapsed
-    return _submesh(mesh, faces, vertices)[0]
+    return Mesh(vertices, faces, name=mesh.name).submesh().mesh
 
 
 def sampling(mesh: MeshLike, strength: int = 3, seed: int = 0) -> Deformed:
@@ -789,7 +768,7 @@ def topology(mesh: MeshLike, strength: int = 3, seed: int = 0) -> Deformed:
         )
     keep = np.ones(mesh.n_faces, dtype=bool)
     keep[np.concatenate(removed_faces)] = False
-    welded, kept = _submesh(mesh, np.vstack([mesh.faces[keep], *tubes]))
+    welded = Mesh(mesh.vertices, np.vstack([mesh.faces[keep], *tubes]), name=mesh.name).submesh()
     params = {
         "radius": radius,
         "rings": rings,
@@ -797,7 +776,7 @@ def topology(mesh: MeshLike, strength: int = 3, seed: int = 0) -> Deformed:
         "pairs": [list(w) for w in welds],
         "seed": seed,
     }
-    return Deformed(welded, kept, "topology", int(strength), params=params)
+    return Deformed(welded.mesh, welded.kept, "topology", int(strength), params=params)
 
 
 # -- all kinds ---------------------------------------------------------------------------

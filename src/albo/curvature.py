@@ -44,8 +44,9 @@ from albo.mesh import (
     Mesh,
     MeshLike,
     as_mesh,
-    cached_derived,
+    cached,
     cross_rows,
+    read_only,
     row_norms,
 )
 
@@ -84,9 +85,7 @@ class Curvature:
     def __post_init__(self) -> None:
         # read-only float copies: per-face quantities derived from a Curvature are cached
         for name in _ARRAY_FIELDS:
-            array = np.array(getattr(self, name), dtype=np.float64)
-            array.setflags(write=False)
-            object.__setattr__(self, name, array)
+            object.__setattr__(self, name, read_only(np.array(getattr(self, name), dtype=float)))
         n = len(self.kmin)
         if self.kmax.shape != (n,) or any(
             getattr(self, name).shape != (n, 3) for name in ("dmin", "dmax", "normals")
@@ -374,7 +373,11 @@ def half_angle(cos2: np.ndarray, sin2: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def vertex_frames(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """:func:`tangent_frame` of the mesh's vertex normals, each (n, 3); cached on the mesh."""
-    return cached_derived(mesh, "vertex_frames", lambda: tangent_frame(mesh.vertex_normals))
+    return cached(mesh, _vertex_frames)
+
+
+def _vertex_frames(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    return tangent_frame(mesh.vertex_normals)
 
 
 def _split(

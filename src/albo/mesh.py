@@ -11,15 +11,84 @@ Mesh *checking* (what is wrong with a mesh and how badly) lives in
 
 from __future__ import annotations
 
-import weakref
+import dataclasses
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cached_property
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+
+T = TypeVar("T")
+_CACHE = "_albo_cache"  # the instance attribute holding an object's cache of derived data
+
+
+def read_only(value: T) -> T:
+    """Mark ``value``'s arrays read-only in place and return ``value``.
+
+    ``value`` may be an ndarray, a SciPy sparse matrix (its ``data``, ``indices``,
+    ``indptr``), or a tuple, NamedTuple or dataclass holding them (frozen recursively);
+    anything else is returned as it is.
+
+    The rule (docs/design.md, Conventions): albo freezes arrays it has just computed and
+    owns; it never freezes an array it was given — constructors taking a caller's arrays
+    copy them first, so the caller's arrays stay writeable.
+    """
+    if isinstance(value, np.ndarray):
+        value.setflags(write=False)
+    elif sp.issparse(value):
+        for name in ("data", "indices", "indptr", "row", "col", "offsets"):
+            part = getattr(value, name, None)
+            if isinstance(part, np.ndarray):
+                part.setflags(write=False)
+    elif isinstance(value, tuple):
+        for item in value:
+            read_only(item)
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for item in dataclasses.fields(value):
+            read_only(getattr(value, item.name))
+    return value
+
+
+def cached(owner: Any, compute: Callable[[Any], T]) -> T:
+    """``compute(owner)``, computed once per ``owner``, cached on it and made read-only.
+
+    The one cache of derived data (docs/design.md, Conventions): a :class:`Mesh` and a
+    :class:`~albo.curvature.Curvature` are immutable, so what is derived from them is
+    kept on them and dropped with them. The key is the function ``compute`` itself (a
+    module-level function or class, never a lambda), so entries need no names. Two
+    threads computing the same entry at once get the same (first stored) value.
+    """
+    store = owner.__dict__.setdefault(_CACHE, {})
+    try:
+        return store[compute]
+    except KeyError:
+        pass
+    return store.setdefault(compute, read_only(compute(owner)))
+
+
+def derived(compute: Callable[[Any], T]) -> property:
+    """Decorator: a property computed once through :func:`cached` (read-only result)."""
+
+    def get(self: Any) -> T:
+        return cached(self, compute)
+
+    return property(get, doc=compute.__doc__)
+
+
+def cached_derived(owner: Any, key: Any, compute: Callable[[], Any]) -> Any:
+    """Deprecated: use :func:`cached` (keyed by the computing function, not a string)."""
+    warnings.warn(
+        "albo.mesh.cached_derived is deprecated; use albo.mesh.cached(owner, function)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    store = owner.__dict__.setdefault(_CACHE, {})
+    if key not in store:
+        store[key] = read_only(compute())
+    return store[key]
 
 
 class MeshError(ValueError):
@@ -163,10 +232,8 @@ class Mesh:
                     f"{bad} face(s) use vertex indices outside [0, {n - 1}] "
                     f"(found {lo}..{hi}); the file is corrupt or 1-based"
                 )
-        vertices.setflags(write=False)
-        faces.setflags(write=False)
-        object.__setattr__(self, "vertices", vertices)
-        object.__setattr__(self, "faces", faces)
+        object.__setattr__(self, "vertices", read_only(vertices))
+        object.__setattr__(self, "faces", read_only(faces))
 
     # -- sizes ---------------------------------------------------------------
     @property
@@ -184,7 +251,7 @@ class Mesh:
         return f"Mesh({label}n_vertices={self.n_vertices}, n_faces={self.n_faces})"
 
     # -- face geometry -------------------------------------------------------
-    @cached_property
+    @derived
     def face_edges(self) -> np.ndarray:
         """Edge vectors per face, shape (m, 3, 3): row a is x_{a+2} − x_{a+1}, opposite corner a.
 
@@ -197,10 +264,9 @@ class Mesh:
         np.subtract(x2, x1, out=vectors[:, 0])
         np.subtract(x0, x2, out=vectors[:, 1])
         np.subtract(x1, x0, out=vectors[:, 2])
-        vectors.setflags(write=False)
         return vectors
 
-    @cached_property
+    @derived
     def face_cross(self) -> np.ndarray:
         """Cross product (v1 − v0) × (v2 − v0) per face, shape (m, 3): 2·area·normal.
 
@@ -209,14 +275,12 @@ class Mesh:
         """
         return cross_rows(self.face_edges[:, 1], self.face_edges[:, 2])
 
-    @cached_property
+    @derived
     def face_edge_squared_lengths(self) -> np.ndarray:
         """|e_a|² of the :attr:`face_edges`, shape (m, 3). Read-only."""
-        squared = np.einsum("fak,fak->fa", self.face_edges, self.face_edges)
-        squared.setflags(write=False)
-        return squared
+        return np.einsum("fak,fak->fa", self.face_edges, self.face_edges)
 
-    @cached_property
+    @derived
     def face_areas(self) -> np.ndarray:
         """Triangle areas, shape (m,), in squared length units."""
         cross = self.face_cross
@@ -225,7 +289,7 @@ class Mesh:
         squared += cross[:, 2] * cross[:, 2]
         return 0.5 * np.sqrt(squared)
 
-    @cached_property
+    @derived
     def face_normals(self) -> np.ndarray:
         """Unit face normals (right-hand rule on the face order), shape (m, 3).
 
@@ -235,7 +299,7 @@ class Mesh:
         out = np.zeros_like(self.face_cross)
         return np.divide(self.face_cross, twice, out=out, where=twice > 0)
 
-    @cached_property
+    @derived
     def vertex_normals(self) -> np.ndarray:
         """Area-weighted unit vertex normals, shape (n, 3); zero where undefined."""
         corners = self.faces.ravel()
@@ -247,7 +311,7 @@ class Mesh:
         norm = np.sqrt(squared)[:, None]
         return np.divide(acc, norm, out=np.zeros_like(acc), where=norm > 0)
 
-    @cached_property
+    @derived
     def vertex_areas(self) -> np.ndarray:
         """Barycentric vertex areas (one third of each incident face), shape (n,)."""
         return np.bincount(
@@ -262,7 +326,7 @@ class Mesh:
         return float(self.face_areas.sum())
 
     # -- connectivity --------------------------------------------------------
-    @cached_property
+    @derived
     def halfedges(self) -> np.ndarray:
         """Directed edges (i → j) of every face corner, shape (3m, 2).
 
@@ -278,7 +342,7 @@ class Mesh:
         heads[:, 2] = self.faces[:, 0]
         return self.faces.ravel(), heads.ravel()
 
-    @cached_property
+    @derived
     def edge_topology(self) -> EdgeTopology:
         """Unique edges, the half-edges on them and the interior edges (one integer sort)."""
         n = self.n_vertices
@@ -314,7 +378,7 @@ class Mesh:
             b_same_direction=tails[he_b] == tails[he_a],
         )
 
-    @cached_property
+    @derived
     def edges(self) -> np.ndarray:
         """Unique undirected edges (i < j), shape (e, 2), lexicographically sorted."""
         return np.column_stack([self.edge_topology.low, self.edge_topology.high])
@@ -329,18 +393,18 @@ class Mesh:
         """Number of faces incident to each edge, shape (e,)."""
         return self.edge_topology.face_count
 
-    @cached_property
+    @derived
     def edge_lengths(self) -> np.ndarray:
         """Length of every edge in :attr:`edges`, shape (e,)."""
         e = self.edges
         return np.linalg.norm(self.vertices[e[:, 1]] - self.vertices[e[:, 0]], axis=1)
 
-    @cached_property
+    @derived
     def boundary_edges(self) -> np.ndarray:
         """Edges with exactly one incident face, shape (b, 2)."""
         return self.edges[self.edge_face_count == 1]
 
-    @cached_property
+    @derived
     def n_boundary_loops(self) -> int:
         """Components of the boundary-edge graph (loops that touch at a vertex count once)."""
         boundary = self.boundary_edges
@@ -353,7 +417,7 @@ class Mesh:
         )
         return int(connected_components(graph, directed=False)[0])
 
-    @cached_property
+    @derived
     def adjacency(self) -> sp.csr_matrix:
         """Symmetric vertex adjacency matrix of the edge graph, shape (n, n), 0/1 entries."""
         e = self.edges
@@ -363,7 +427,7 @@ class Mesh:
         cols = np.concatenate([e[:, 1], e[:, 0]])
         return sp.csr_matrix((data, (rows, cols)), shape=(n, n))
 
-    @cached_property
+    @derived
     def component_labels(self) -> np.ndarray:
         """Connected-component label of every vertex, shape (n,), int.
 
@@ -459,19 +523,3 @@ def as_mesh(obj: MeshLike) -> Mesh:
         f"cannot make a Mesh from {type(obj).__name__}; "
         "pass an albo.Mesh, a (vertices, faces) pair or a trimesh.Trimesh"
     )
-
-
-_DERIVED: weakref.WeakKeyDictionary[Any, dict[Any, Any]] = weakref.WeakKeyDictionary()
-
-
-def cached_derived(owner: Any, key: Any, compute: Callable[[], Any]) -> Any:
-    """Return ``compute()``, cached on the immutable object ``owner`` under ``key``.
-
-    The entry lives as long as ``owner`` does (a :class:`~albo.Mesh` or
-    :class:`~albo.curvature.Curvature`, whose arrays are read-only), so building several
-    operators on one mesh derives its edges and face geometry once.
-    """
-    store = _DERIVED.setdefault(owner, {})
-    if key not in store:
-        store[key] = compute()
-    return store[key]

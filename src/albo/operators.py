@@ -22,7 +22,6 @@ import json
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from functools import cached_property
 from types import MappingProxyType
 from typing import Any
 
@@ -35,7 +34,7 @@ from albo.curvature import (
     principal_curvature,
     vertex_frames,
 )
-from albo.mesh import Mesh, MeshLike, as_mesh, cached_derived, sort_with_order
+from albo.mesh import Mesh, MeshLike, as_mesh, cached, derived, read_only, sort_with_order
 from albo.tensor import (
     FaceTensors,
     PsiLike,
@@ -58,9 +57,11 @@ class Operator:
     Attributes
     ----------
     stiffness : scipy.sparse.csr_matrix, shape (n, n)
-        S: symmetric positive semi-definite, S·1 = 0.
+        S: symmetric positive semi-definite, S·1 = 0. Read-only (``data``, ``indices``,
+        ``indptr``), canonical CSR; a copy of the matrix given.
     mass : scipy.sparse.csr_matrix, shape (n, n)
-        M: symmetric positive (semi-)definite; diagonal for lumped types.
+        M: symmetric positive (semi-)definite; diagonal for lumped types. Read-only,
+        canonical CSR, like ``stiffness``.
     params : dict
         JSON-serializable description: ``kind`` ("alb" | "lb" | "kim"),
         ``alpha``, ``psi``, ``pairing``, ``angle`` (radians), ``mass``,
@@ -73,6 +74,15 @@ class Operator:
     mass: sp.csr_matrix
     params: dict[str, Any] = field(default_factory=dict)
     curvature: Curvature | None = None
+
+    def __post_init__(self) -> None:
+        # read-only canonical CSR copies (sorted indices, no duplicates), so that nothing
+        # alters an operator after it is built and the caller's matrices stay as they were
+        for name in ("stiffness", "mass"):
+            matrix = sp.csr_matrix(getattr(self, name), dtype=np.float64, copy=True)
+            matrix.sum_duplicates()
+            object.__setattr__(self, name, read_only(matrix))
+        object.__setattr__(self, "params", dict(self.params))
 
     @property
     def n(self) -> int:
@@ -146,9 +156,9 @@ class _FaceGeometry:
     @classmethod
     def of(cls, mesh: Mesh) -> _FaceGeometry:
         """The geometry of ``mesh``, cached on it."""
-        return cached_derived(mesh, "fem_geometry", lambda: cls(mesh))
+        return cached(mesh, cls)
 
-    @cached_property
+    @derived
     def basis_coordinates(self) -> tuple[np.ndarray, np.ndarray]:
         """Coordinates (x_a, y_a) of the edges e_a in :func:`albo.tensor.face_basis`, (k, 3) each.
 
@@ -166,17 +176,15 @@ class _FaceGeometry:
         np.negative(y[:, 0], out=y[:, 1])
         return x, y
 
-    @cached_property
+    @derived
     def identity_stiffness(self) -> np.ndarray:
         """Local stiffness K_f[a, b] = r_a · r_b / 4A_f of D_f = I − n nᵀ, pairs (k, 3).
 
         r_a · r_b = e_a · e_b, so these are the cotangent weights −cot θ_c / 2.
         """
-        weights = self.pair_dots / (4.0 * self.areas[:, None])
-        weights.setflags(write=False)  # cached and shared by every stiffness of the mesh
-        return weights
+        return self.pair_dots / (4.0 * self.areas[:, None])
 
-    @cached_property
+    @derived
     def deviator_stiffness(self) -> tuple[np.ndarray, np.ndarray]:
         """Local stiffness of the two unit deviators b1b1ᵀ − b2b2ᵀ and b1b2ᵀ + b2b1ᵀ, (k, 3) each.
 
@@ -192,11 +200,9 @@ class _FaceGeometry:
         sin_part = y * xb
         sin_part += x * yb
         sin_part /= -quarter_area
-        for part in (cos_part, sin_part):
-            part.setflags(write=False)  # cached and shared, like identity_stiffness
         return cos_part, sin_part
 
-    @cached_property
+    @derived
     def voronoi_corner_areas(self) -> np.ndarray:
         """Meyer et al. (2003) mixed Voronoi area of each face corner, shape (k, 3)."""
         areas = self.areas[:, None]
@@ -257,7 +263,7 @@ class _SymmetricPattern:
     @classmethod
     def of(cls, mesh: Mesh) -> _SymmetricPattern:
         """The pattern of ``mesh``, cached on it."""
-        return cached_derived(mesh, "symmetric_pattern", lambda: cls(mesh))
+        return cached(mesh, cls)
 
 
 def _pair_matrix(

@@ -32,7 +32,7 @@ import scipy.sparse.linalg as sla
 from scipy.sparse.csgraph import connected_components
 from threadpoolctl import threadpool_limits
 
-from albo.mesh import MeshLike, as_mesh
+from albo.mesh import MeshLike, as_mesh, read_only
 from albo.operators import OperatorLike, as_operator
 
 __all__ = ["Spectrum", "SpectrumWarning", "eigen", "factorize", "shift_for"]
@@ -121,9 +121,12 @@ class Spectrum:
     params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        values = _read_only(self.values).reshape(-1)
-        vectors = _read_only(self.vectors)
-        residuals = _read_only(self.residuals).reshape(-1)
+        # read-only float copies: the caller's arrays stay writeable and cannot alter this
+        values, vectors, residuals = (
+            read_only(np.array(array, dtype=np.float64, ndmin=1))
+            for array in (self.values, self.vectors, self.residuals)
+        )
+        values, residuals = values.reshape(-1), residuals.reshape(-1)
         if vectors.ndim != 2 or vectors.shape[1] != len(values):
             raise ValueError(
                 f"vectors must have shape (n, {len(values)}) to match {len(values)} values, "
@@ -157,8 +160,8 @@ class Spectrum:
         when present; otherwise λ ≤ 1e-8 · max|λ| counts as zero.
         """
         if "n_zero" in self.params:
-            return np.arange(self.k) < int(self.params["n_zero"])
-        return self.values <= ZERO_RTOL * np.abs(self.values).max()
+            return read_only(np.arange(self.k) < int(self.params["n_zero"]))
+        return read_only(self.values <= ZERO_RTOL * np.abs(self.values).max())
 
     def head(self, k: int) -> Spectrum:
         """The first ``k`` eigenpairs as a new :class:`Spectrum`."""
@@ -196,18 +199,6 @@ class Spectrum:
                 data["residuals"],
                 json.loads(str(data["params"])),
             )
-
-
-def _read_only(value: Any) -> np.ndarray:
-    """``value`` as a read-only float64 array: shared if it already is one, else copied.
-
-    A writeable array is copied, never frozen, so the caller's array is left as it was.
-    """
-    array = np.asarray(value, dtype=np.float64)
-    if array.flags.writeable:
-        array = np.array(array, order="K")
-        array.setflags(write=False)
-    return array
 
 
 def shift_for(stiffness: sp.spmatrix, mass: sp.spmatrix) -> float:
@@ -881,7 +872,6 @@ def eigen(
     else:
         vectors = np.zeros((n, k))
         vectors[active] = reduced
-    vectors.setflags(write=False)
     n_zero = _zero_count(values, sigma)
     floor = _null_vector_floor(s_active, m_active, labels[active], free_components, sigma)
     _check(values, residuals, tol, n_zero, labels, free_components, boundary, floor)

@@ -43,7 +43,7 @@ from albo.curvature import (
     half_angle,
     symmetric_outer,
 )
-from albo.mesh import Mesh, MeshLike, as_mesh, cached_derived, cross_rows, row_norms
+from albo.mesh import Mesh, MeshLike, as_mesh, cached, cross_rows, read_only, row_norms
 
 PsiLike = str | Callable[[np.ndarray, float], np.ndarray]
 CURVATURE_SCALES = ("mean_edge", "sqrt_area", "none")
@@ -55,13 +55,6 @@ counts as insulating in the :class:`TensorWarning` check."""
 
 class TensorWarning(UserWarning):
     """Tensors that decouple part of the surface (see the module notes)."""
-
-
-def _read_only(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Mark cached arrays read-only, so that no caller can alter a cache entry."""
-    for array in arrays:
-        array.setflags(write=False)
-    return arrays
 
 
 class FaceCurvature(NamedTuple):
@@ -111,7 +104,7 @@ def face_basis(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     b1, b2 : ndarray, shape (m, 3)
         Zero rows on zero-area faces. Cached on the mesh.
     """
-    return cached_derived(mesh, "face_basis", lambda: _read_only(*_face_basis(mesh)))
+    return cached(mesh, _face_basis)
 
 
 def _face_basis(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
@@ -142,12 +135,15 @@ def face_curvature(mesh: MeshLike, curvature: Curvature) -> FaceCurvature:
     mesh = as_mesh(mesh)
     if curvature.n != mesh.n_vertices:
         raise ValueError(f"curvature has {curvature.n} vertices but the mesh has {mesh.n_vertices}")
-    per_mesh = cached_derived(curvature, "face_curvature", weakref.WeakKeyDictionary)
+    per_mesh = cached(curvature, _per_mesh_store)
     if mesh not in per_mesh:
-        face = _face_curvature(mesh, curvature)
-        _read_only(face.kappa_m, face.kappa_M, face.cos2, face.sin2)  # b1, b2 are already
-        per_mesh[mesh] = face
+        per_mesh[mesh] = read_only(_face_curvature(mesh, curvature))
     return per_mesh[mesh]
+
+
+def _per_mesh_store(curvature: Curvature) -> weakref.WeakKeyDictionary[Mesh, FaceCurvature]:
+    """The face curvatures of ``curvature`` on each mesh, kept while that mesh lives."""
+    return weakref.WeakKeyDictionary()
 
 
 def _face_curvature(mesh: Mesh, curvature: Curvature) -> FaceCurvature:
@@ -203,7 +199,7 @@ def curvature_length_scale(mesh: Mesh, curvature_scale: str | float) -> float:
     """
     if isinstance(curvature_scale, str):
         if curvature_scale == "mean_edge":
-            return cached_derived(mesh, "mean_edge", lambda: _mean_face_edge(mesh))
+            return cached(mesh, _mean_face_edge)
         if curvature_scale == "sqrt_area":
             return float(np.sqrt(mesh.area))
         if curvature_scale == "none":

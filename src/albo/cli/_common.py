@@ -37,10 +37,10 @@ def mesh_path(spec: str) -> Path:
 
 def read_mesh(args: argparse.Namespace) -> Mesh:
     """Load the mesh named by ``args.mesh`` (raises :class:`albo.MeshError` if unusable)."""
-    from albo.io import load_mesh
+    from albo.io import load_mesh, load_repaired
 
-    loaded = load_mesh(mesh_path(args.mesh), repair=args.repair)
-    return loaded[0] if args.repair else loaded
+    path = mesh_path(args.mesh)
+    return load_repaired(path).mesh if args.repair else load_mesh(path)
 
 
 def write_figures_report(command: str, make_report: Callable[[], Path]) -> int:

@@ -97,3 +97,23 @@ def test_boundary_loops_touching_at_a_vertex_count_once():
     assert mesh.n_boundary_loops == 1
     apart = albo.Mesh([*vertices, [5, 5, 0]], [[0, 1, 2], [3, 4, 5]])
     assert apart.n_boundary_loops == 2
+
+
+def test_one_cache_keyed_by_function_and_the_deprecated_string_keyed_one():
+    from albo.mesh import cached, cached_derived
+
+    mesh = icosphere(1)
+    calls = []
+
+    def doubled(owner):
+        calls.append(owner)
+        return owner.vertices * 2.0
+
+    first = cached(mesh, doubled)
+    assert cached(mesh, doubled) is first and len(calls) == 1
+    assert not first.flags.writeable
+    assert mesh.face_areas is mesh.face_areas  # properties share the same cache
+    with pytest.warns(DeprecationWarning, match=r"albo.mesh.cached\(owner, function\)"):
+        old = cached_derived(mesh, "doubled", lambda: mesh.vertices * 2.0)
+    np.testing.assert_array_equal(old, first)
+    assert not old.flags.writeable

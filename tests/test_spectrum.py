@@ -149,9 +149,9 @@ def test_null_vector_floor_is_only_taken_from_true_null_vectors(wolf_operators):
 
 def test_many_pairs_use_a_wider_block_and_match_scipy(wolf_operators):
     """k = 200 runs the block solver with 12-column blocks (more pairs, wider blocks)."""
-    from albo.spectrum import BLOCK_SIZE, _block_width
+    from albo.lanczos import BLOCK_SIZE, block_width
 
-    assert _block_width(200) > BLOCK_SIZE
+    assert block_width(200) > BLOCK_SIZE
     op = wolf_operators[0.0]
     spectrum = eigen(op, k=200)
     assert spectrum.params["solver"] == "block"
@@ -312,7 +312,7 @@ def test_pairs_are_the_same_when_the_basis_cannot_shrink_in_place(wolf_operators
     held = []
 
     def hold_the_basis_buffer(frame, event, arg):
-        if frame.f_code.co_name == "_solve_block_lanczos" and "storage" in frame.f_locals:
+        if frame.f_code.co_name == "block_lanczos" and "storage" in frame.f_locals:
             held.append(frame.f_locals["storage"])
         return hold_the_basis_buffer
 
@@ -390,3 +390,14 @@ def test_cli_spectrum_reports_bad_k(tmp_path, capsys):
 
     assert main(["spectrum", "sample:wolf", "-k", "0", "-o", str(tmp_path / "s.npz")]) == 1
     assert "k must be an integer" in capsys.readouterr().err
+
+
+def test_factorize_moved_to_linalg_with_a_deprecated_alias():
+    import albo.linalg
+
+    with pytest.warns(DeprecationWarning, match="albo.linalg.factorize"):
+        alias = albo.spectrum.factorize
+    assert alias is albo.linalg.factorize
+    assert albo.spectrum.shift_for is albo.linalg.shift_for
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        albo.spectrum.nothing  # noqa: B018

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import albo
-import albo._threads as threads
-from albo._threads import run_both
+import albo.threads as threads
+from albo.threads import run_both
 
 
 @pytest.fixture(params=[1, 2], ids=["one-cpu", "two-cpus"])

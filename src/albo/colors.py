@@ -12,6 +12,13 @@ import colorsys
 
 import numpy as np
 
+__all__ = [
+    "NO_LABEL_GRAY",
+    "label_colors",
+    "position_colors",
+    "scalar_colors",
+]
+
 _RAMP = np.array(
     [
         [48, 18, 59],

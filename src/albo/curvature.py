@@ -1,6 +1,6 @@
 """Principal curvatures and directions of a triangle mesh.
 
-Two vectorized estimators (SPEC §3):
+Two vectorized estimators (``docs/operator.md``, "Principal curvature"):
 
 ``normal_cycle`` (default)
     Cohen-Steiner & Morvan (2003). Every interior edge e with unit direction ê,
@@ -49,6 +49,19 @@ from albo.mesh import (
     read_only,
     row_norms,
 )
+
+__all__ = [
+    "CURVATURE_METHODS",
+    "Curvature",
+    "eigen_in_plane",
+    "half_angle",
+    "load_curvature",
+    "principal_curvature",
+    "symmetric_eigen_2x2",
+    "symmetric_outer",
+    "tangent_frame",
+    "vertex_frames",
+]
 
 CURVATURE_METHODS = ("normal_cycle", "reference")
 # Symmetric 3×3 tensors are stored component-major: their 6 entries xx, yy, zz, xy, xz, yz
@@ -427,6 +440,11 @@ def principal_curvature(
     ------
     ValueError
         For an unknown method or a negative ``rings``/``smoothing``.
+
+    Notes
+    -----
+    The result is cached on the mesh (per method, rings and smoothing), so that the
+    operators built on one mesh estimate its curvature once.
     """
     mesh = as_mesh(mesh)
     if method not in CURVATURE_METHODS:
@@ -435,6 +453,10 @@ def principal_curvature(
         raise ValueError(f"rings must be >= 1, got {rings}")
     if int(smoothing) < 0:
         raise ValueError(f"smoothing must be >= 0, got {smoothing}")
+    return cached(mesh, _estimate, method, int(rings), int(smoothing))
+
+
+def _estimate(mesh: Mesh, method: str, rings: int, smoothing: int) -> Curvature:
     edges = mesh.edge_topology
     if method == "normal_cycle":
         tensors = _normal_cycle_tensors(mesh, edges, int(rings))

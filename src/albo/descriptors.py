@@ -15,7 +15,7 @@ from albo.spectrum import Spectrum
 
 __all__ = ["default_energies", "default_times", "gps", "hks", "sihks", "wks"]
 
-#: Default number of HKS times and WKS energies (SPEC §6).
+#: Default number of HKS times and WKS energies (``docs/design.md``, Core).
 N_SAMPLES = 100
 #: HKS time range factor: t ∈ [4 ln10 / λ_max, 4 ln10 / λ₁] (Sun et al. 2009).
 HKS_RANGE = 4.0 * np.log(10.0)

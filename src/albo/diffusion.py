@@ -13,8 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from albo.linalg import factorize
 from albo.operators import OperatorLike, as_operator
-from albo.spectrum import Spectrum, eigen, factorize
+from albo.spectrum import Spectrum, eigen
 
 __all__ = ["heat_diffusion", "heat_kernel"]
 

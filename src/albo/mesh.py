@@ -21,6 +21,22 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+__all__ = [
+    "as_mesh",
+    "cached",
+    "cached_derived",
+    "cross_rows",
+    "derived",
+    "EdgeTopology",
+    "Mesh",
+    "MeshError",
+    "MeshLike",
+    "read_only",
+    "ReindexedMesh",
+    "row_norms",
+    "sort_with_order",
+]
+
 T = TypeVar("T")
 _CACHE = "_albo_cache"  # the instance attribute holding an object's cache of derived data
 
@@ -52,21 +68,23 @@ def read_only(value: T) -> T:
     return value
 
 
-def cached(owner: Any, compute: Callable[[Any], T]) -> T:
-    """``compute(owner)``, computed once per ``owner``, cached on it and made read-only.
+def cached(owner: Any, compute: Callable[..., T], *args: Any) -> T:
+    """``compute(owner, *args)``, computed once per ``owner``, cached on it and read-only.
 
     The one cache of derived data (docs/design.md, Conventions): a :class:`Mesh` and a
     :class:`~albo.curvature.Curvature` are immutable, so what is derived from them is
     kept on them and dropped with them. The key is the function ``compute`` itself (a
-    module-level function or class, never a lambda), so entries need no names. Two
-    threads computing the same entry at once get the same (first stored) value.
+    module-level function or class, never a lambda) with the hashable ``args``, so
+    entries need no names. Two threads computing the same entry at once get the same
+    (first stored) value.
     """
     store = owner.__dict__.setdefault(_CACHE, {})
+    key = (compute, *args) if args else compute
     try:
-        return store[compute]
+        return store[key]
     except KeyError:
         pass
-    return store.setdefault(compute, read_only(compute(owner)))
+    return store.setdefault(key, read_only(compute(owner, *args)))
 
 
 def derived(compute: Callable[[Any], T]) -> property:

@@ -1,4 +1,4 @@
-"""Finite-element Laplace-Beltrami operators: stiffness S and mass M (SPEC §5).
+"""Finite-element Laplace-Beltrami operators: stiffness S and mass M (paper §2.3).
 
 Linear hat functions, tensor D_f constant per face. With e_a the edge vector
 opposite corner a (e_0 = x_2 − x_1, e_1 = x_0 − x_2, e_2 = x_1 − x_0) and
@@ -28,7 +28,6 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from albo._threads import run_both
 from albo.curvature import (
     Curvature,
     principal_curvature,
@@ -42,6 +41,22 @@ from albo.tensor import (
     face_tensors,
     resolve_curvature_scale,
 )
+from albo.threads import run_both
+
+__all__ = [
+    "MASS_TYPES",
+    "OPERATOR_KINDS",
+    "anisotropic_laplacian",
+    "as_operator",
+    "build",
+    "kim_laplacian",
+    "laplacian",
+    "load_operator",
+    "mass_matrix",
+    "Operator",
+    "OperatorLike",
+    "stiffness_matrix",
+]
 
 MASS_TYPES = ("voronoi", "barycentric", "fem")
 # corner pairs (a, b) of the three off-diagonal entries, and the third corner c
@@ -427,25 +442,45 @@ def _require_surface(mesh: Mesh) -> None:
         raise ValueError("the mesh has no face of positive area; an operator needs surface")
 
 
-def _geometry_and_mass(
-    mesh: Mesh, kind: str, warm: Callable[[], Any] = lambda: None
-) -> tuple[_FaceGeometry, sp.csr_matrix]:
-    """The first phase of a build: face geometry and mass beside the matrix pattern.
+def _prefetch(mesh: Mesh, *, kind: str, mass: str, estimate: tuple[str, int, int] | None) -> None:
+    """Fill the caches a build reads, two independent steps at a time on two cores.
 
-    The pattern is built on a second core while this thread runs ``warm`` (caches the
-    next phase needs), the face geometry and a lumped mass; the FEM mass is assembled on
-    the pattern, so it waits for it instead of building it a second time.
+    The one place where the build is scheduled (see :mod:`albo.threads`); every step
+    only fills a cache of the mesh, so the build after it reads the same values, bit
+    for bit, as it would compute them alone. First the matrix pattern (integer work on
+    the edges) beside the face geometry, the lumped-mass areas and the vertex normals
+    and areas the curvature needs; then, for "alb" and "kim", the curvature
+    (``estimate`` = method, rings, smoothing; None when it is given) beside its
+    curvature-free companions: the vertex frames, the face bases and the local
+    stiffness parts of the deviators ("alb") or the face-basis edge coordinates ("kim").
     """
 
-    def geometry_and_lumped_mass() -> tuple[_FaceGeometry, sp.csr_matrix | None]:
-        warm()
-        geometry = _FaceGeometry.of(mesh)
-        return geometry, None if kind == "fem" else _mass(mesh, geometry, kind)
+    def geometry() -> None:
+        if estimate is not None:
+            _ = mesh.vertex_normals, mesh.vertex_areas
+        face_geometry = _FaceGeometry.of(mesh)
+        if mass == "voronoi":
+            _ = face_geometry.voronoi_corner_areas
+        elif mass == "barycentric":
+            _ = mesh.vertex_areas
 
-    _, (geometry, mass_matrix) = run_both(
-        lambda: _SymmetricPattern.of(mesh), geometry_and_lumped_mass
-    )
-    return geometry, _mass(mesh, geometry, kind) if mass_matrix is None else mass_matrix
+    run_both(lambda: _SymmetricPattern.of(mesh), geometry)
+    if kind == "lb" or not mesh.area > 0:  # no surface: the build refuses the mesh next
+        return
+
+    def curvature_free_parts() -> None:
+        if estimate is not None:
+            vertex_frames(mesh)
+        face_basis(mesh)
+        face_geometry = _FaceGeometry.of(mesh)
+        _ = face_geometry.deviator_stiffness if kind == "alb" else face_geometry.basis_coordinates
+
+    def estimated_curvature() -> None:
+        if estimate is not None:
+            method, rings, smoothing = estimate
+            principal_curvature(mesh, method=method, rings=rings, smoothing=smoothing)
+
+    run_both(curvature_free_parts, estimated_curvature)
 
 
 def _curvature_for(
@@ -489,9 +524,9 @@ def laplacian(mesh: MeshLike, mass: str = "voronoi", normalize_area: bool = Fals
     """
     _check_mass(mass)
     mesh, _ = _prepare(mesh, normalize_area)
-    # the integer work on the faces alone (edges, matrix pattern) on a second core
-    geometry, mass_matrix = _geometry_and_mass(mesh, mass)
+    _prefetch(mesh, kind="lb", mass=mass, estimate=None)
     _require_surface(mesh)
+    geometry = _FaceGeometry.of(mesh)
     params = {
         "kind": "lb",
         "alpha": 0.0,
@@ -499,7 +534,7 @@ def laplacian(mesh: MeshLike, mass: str = "voronoi", normalize_area: bool = Fals
         "normalize_area": bool(normalize_area),
         **_mesh_params(mesh),
     }
-    return Operator(_stiffness(mesh, geometry, None), mass_matrix, params)
+    return Operator(_stiffness(mesh, geometry, None), _mass(mesh, geometry, mass), params)
 
 
 def _kim_off_diagonal(geometry: _FaceGeometry, tensors: FaceTensors) -> np.ndarray:
@@ -538,38 +573,21 @@ def _curvature_operator(
     """Shared body of :func:`anisotropic_laplacian` ("alb") and :func:`kim_laplacian` ("kim")."""
     _check_mass(mass)
     mesh, factor = _prepare(mesh, normalize_area)
-    # two steps at a time on two cores: first the edges and the matrix pattern beside
-    # the vertex and face geometry and the mass, then the curvature-free parts of the
-    # curvature, the tensors and the stiffness beside the curvature
-
-    estimating = curvature is None
-
-    def warm_for_curvature() -> None:
-        if estimating:
-            _ = mesh.vertex_normals, mesh.vertex_areas  # cached for principal_curvature
-
-    geometry, mass_matrix = _geometry_and_mass(mesh, mass, warm_for_curvature)
+    estimate = None if curvature is not None else (curvature_method, int(rings), int(smoothing))
+    _prefetch(mesh, kind=kind, mass=mass, estimate=estimate)
     _require_surface(mesh)
-
-    def curvature_free_parts() -> None:
-        if estimating:  # the vertex frames are only needed to estimate the curvature
-            vertex_frames(mesh)
-        face_basis(mesh)
-        _ = geometry.deviator_stiffness if kind == "alb" else geometry.basis_coordinates
-
-    _, curvature = run_both(
-        curvature_free_parts,
-        lambda: _curvature_for(mesh, curvature, curvature_method, rings, smoothing, factor),
-    )
+    geometry = _FaceGeometry.of(mesh)
+    mass_matrix = _mass(mesh, geometry, mass)
+    curvature = _curvature_for(mesh, curvature, curvature_method, rings, smoothing, factor)
     tensors = face_tensors(
         mesh, curvature, alpha, psi, pairing, angle, normalize_tensor, curvature_scale
     )
-    resolved_scale = resolve_curvature_scale(curvature, curvature_scale)
     if kind == "alb":
         stiffness = _stiffness(mesh, geometry, tensors)
     else:
         off = _kim_off_diagonal(geometry, _kept(geometry, tensors, mesh.n_faces))
         stiffness = _pair_matrix(mesh, geometry, off)
+    resolved_scale = resolve_curvature_scale(curvature, curvature_scale)
     params = {
         "kind": kind,
         "alpha": float(alpha),

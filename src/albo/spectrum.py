@@ -4,7 +4,7 @@
 :class:`albo.operators.Operator` as a :class:`Spectrum`: eigenvalues ascending,
 eigenvectors M-orthonormal (ΦᵀMΦ = I), each pair with its relative residual.
 
-Method (SPEC §6): shift-invert around a small negative shift σ, chosen relative
+Method (``docs/design.md``, Core): shift-invert around a small negative shift σ, chosen relative
 to the operator's own eigenvalue scale so that meshes in any unit behave alike.
 S − σM is then symmetric positive definite and is factorized **once** with a
 sparse Cholesky factorization (CHOLMOD through scikit-sparse when the ``fast``
@@ -20,25 +20,45 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import scipy.linalg
-import scipy.linalg.blas as blas
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 from scipy.sparse.csgraph import connected_components
 from threadpoolctl import threadpool_limits
 
+from albo import linalg
+from albo.lanczos import START_SEED, block_lanczos
+from albo.linalg import (
+    ZERO_RTOL,
+    Solve,
+    column_norms,
+    lumped_diagonal,
+    mass_product,
+    shift_for,
+    zero_count,
+)
 from albo.mesh import MeshLike, as_mesh, read_only
 from albo.operators import OperatorLike, as_operator
 
-__all__ = ["Spectrum", "SpectrumWarning", "eigen", "factorize", "shift_for"]
+__all__ = [
+    "CHECK_COLUMNS",
+    "DENSE_LIMIT",
+    "GRAM_ROWS",
+    "NULL_VECTOR_RTOL",
+    "ORTHONORMALITY_TOL",
+    "SOLVER_BLAS_THREADS",
+    "ZERO_FLOOR_FACTOR",
+    "ZERO_RTOL",
+    "Spectrum",
+    "SpectrumWarning",
+    "eigen",
+    "shift_for",
+]
 
-#: Eigenvalues at most this fraction of max(|σ|, largest |λ| returned) count as zero.
-ZERO_RTOL = 1e-8
 #: A zero pair is not reported above ``tol`` while its residual is within this factor of
 #: the floor: the residual that the exact null vector (the M-normalized indicator of its
 #: component) has in floating point. The floor is ≈ ε·λ_max/|σ| and grows with the mesh
@@ -47,44 +67,19 @@ ZERO_FLOOR_FACTOR = 4.0
 #: The floor is used only when S annihilates the indicators to this relative level
 #: (a Laplacian: S·1 = 0); for other pencils the zero pairs are held to ``tol``.
 NULL_VECTOR_RTOL = 1e-6
-#: σ = −SHIFT_FRACTION · (mean diagonal of S) / (1ᵀM1): a small fraction of λ₁'s scale.
-SHIFT_FRACTION = 1e-2
 #: Below this many active vertices (or when k is a large part of them) solve densely.
 DENSE_LIMIT = 500
 #: Tolerance on ‖ΦᵀMΦ − I‖_max above which the basis is re-orthonormalized.
 ORTHONORMALITY_TOL = 1e-12
-#: Block Lanczos: block width (smallest, pairs per 4 extra columns, largest; see
-#: :func:`_block_width`), growth of the basis beyond the kept Ritz vectors (as a
-#: fraction of their number), restart limit, seed of the fixed start block, and the
-#: squared relative norm below which a new Krylov direction counts as lost rank.
-BLOCK_SIZE = 6
-PAIRS_PER_WIDTH_STEP = 75
-MAX_BLOCK_SIZE = 16
-BASIS_GROWTH = 0.75
-MAX_RESTARTS = 100
-START_SEED = 20140906
-RANK_RTOL = 1e-28
-#: Block Lanczos convergence: the Krylov-residual pre-test is KRYLOV_RTOL · tol, and every
-#: pair's relative residual (estimated from the Lanczos relation) must be ≤ ACCEPT_FRACTION · tol.
-KRYLOV_RTOL = 1e-2
-ACCEPT_FRACTION = 0.5
 #: BLAS threads while a solver runs and its output is checked: the iteration's hundreds
 #: of small BLAS calls (b = 6 columns) each wait on a barrier of all BLAS threads, which
 #: on a loaded machine costs far more than a second thread gains (michael0, k = 100:
 #: 6–44 s with 2 threads vs 3 s with 1, see benchmarks/README.md); small dense LAPACK
 #: problems (the "dense" solver) gain nothing from threads either.
 SOLVER_BLAS_THREADS = 1
-#: Rows per chunk when the basis is rotated onto Ritz vectors in place at a restart
-#: (and when ΦᵀMΦ is summed); columns per chunk when the returned pairs are checked.
-ROTATION_ROWS = 2048
+#: Rows per chunk when ΦᵀMΦ is summed; columns per chunk when the returned pairs are checked.
+GRAM_ROWS = 2048
 CHECK_COLUMNS = 16
-
-NOT_POSITIVE_DEFINITE = (
-    "the matrix to factorize (S − σM or M + tS) is not positive definite: the stiffness "
-    "matrix is not positive semi-definite or the mass matrix is not positive definite"
-)
-
-Solve = Callable[[np.ndarray], np.ndarray]
 
 
 class SpectrumWarning(UserWarning):
@@ -121,10 +116,8 @@ class Spectrum:
     params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        # read-only float copies: the caller's arrays stay writeable and cannot alter this
         values, vectors, residuals = (
-            read_only(np.array(array, dtype=np.float64, ndmin=1))
-            for array in (self.values, self.vectors, self.residuals)
+            _frozen(array) for array in (self.values, self.vectors, self.residuals)
         )
         values, residuals = values.reshape(-1), residuals.reshape(-1)
         if vectors.ndim != 2 or vectors.shape[1] != len(values):
@@ -201,415 +194,19 @@ class Spectrum:
             )
 
 
-def shift_for(stiffness: sp.spmatrix, mass: sp.spmatrix) -> float:
-    """Default shift σ < 0 for the pencil (S, M), scaled like its eigenvalues.
+def _frozen(value: Any) -> np.ndarray:
+    """``value`` as read-only float64: shared when it already is read-only, else copied.
 
-    Parameters
-    ----------
-    stiffness, mass : scipy.sparse matrix, shape (n, n)
-        S and M.
-
-    Returns
-    -------
-    float
-        σ = −0.01 · mean(diag S) / (1ᵀM1). mean(diag S)/area is a few times
-        λ₁ of a compact shape and scales exactly like the eigenvalues when the
-        mesh is rescaled, so σ stays a small fraction of λ₁ at any unit.
+    A writeable array is copied, never frozen, so the caller's array stays as it was;
+    an eigensolver's (n, k) vectors, already read-only, are not copied again.
     """
-    total_mass = float(mass.sum())
-    scale = float(stiffness.diagonal().mean()) / total_mass
-    if not np.isfinite(scale) or scale <= 0:
-        raise ValueError(
-            "cannot choose a shift: the stiffness diagonal or the total mass is not positive "
-            f"(mean diag S = {stiffness.diagonal().mean():.3g}, 1ᵀM1 = {total_mass:.3g})"
-        )
-    return -SHIFT_FRACTION * scale
-
-
-def _cholmod() -> Any:
-    try:
-        from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
-    except ImportError:
-        return None
-    return cholesky, CholmodNotPositiveDefiniteError
-
-
-def factorize(matrix: sp.spmatrix, factorization: str = "auto") -> tuple[Solve, str]:
-    """Factorize a sparse symmetric positive definite matrix once.
-
-    Parameters
-    ----------
-    matrix : scipy.sparse matrix, shape (n, n)
-        Symmetric positive definite (S − σM with σ < 0, or M + hS with h > 0).
-    factorization : {"auto", "cholmod", "scipy"}, default "auto"
-        CHOLMOD simplicial LDLᵀ (scikit-sparse, the ``fast`` extra) when
-        available, else SciPy's SuperLU with a symmetric ordering and no pivoting.
-
-    Returns
-    -------
-    solve : callable
-        ``solve(b)`` for b of shape (n,) or (n, c) returns A⁻¹b of the same shape.
-    backend : str
-        "cholmod" or "superlu".
-
-    Raises
-    ------
-    ValueError
-        If the matrix is not positive definite.
-    """
-    matrix = sp.csc_matrix(matrix)
-    if factorization not in {"auto", "cholmod", "scipy"}:
-        raise ValueError(
-            f"factorization must be 'auto', 'cholmod' or 'scipy', got {factorization!r}"
-        )
-    cholmod = _cholmod() if factorization != "scipy" else None
-    if factorization == "cholmod" and cholmod is None:
-        raise ValueError("factorization='cholmod' needs scikit-sparse: pip install 'albo[fast]'")
-    if cholmod is not None:
-        cholesky, not_positive_definite = cholmod
-        try:
-            factor = cholesky(matrix, mode="simplicial")
-            positive = bool(np.all(factor.D() > 0))
-        except not_positive_definite:
-            positive = False
-        if not positive:
-            raise ValueError(NOT_POSITIVE_DEFINITE)
-        return factor.solve_A, "cholmod"
-    try:
-        lu = sla.splu(
-            matrix,
-            permc_spec="MMD_AT_PLUS_A",
-            diag_pivot_thresh=0.0,
-            options={"SymmetricMode": True},
-        )
-    except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
-        raise ValueError(NOT_POSITIVE_DEFINITE) from exc
-    if np.any(lu.U.diagonal() <= 0):
-        raise ValueError(NOT_POSITIVE_DEFINITE)
-    return lu.solve, "superlu"
+    array = np.asarray(value, dtype=np.float64)
+    return array if not array.flags.writeable else read_only(np.array(array))
 
 
 def _start_vector(n: int) -> np.ndarray:
     """Fixed pseudo-random start vector (never the constant: it is an eigenvector)."""
     return np.random.default_rng(START_SEED).standard_normal(n)
-
-
-MassProduct = Callable[[np.ndarray], np.ndarray]
-
-
-def _lumped_diagonal(mass: sp.csr_matrix) -> np.ndarray | None:
-    """M's diagonal (n,) when M is diagonal (lumped masses), else None."""
-    diagonal = mass.diagonal()
-    return diagonal if mass.nnz == np.count_nonzero(diagonal) else None
-
-
-def _mass_product(mass: sp.csr_matrix) -> MassProduct:
-    """X ↦ MX, elementwise when M is diagonal (lumped masses)."""
-    diagonal = _lumped_diagonal(mass)
-    if diagonal is None:
-        return lambda block: mass @ block
-    return lambda block: diagonal[:, None] * block
-
-
-def _unit(block: np.ndarray) -> np.ndarray:
-    """The identity as a :data:`MassProduct` (the mass of a symmetrically scaled pencil)."""
-    return block
-
-
-def _working_pencil(
-    shifted: sp.csr_matrix, mass: sp.csr_matrix
-) -> tuple[sp.csr_matrix, MassProduct, np.ndarray | None]:
-    """The pencil (A, B) the block Lanczos iteration runs on, and its row weights w.
-
-    With a diagonal M = W², A = W⁻¹(S − σM)W⁻¹ and B = I: the eigenvectors are
-    y = Wφ, every inner product is Euclidean and no mass product is ever taken
-    (the iteration would otherwise multiply by M six times per block). Otherwise
-    A = S − σM, B = M and w is None. In original units, (S − σM)φ = W·Ay and
-    Mφ = W·By for φ = W⁻¹y.
-    """
-    diagonal = _lumped_diagonal(mass)
-    if diagonal is None:
-        return shifted, _mass_product(mass), None
-    weights = np.sqrt(diagonal)
-    scaled = sp.csr_matrix(shifted, copy=True)
-    rows = np.repeat(np.arange(scaled.shape[0]), np.diff(scaled.indptr))
-    scaled.data /= weights[rows] * weights[scaled.indices]
-    return scaled, _unit, weights
-
-
-def _m_orthonormalize(
-    block: np.ndarray,
-    times_mass: MassProduct,
-    basis: np.ndarray,
-    rng: np.random.Generator,
-    recent: int = 0,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Split ``block`` (n, b) as ``basis @ h + q @ r``, q M-orthonormal and M-orthogonal to basis.
-
-    Block classical Gram-Schmidt against the M-orthonormal ``basis`` (n, j):
-    with ``recent`` > 0, first against its last ``recent`` columns (the
-    three-term block Lanczos recurrence), then one full pass; otherwise two
-    full passes ("twice is enough"). Then an eigen-decomposition of the
-    block's Gram matrix (which detects lost rank) and a Cholesky
-    re-orthonormalization: skipping the second normalization leaves ‖QᵀMQ − I‖
-    at a few ε instead of one, which the zero eigenvalue's residual amplifies by
-    λ_max/|σ| (KIDS 0001: 4e-9 → 1.3e-8). Directions lost to rank deficiency are
-    replaced by fresh random directions with zero coupling (rows of r are zero).
-    ``block`` is overwritten when it is Fortran-ordered.
-    """
-    n, width = block.shape
-    j = basis.shape[1]
-    coefficients = np.zeros((j, width))
-    remainder = np.asfortranarray(block)
-    mass_remainder = times_mass(remainder)
-    scale = float(np.einsum("ij,ij->j", remainder, mass_remainder).max())
-    for index, start in enumerate((j - recent, 0) if recent else (0, 0)):
-        part = basis[:, start:]
-        if index:
-            mass_remainder = times_mass(remainder)
-        projection = (mass_remainder.T @ part).T
-        remainder = blas.dgemm(-1.0, part, projection, 1.0, remainder, overwrite_c=True)
-        coefficients[start:] += projection
-    gram = remainder.T @ times_mass(remainder)
-    spread, directions = scipy.linalg.eigh(0.5 * (gram + gram.T))
-    kept = spread > RANK_RTOL * scale
-    q = blas.dgemm(1.0, remainder, directions[:, kept] / np.sqrt(spread[kept]))
-    r = np.sqrt(spread[kept])[:, None] * directions[:, kept].T
-    if not np.all(kept):
-        fresh = rng.standard_normal((n, width - q.shape[1]))
-        span = np.hstack([basis, q])
-        for _ in range(2):
-            fresh -= span @ (span.T @ times_mass(fresh))
-        q = np.hstack([q, fresh])
-        r = np.vstack([r, np.zeros((width - r.shape[0], width))])
-    gram = q.T @ times_mass(q)
-    lower = scipy.linalg.cholesky(0.5 * (gram + gram.T), lower=True)
-    q = blas.dtrsm(1.0, lower, q, side=1, lower=1, trans_a=1, overwrite_b=True)
-    return coefficients, q, lower.T @ r
-
-
-def _rotate_in_place(basis: np.ndarray, size: int, rotation: np.ndarray) -> None:
-    """Overwrite ``basis[:, :c]`` by ``basis[:, :size] @ rotation`` (rotation: (size, c)).
-
-    Row chunk by row chunk (each chunk is read in full before it is written), so
-    the product needs no (n, keep) temporary and each chunk stays in cache.
-    """
-    columns = rotation.shape[1]
-    for start in range(0, basis.shape[0], ROTATION_ROWS):
-        rows = slice(start, start + ROTATION_ROWS)
-        basis[rows, :columns] = basis[rows, :size] @ rotation
-
-
-def _block_width(k: int) -> int:
-    """Block width for ``k`` pairs: 6 up to k = 112, then 4·round(k/75), at most 16.
-
-    A wider block needs more solved columns in all, but each block solve and each
-    re-orthogonalization pass reads the factor and the basis once for all its columns,
-    and the basis grows with k: michael0 (CPU s, BLAS 1 thread, single runs) k = 100:
-    b = 6 3.7, 8 3.6, 12 4.6; k = 200: 6 8.7, 8 6.7, 12 6.4; k = 300: 6 14.5, 8 11.9,
-    10 11.9, 12 10.6, 16 10.3, 24 14.9. Multiples of 4 because CHOLMOD's simplicial solves take
-    right-hand sides 4 at a time (10 columns cost as much as 12).
-    """
-    return min(MAX_BLOCK_SIZE, max(BLOCK_SIZE, 4 * round(k / PAIRS_PER_WIDTH_STEP)))
-
-
-def _solve_block_lanczos(
-    shifted: sp.csr_matrix,
-    mass: sp.csr_matrix,
-    k: int,
-    sigma: float,
-    tol: float,
-    factorization: str,
-) -> tuple[np.ndarray, str]:
-    """Thick-restart block Lanczos on the shift-inverted operator (S − σM)⁻¹M.
-
-    The operator is self-adjoint in the M-inner product, so an M-orthonormal
-    block Krylov basis V gives the projected matrix T = VᵀM(S − σM)⁻¹MV.
-    Each expansion is one block solve with the Cholesky factor, the block
-    three-term recurrence and one full BLAS-3 re-orthogonalization pass; when
-    the basis is full, the ``keep`` Ritz vectors of largest Ritz value θ
-    (smallest λ = σ + 1/θ) are kept with the next Krylov block (Krylov-Schur
-    restart; the first block after a restart couples to all of them and is
-    orthogonalized twice in full). Blocks find multiple eigenvalues
-    (symmetric shapes) that single-vector Lanczos can miss, and BLAS-3 passes
-    read the basis once per block instead of once per vector.
-
-    Convergence, at a full basis: a cheap pre-test on the Krylov residual
-    ‖(S − σM)⁻¹My − θy‖_M ≤ :data:`KRYLOV_RTOL`·tol·θ, then the relative
-    residual of every pair in the sense of :class:`Spectrum` must be at most
-    :data:`ACCEPT_FRACTION`·tol. From the Lanczos relation
-    (S − σM)⁻¹MV = VT + Q·C (Q the next block, C its coupling),
-    Sy − λMy = −(S − σM)Qt/θ for a Ritz pair (θ, y = Vs), t = Cs, so the
-    residual norm needs only (S − σM)Q (n, b), not S applied to the k Ritz
-    vectors; the Krylov pre-test alone is not enough at small k, where
-    (S − σM) amplifies the residual direction far more than λ does.
-
-    With lumped (diagonal) masses the iteration runs on the symmetrically
-    scaled pencil of :func:`_working_pencil`, where M is the identity.
-
-    Parameters
-    ----------
-    shifted : scipy.sparse.csr_matrix, shape (n, n)
-        S − σM, symmetric positive definite.
-    mass : scipy.sparse.csr_matrix, shape (n, n)
-        M.
-    k : int
-        Number of eigenpairs.
-    sigma : float
-        The shift σ < 0 (units of λ).
-    tol : float
-        Largest acceptable relative residual of a returned pair.
-    factorization : {"auto", "cholmod", "scipy"}
-        Passed to :func:`factorize`.
-
-    Returns
-    -------
-    vectors : numpy.ndarray, shape (n, k)
-        Ritz vectors of the eigenvalues λ = σ + 1/θ in ascending order, M-orthonormal
-        to rounding. After :data:`MAX_RESTARTS` restarts without convergence, the
-        current (unconverged) pairs.
-    backend : str
-        The factorization used ("cholmod" or "superlu").
-    """
-    n = mass.shape[0]
-    width = _block_width(k)
-    working, times_mass, weights = _working_pencil(shifted, mass)
-    solve, backend = factorize(working, factorization)
-
-    def in_original_units(block: np.ndarray) -> np.ndarray:
-        return block if weights is None else weights[:, None] * block
-
-    def mass_norms(vectors: np.ndarray) -> np.ndarray:
-        """‖Mφ‖₂ of every column of the (working) vectors, in original units."""
-        if weights is None:
-            return _column_norms(times_mass(vectors))
-        return np.sqrt(np.einsum("ij,ij,i->j", vectors, vectors, weights**2))
-
-    keep = width * int(np.ceil((k + 2 * width) / width))
-    size = keep + width * max(2, int(np.ceil(BASIS_GROWTH * keep / width)))
-    if size + width > n:
-        raise ValueError(f"block Lanczos needs more than {size + width} vertices, got {n}")
-    rng = np.random.default_rng(START_SEED)
-    storage = np.empty(n * (size + width))
-    basis = storage.reshape((n, size + width), order="F")
-    projected = np.zeros((size, size))
-    _, basis[:, :width], _ = _m_orthonormalize(
-        rng.standard_normal((n, width)), times_mass, basis[:, :0], rng
-    )
-    filled, recent = width, 0
-    for _ in range(MAX_RESTARTS):
-        while True:
-            current = slice(filled - width, filled)
-            expanded = solve(times_mass(basis[:, current]))
-            coefficients, basis[:, filled : filled + width], coupling = _m_orthonormalize(
-                expanded, times_mass, basis[:, :filled], rng, recent
-            )
-            projected[:filled, current] = coefficients
-            recent = min(filled, 2 * width)
-            if filled == size:
-                break
-            projected[filled : filled + width, current] = coupling
-            filled += width
-        theta, ritz = scipy.linalg.eigh(0.5 * (projected + projected.T))
-        theta, ritz = theta[::-1], ritz[:, ::-1]
-        tail = coupling @ ritz[size - width : size]
-        krylov = np.linalg.norm(tail[:, :k], axis=0)
-        _rotate_in_place(basis, size, ritz[:, :keep])
-        if np.all(krylov <= KRYLOV_RTOL * tol * np.abs(theta[:k])):
-            values = sigma + 1.0 / theta[:k]
-            residuals = _ritz_residuals(
-                in_original_units(working @ basis[:, size : size + width]),
-                tail[:, :k],
-                theta[:k],
-                values,
-                mass_norms(basis[:, :k]),
-                sigma,
-            )
-            if np.all(residuals <= ACCEPT_FRACTION * tol):
-                break
-        basis[:, keep : keep + width] = basis[:, size : size + width]
-        projected[:] = 0.0
-        projected[np.arange(keep), np.arange(keep)] = theta[:keep]
-        projected[keep : keep + width, :keep] = tail[:, :keep]
-        projected[:keep, keep : keep + width] = tail[:, :keep].T
-        filled, recent = keep + width, 0
-    # The Ritz vectors are basis[:, :k], the head of ``storage``: shrinking it in place
-    # (a realloc) needs neither a copy nor fresh memory, whose first touch is what an
-    # (n, k) result costs most on some machines (michael0, k = 100, on a virtual
-    # machine here: ≈ 0.15 s, against 0.01 s for a copy within touched memory). While
-    # any view of ``storage`` is alive, resize refuses, and the columns are copied.
-    del basis
-    try:
-        storage.resize(n * k)
-    except ValueError:
-        storage = np.array(storage[: n * k])
-    vectors = storage.reshape((n, k), order="F")
-    _refine_null_vectors(vectors, _zero_count(sigma + 1.0 / theta[:k], sigma), solve, times_mass)
-    if weights is not None:
-        vectors /= weights[:, None]
-    return vectors, backend
-
-
-def _zero_count(values: np.ndarray, sigma: float) -> int:
-    """How many of the ascending eigenvalues count as zero (see :data:`ZERO_RTOL`)."""
-    return int(np.count_nonzero(values <= ZERO_RTOL * max(abs(sigma), np.abs(values).max())))
-
-
-def _refine_null_vectors(
-    vectors: np.ndarray, zero: int, solve: Solve, times_mass: MassProduct
-) -> None:
-    """One inverse-iteration step, in place, for the Ritz vectors of zero eigenvalues.
-
-    A zero pair's relative residual is measured against |σ|‖Mφ‖, so an ε-sized trace of a
-    high eigenvector in φ (rounding in the basis) shows up multiplied by λ_max/|σ|
-    (KIDS 0001: 1e-8 with a few ε of non-orthogonality). One solve with the factor damps
-    every trace of eigenvalue λ by |σ|/(λ − σ), bringing the residual to its
-    floating-point floor, for a few milliseconds; the null block is then M-orthonormalized
-    again. The ``zero`` null vectors are the leading columns (largest θ).
-    """
-    if zero == 0:
-        return
-    refined = np.asfortranarray(solve(times_mass(vectors[:, :zero])))
-    gram = refined.T @ times_mass(refined)
-    lower = scipy.linalg.cholesky(0.5 * (gram + gram.T), lower=True)
-    vectors[:, :zero] = blas.dtrsm(1.0, lower, refined, side=1, lower=1, trans_a=1)
-
-
-def _ritz_residuals(
-    shifted_next: np.ndarray,
-    tail: np.ndarray,
-    theta: np.ndarray,
-    values: np.ndarray,
-    mass_norms: np.ndarray,
-    sigma: float,
-) -> np.ndarray:
-    """Upper estimate of the relative residuals of Ritz pairs from the Lanczos relation.
-
-    Parameters
-    ----------
-    shifted_next : numpy.ndarray, shape (n, b)
-        (S − σM)Q for the next Krylov block Q.
-    tail : numpy.ndarray, shape (b, k)
-        Coupling of every Ritz vector to Q (t = Cs).
-    theta, values : numpy.ndarray, shape (k,)
-        Ritz values θ of the shift-inverted operator and λ = σ + 1/θ.
-    mass_norms : numpy.ndarray, shape (k,)
-        ‖My‖₂ of every Ritz vector y (M-normalized).
-    sigma : float
-        The shift σ.
-
-    Returns
-    -------
-    numpy.ndarray, shape (k,)
-        ‖r‖ / ((2|λ| + |σ|)‖My‖ − ‖r‖) with ‖r‖ = ‖(S − σM)Qt‖/θ: an upper bound of
-        ‖Sy − λMy‖ / (‖Sy‖ + (|λ| + |σ|)‖My‖), since ‖Sy‖ ≥ |λ|‖My‖ − ‖r‖
-        (infinite when the bound is void).
-    """
-    gram = shifted_next.T @ shifted_next
-    numerator = np.sqrt(np.maximum(np.einsum("ji,jl,li->i", tail, gram, tail), 0.0)) / theta
-    denominator = (2.0 * np.abs(values) + abs(sigma)) * mass_norms - numerator
-    positive = np.maximum(denominator, np.finfo(np.float64).tiny)
-    return np.where(denominator > 0, numerator / positive, np.inf)
 
 
 def _solve_arpack(
@@ -653,7 +250,7 @@ def _finalize(
     overwritten; the products with S and M are taken :data:`CHECK_COLUMNS`
     columns at a time, so no (n, k) temporary is made.
     """
-    times_mass = _mass_product(mass)
+    times_mass = mass_product(mass)
     gram = _mass_gram(vectors, mass)
     if np.abs(gram - np.eye(len(gram))).max() > ORTHONORMALITY_TOL:
         upper = scipy.linalg.cholesky(0.5 * (gram + gram.T))
@@ -667,10 +264,10 @@ def _finalize(
         block = np.ascontiguousarray(vectors[:, columns])
         s_block, m_block = stiffness @ block, times_mass(block)
         values[columns] = np.einsum("ij,ij->j", block, s_block)
-        s_norms[columns], m_norms[columns] = _column_norms(s_block), _column_norms(m_block)
+        s_norms[columns], m_norms[columns] = column_norms(s_block), column_norms(m_block)
         m_block *= values[columns]
         s_block -= m_block
-        r_norms[columns] = _column_norms(s_block)
+        r_norms[columns] = column_norms(s_block)
     order = np.argsort(values, kind="stable")
     if np.any(order != np.arange(k)):
         values, vectors = values[order], vectors[:, order]
@@ -681,19 +278,14 @@ def _finalize(
 
 def _mass_gram(vectors: np.ndarray, mass: sp.csr_matrix) -> np.ndarray:
     """ΦᵀMΦ (k, k); with a diagonal M in row chunks, without an (n, k) temporary."""
-    diagonal = _lumped_diagonal(mass)
+    diagonal = lumped_diagonal(mass)
     if diagonal is None:
         return vectors.T @ (mass @ vectors)
     gram = np.zeros((vectors.shape[1], vectors.shape[1]))
-    for start in range(0, vectors.shape[0], ROTATION_ROWS):
-        rows = slice(start, start + ROTATION_ROWS)
+    for start in range(0, vectors.shape[0], GRAM_ROWS):
+        rows = slice(start, start + GRAM_ROWS)
         gram += (diagonal[rows, None] * vectors[rows]).T @ vectors[rows]
     return gram
-
-
-def _column_norms(block: np.ndarray) -> np.ndarray:
-    """Euclidean norm of every column of ``block`` without an (n, k) temporary."""
-    return np.sqrt(np.einsum("ij,ij->j", block, block))
 
 
 def _boundary_vertices(
@@ -754,7 +346,7 @@ def _operator_matrices(op: OperatorLike) -> tuple[sp.csr_matrix, sp.csr_matrix, 
         bad = int(np.count_nonzero(mass.diagonal() <= 0))
         raise ValueError(
             f"the mass matrix has {bad} non-positive diagonal entries (isolated or "
-            "degenerate vertices); repair the mesh (albo.load_mesh(..., repair=True))"
+            "degenerate vertices); repair the mesh (albo.load_repaired)"
         )
     return stiffness, mass, params
 
@@ -860,11 +452,11 @@ def eigen(
         else:
             shifted = s_active - sigma * m_active
             if solver == "block":
-                reduced, backend = _solve_block_lanczos(
-                    shifted, m_active, k, sigma, tol, factorization
+                reduced, backend = block_lanczos(
+                    shifted, m_active, k, sigma=sigma, tol=tol, factorization=factorization
                 )
             else:
-                solve, backend = factorize(shifted, factorization)
+                solve, backend = linalg.factorize(shifted, factorization)
                 reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
         values, reduced, residuals = _finalize(s_active, m_active, reduced, sigma)
     if len(active) == n:
@@ -872,7 +464,8 @@ def eigen(
     else:
         vectors = np.zeros((n, k))
         vectors[active] = reduced
-    n_zero = _zero_count(values, sigma)
+    read_only(vectors)  # the Spectrum shares it
+    n_zero = zero_count(values, sigma)
     floor = _null_vector_floor(s_active, m_active, labels[active], free_components, sigma)
     _check(values, residuals, tol, n_zero, labels, free_components, boundary, floor)
     params = {
@@ -909,8 +502,8 @@ def _null_vector_floor(
         return 0.0
     indicators = (labels[:, None] == components[None, :]).astype(np.float64)
     indicators /= np.sqrt(np.einsum("ij,ij->j", indicators, mass @ indicators))
-    s_norms = _column_norms(stiffness @ indicators)
-    floors = s_norms / (s_norms + abs(sigma) * _column_norms(mass @ indicators))
+    s_norms = column_norms(stiffness @ indicators)
+    floors = s_norms / (s_norms + abs(sigma) * column_norms(mass @ indicators))
     return float(floors.max()) if floors.max() <= NULL_VECTOR_RTOL else 0.0
 
 
@@ -959,3 +552,15 @@ def _check(
             SpectrumWarning,
             stacklevel=3,
         )
+
+
+def __getattr__(name: str) -> object:
+    """Names that moved in the redesign of issue 13: deprecated here for one release."""
+    if name == "factorize":
+        warnings.warn(
+            "albo.spectrum.factorize is deprecated; use albo.linalg.factorize",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return linalg.factorize
+    raise AttributeError(f"module 'albo.spectrum' has no attribute {name!r}")

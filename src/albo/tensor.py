@@ -1,4 +1,4 @@
-"""Curvature-driven anisotropy tensors, one per face (SPEC §4).
+"""Curvature-driven anisotropy tensors, one per face (paper §2.1, Eqs. (3)–(4)).
 
 For a face f with unit normal n_f, the three vertex shape operators
 Sᵥ = κ_min dmin dminᵀ + κ_max dmax dmaxᵀ are averaged (tensors, not directions,
@@ -44,6 +44,24 @@ from albo.curvature import (
     symmetric_outer,
 )
 from albo.mesh import Mesh, MeshLike, as_mesh, cached, cross_rows, read_only, row_norms
+
+__all__ = [
+    "CURVATURE_SCALES",
+    "INSULATING",
+    "PAIRINGS",
+    "PSI_FUNCTIONS",
+    "anisotropy_tensor",
+    "curvature_length_scale",
+    "face_basis",
+    "face_curvature",
+    "face_tensors",
+    "FaceCurvature",
+    "FaceTensors",
+    "psi_function",
+    "PsiLike",
+    "resolve_curvature_scale",
+    "TensorWarning",
+]
 
 PsiLike = str | Callable[[np.ndarray, float], np.ndarray]
 CURVATURE_SCALES = ("mean_edge", "sqrt_area", "none")

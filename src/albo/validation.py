@@ -21,6 +21,19 @@ from scipy.sparse.csgraph import connected_components
 
 from albo.mesh import Mesh, MeshError, MeshLike, ReindexedMesh, as_mesh
 
+__all__ = [
+    "ZERO_AREA_RTOL",
+    "check",
+    "degenerate_faces",
+    "duplicate_faces",
+    "Finding",
+    "MeshWarning",
+    "repair",
+    "unreferenced_vertices",
+    "validate",
+    "ValidationReport",
+]
+
 ZERO_AREA_RTOL = 1e-12
 """A face is degenerate when 2·area ≤ ZERO_AREA_RTOL · (longest edge)² (scale-free)."""
 

@@ -47,6 +47,32 @@ from scipy.spatial import cKDTree
 from albo.matching import farthest_point_sampling
 from albo.mesh import Mesh, MeshLike, as_mesh
 
+__all__ = [
+    "COLLAPSE_PASSES",
+    "HOLE_ATTEMPTS",
+    "KINDS",
+    "LEVELS",
+    "LOCAL_SCALE_AREA",
+    "MAX_WELDS",
+    "MICRO_HOLE_AREA",
+    "SHOT_AMPLITUDE",
+    "TOPOLOGY_SAMPLES",
+    "WELD_RINGS",
+    "WELD_SEPARATION",
+    "deform",
+    "DeformationUnavailable",
+    "Deformed",
+    "generate",
+    "holes",
+    "local_scale",
+    "micro_holes",
+    "noise",
+    "sampling",
+    "scale",
+    "shot_noise",
+    "topology",
+]
+
 KINDS = ("topology", "holes", "microholes", "scale", "localscale", "sampling", "noise", "shotnoise")
 """Synthetic deformation types (SHREC'10 file-type names; ``isometry`` exists as real data)."""
 

@@ -2,7 +2,7 @@
 
 NumPy releases the GIL inside its array loops, sorts and gathers, so two large
 vectorized steps with no data in common overlap on a second core. The steps fill
-caches (see :func:`albo.mesh.cached_derived`), so the results are the same,
+caches (see :func:`albo.mesh.cached`), so the results are the same,
 bit for bit, whether or not they ran concurrently.
 """
 
@@ -12,6 +12,11 @@ import os
 import threading
 from collections.abc import Callable
 from typing import Any, TypeVar
+
+__all__ = [
+    "run_both",
+    "usable_cpus",
+]
 
 B = TypeVar("B")
 F = TypeVar("F")

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from albo.deprecation import keyword_only_after
 from albo.mesh import (
     EdgeTopology,
     Mesh,
@@ -411,8 +412,9 @@ def _split(
     return Curvature(kmin, kmax, dmin, cross_rows(normals, dmin), normals, method)
 
 
+@keyword_only_after(2)
 def principal_curvature(
-    mesh: MeshLike, method: str = "normal_cycle", rings: int = 1, smoothing: int = 3
+    mesh: MeshLike, method: str = "normal_cycle", *, rings: int = 1, smoothing: int = 3
 ) -> Curvature:
     """Principal curvatures and directions at every vertex.
 

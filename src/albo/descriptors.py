@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from albo.deprecation import keyword_only_after
 from albo.spectrum import Spectrum
 
 __all__ = ["default_energies", "default_times", "gps", "hks", "sihks", "wks"]
@@ -90,7 +91,8 @@ def _heat_signature(spectrum: Spectrum, times: np.ndarray) -> tuple[np.ndarray, 
     return np.square(spectrum.vectors) @ decay.T, decay.sum(axis=1)
 
 
-def hks(spectrum: Spectrum, times: np.ndarray | None = None, scaled: bool = False) -> np.ndarray:
+@keyword_only_after(2)
+def hks(spectrum: Spectrum, times: np.ndarray | None = None, *, scaled: bool = False) -> np.ndarray:
     """Heat kernel signature h_t(x) = Σᵢ e^{−λᵢt} φᵢ(x)² (Sun, Ovsjanikov, Guibas 2009).
 
     Parameters
@@ -120,9 +122,11 @@ def _positive(name: str, values: np.ndarray) -> np.ndarray:
     return array
 
 
+@keyword_only_after(2)
 def sihks(
     spectrum: Spectrum,
     taus: np.ndarray | None = None,
+    *,
     base: float = 2.0,
     n_frequencies: int = 6,
 ) -> np.ndarray:
@@ -175,7 +179,7 @@ def sihks(
         )
     # |DFT| of the forward difference of log h at the kept frequencies only: the
     # difference and the DFT are one (T, 2F) matrix, applied in one product instead of
-    # an FFT of all T − 1 frequencies (michael0, k = 100, T ≈ 310: 1.7–3.2 s → 0.3 s).
+    # an FFT of all T − 1 frequencies, of which only F are kept.
     log_signature = np.log(signature, out=signature)
     steps = taus.size - 1
     angles = (2 * np.pi / steps) * np.outer(np.arange(steps), np.arange(1, n_frequencies + 1))
@@ -187,9 +191,11 @@ def sihks(
     return np.hypot(parts[:, :n_frequencies], parts[:, n_frequencies:])
 
 
+@keyword_only_after(2)
 def wks(
     spectrum: Spectrum,
     energies: np.ndarray | None = None,
+    *,
     variance: float = 7.0,
     sigma: float | None = None,
     n_energies: int = N_SAMPLES,

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from albo.deprecation import keyword_only_after
 from albo.mesh import Mesh, MeshError, ReindexedMesh, as_mesh
 from albo.validation import MeshWarning, check
 from albo.validation import repair as repair_mesh
@@ -423,9 +424,11 @@ def _check_indices(
 # -- writing -----------------------------------------------------------------
 
 
+@keyword_only_after(2)
 def save_mesh(
     path: str | Path,
     mesh,
+    *,
     vertex_colors: np.ndarray | None = None,
     vertex_data: dict[str, np.ndarray] | None = None,
 ) -> Path:

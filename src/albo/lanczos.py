@@ -151,10 +151,10 @@ def block_width(k: int) -> int:
 
     A wider block needs more solved columns in all, but each block solve and each
     re-orthogonalization pass reads the factor and the basis once for all its columns,
-    and the basis grows with k: michael0 (CPU s, BLAS 1 thread, single runs) k = 100:
-    b = 6 3.7, 8 3.6, 12 4.6; k = 200: 6 8.7, 8 6.7, 12 6.4; k = 300: 6 14.5, 8 11.9,
-    10 11.9, 12 10.6, 16 10.3, 24 14.9. Multiples of 4 because CHOLMOD's simplicial solves take
-    right-hand sides 4 at a time (10 columns cost as much as 12).
+    and the basis grows with k (the widths were chosen from the timings in
+    benchmarks/README.md, "Solver notes moved from the code"). Multiples of 4 because
+    CHOLMOD's simplicial solves take right-hand sides 4 at a time (10 columns cost as
+    much as 12).
     """
     return min(MAX_BLOCK_SIZE, max(BLOCK_SIZE, 4 * round(k / PAIRS_PER_WIDTH_STEP)))
 
@@ -281,10 +281,9 @@ def block_lanczos(
         projected[:keep, keep : keep + width] = tail[:, :keep].T
         filled, recent = keep + width, 0
     # The Ritz vectors are basis[:, :k], the head of ``storage``: shrinking it in place
-    # (a realloc) needs neither a copy nor fresh memory, whose first touch is what an
-    # (n, k) result costs most on some machines (michael0, k = 100, on a virtual
-    # machine here: ≈ 0.15 s, against 0.01 s for a copy within touched memory). While
-    # any view of ``storage`` is alive, resize refuses, and the columns are copied.
+    # (a realloc) needs neither a copy nor fresh memory, whose first touch can cost more
+    # than the copy itself. While any view of ``storage`` is alive, resize refuses, and
+    # the columns are copied.
     del basis
     try:
         storage.resize(n * k)

@@ -33,6 +33,7 @@ from albo.curvature import (
     principal_curvature,
     vertex_frames,
 )
+from albo.deprecation import keyword_only_after
 from albo.mesh import Mesh, MeshLike, as_mesh, cached, derived, read_only, sort_with_order
 from albo.tensor import (
     FaceTensors,
@@ -506,7 +507,8 @@ def _mesh_params(mesh: Mesh) -> dict[str, Any]:
     }
 
 
-def laplacian(mesh: MeshLike, mass: str = "voronoi", normalize_area: bool = False) -> Operator:
+@keyword_only_after(2)
+def laplacian(mesh: MeshLike, mass: str = "voronoi", *, normalize_area: bool = False) -> Operator:
     """The isotropic cotangent Laplace-Beltrami operator (α = 0).
 
     Parameters
@@ -557,6 +559,7 @@ def _kim_off_diagonal(geometry: _FaceGeometry, tensors: FaceTensors) -> np.ndarr
 def _curvature_operator(
     kind: str,
     mesh: MeshLike,
+    *,
     alpha: float,
     psi: PsiLike,
     pairing: str,
@@ -580,7 +583,14 @@ def _curvature_operator(
     mass_matrix = _mass(mesh, geometry, mass)
     curvature = _curvature_for(mesh, curvature, curvature_method, rings, smoothing, factor)
     tensors = face_tensors(
-        mesh, curvature, alpha, psi, pairing, angle, normalize_tensor, curvature_scale
+        mesh,
+        curvature,
+        alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
     )
     if kind == "alb":
         stiffness = _stiffness(mesh, geometry, tensors)
@@ -608,9 +618,11 @@ def _curvature_operator(
     return Operator(stiffness, mass_matrix, params, curvature)
 
 
+@keyword_only_after(2)
 def anisotropic_laplacian(
     mesh: MeshLike,
     alpha: float = 10.0,
+    *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
@@ -660,14 +672,28 @@ def anisotropic_laplacian(
         ``params["kind"] == "alb"``, and the curvature used.
     """
     return _curvature_operator(
-        "alb", mesh, alpha, psi, pairing, angle, curvature, curvature_method, mass,
-        normalize_area, normalize_tensor, curvature_scale, rings, smoothing,
-    )  # fmt: skip
+        "alb",
+        mesh,
+        alpha=alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        curvature=curvature,
+        curvature_method=curvature_method,
+        mass=mass,
+        normalize_area=normalize_area,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
+        rings=rings,
+        smoothing=smoothing,
+    )
 
 
+@keyword_only_after(2)
 def kim_laplacian(
     mesh: MeshLike,
     alpha: float = 10.0,
+    *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
@@ -701,9 +727,21 @@ def kim_laplacian(
         ``params["kind"] == "kim"``; α = 0 gives the cotangent Laplacian.
     """
     return _curvature_operator(
-        "kim", mesh, alpha, psi, pairing, angle, curvature, curvature_method, mass,
-        normalize_area, normalize_tensor, curvature_scale, rings, smoothing,
-    )  # fmt: skip
+        "kim",
+        mesh,
+        alpha=alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        curvature=curvature,
+        curvature_method=curvature_method,
+        mass=mass,
+        normalize_area=normalize_area,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
+        rings=rings,
+        smoothing=smoothing,
+    )
 
 
 OPERATOR_KINDS: Mapping[str, Callable[..., Operator]] = MappingProxyType(

@@ -73,8 +73,8 @@ DENSE_LIMIT = 500
 ORTHONORMALITY_TOL = 1e-12
 #: BLAS threads while a solver runs and its output is checked: the iteration's hundreds
 #: of small BLAS calls (b = 6 columns) each wait on a barrier of all BLAS threads, which
-#: on a loaded machine costs far more than a second thread gains (michael0, k = 100:
-#: 6–44 s with 2 threads vs 3 s with 1, see benchmarks/README.md); small dense LAPACK
+#: on a loaded machine costs far more than a second thread gains (measurements in
+#: benchmarks/README.md, "Solver notes moved from the code"); small dense LAPACK
 #: problems (the "dense" solver) gain nothing from threads either.
 SOLVER_BLAS_THREADS = 1
 #: Rows per chunk when ΦᵀMΦ is summed; columns per chunk when the returned pairs are checked.

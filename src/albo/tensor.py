@@ -43,6 +43,7 @@ from albo.curvature import (
     half_angle,
     symmetric_outer,
 )
+from albo.deprecation import keyword_only_after
 from albo.mesh import Mesh, MeshLike, as_mesh, cached, cross_rows, read_only, row_norms
 
 __all__ = [
@@ -350,10 +351,12 @@ class FaceTensors(NamedTuple):
         return tensors
 
 
+@keyword_only_after(3)
 def face_tensors(
     mesh: MeshLike,
     curvature: Curvature,
     alpha: float,
+    *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
@@ -403,10 +406,12 @@ def face_tensors(
     )
 
 
+@keyword_only_after(3)
 def anisotropy_tensor(
     mesh: MeshLike,
     curvature: Curvature,
     alpha: float,
+    *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
@@ -444,5 +449,12 @@ def anisotropy_tensor(
         (D n_f = 0). Zero on zero-area faces.
     """
     return face_tensors(
-        mesh, curvature, alpha, psi, pairing, angle, normalize_tensor, curvature_scale
+        mesh,
+        curvature,
+        alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
     ).full()

@@ -117,3 +117,18 @@ def test_one_cache_keyed_by_function_and_the_deprecated_string_keyed_one():
         old = cached_derived(mesh, "doubled", lambda: mesh.vertices * 2.0)
     np.testing.assert_array_equal(old, first)
     assert not old.flags.writeable
+
+
+def test_objects_with_a_cache_pickle_without_it():
+    import pickle
+
+    mesh = icosphere(2)
+    op = albo.anisotropic_laplacian(mesh, alpha=10.0)  # fills the mesh and curvature caches
+    copy = pickle.loads(pickle.dumps(op))
+    assert (copy.stiffness != op.stiffness).nnz == 0
+    np.testing.assert_array_equal(copy.curvature.kmax, op.curvature.kmax)
+    moved = pickle.loads(pickle.dumps(mesh))
+    np.testing.assert_array_equal(moved.face_areas, mesh.face_areas)
+    assert not moved.face_areas.flags.writeable
+    rebuilt = albo.anisotropic_laplacian(moved, alpha=10.0)
+    assert (rebuilt.stiffness != op.stiffness).nnz == 0

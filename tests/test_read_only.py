@@ -127,3 +127,16 @@ def test_every_spectrum_array_is_read_only(sphere):
     assert values.flags.writeable  # the caller's array is copied, not frozen
     values[:] = 0.0
     assert copy.values[-1] == spectrum.values[-1]
+
+
+def test_arrays_stay_read_only_through_pickle(sphere):
+    import pickle
+
+    op = albo.anisotropic_laplacian(sphere)
+    spectrum = albo.eigen(op, k=6)
+    for label, obj, expected in (
+        ("mesh", sphere, {"mesh.vertices", "mesh.face_areas"}),
+        ("op", op, {"op.stiffness.data", "op.curvature.kmin"}),
+        ("spec", spectrum, {"spec.vectors"}),
+    ):
+        _assert_every_array_refuses_writes(pickle.loads(pickle.dumps(obj)), label, expected)

@@ -42,6 +42,7 @@ import scipy.sparse as sp
 from albo.deprecation import keyword_only_after
 from albo.mesh import (
     EdgeTopology,
+    Immutable,
     Mesh,
     MeshLike,
     as_mesh,
@@ -71,7 +72,7 @@ _ARRAY_FIELDS = ("kmin", "kmax", "dmin", "dmax", "normals")
 
 
 @dataclass(frozen=True, eq=False)
-class Curvature:
+class Curvature(Immutable):
     """Principal curvatures and directions per vertex.
 
     Attributes

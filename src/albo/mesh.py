@@ -28,6 +28,7 @@ __all__ = [
     "cross_rows",
     "derived",
     "EdgeTopology",
+    "Immutable",
     "Mesh",
     "MeshError",
     "MeshLike",
@@ -85,6 +86,26 @@ def cached(owner: Any, compute: Callable[..., T], *args: Any) -> T:
     except KeyError:
         pass
     return store.setdefault(key, read_only(compute(owner, *args)))
+
+
+class Immutable:
+    """Base of albo's immutable value objects (Mesh, Curvature, Operator, Spectrum).
+
+    Their arrays stay read-only when they are pickled or copied (for another process,
+    say): pickle does not keep the flag, so it is set again on unpickling. The
+    :func:`cached` store is not part of the value and is left out; it is rebuilt there
+    on first use.
+    """
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state.pop(_CACHE, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for value in state.values():
+            read_only(value)
+        self.__dict__.update(state)
 
 
 def derived(compute: Callable[[Any], T]) -> property:
@@ -197,7 +218,7 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class Mesh:
+class Mesh(Immutable):
     """An immutable triangle mesh.
 
     Parameters
@@ -214,7 +235,8 @@ class Mesh:
     Construction checks only the array shapes and that every index is in range,
     so that every cached quantity is well defined. Use
     :func:`albo.validation.validate` for the full list of findings.
-    Arrays are stored read-only; derived quantities are computed on first use.
+    Arrays are stored read-only; derived quantities are computed on first use, cached
+    on the mesh (:func:`cached`) and read-only too.
 
     """
 

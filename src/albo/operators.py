@@ -34,7 +34,16 @@ from albo.curvature import (
     vertex_frames,
 )
 from albo.deprecation import keyword_only_after
-from albo.mesh import Mesh, MeshLike, as_mesh, cached, derived, read_only, sort_with_order
+from albo.mesh import (
+    Immutable,
+    Mesh,
+    MeshLike,
+    as_mesh,
+    cached,
+    derived,
+    read_only,
+    sort_with_order,
+)
 from albo.tensor import (
     FaceTensors,
     PsiLike,
@@ -67,7 +76,7 @@ _PAIR_C = np.array([2, 0, 1])
 
 
 @dataclass(frozen=True, eq=False)
-class Operator:
+class Operator(Immutable):
     """A discrete Laplace-Beltrami operator L = −M⁻¹S.
 
     Attributes

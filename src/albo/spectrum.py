@@ -41,7 +41,7 @@ from albo.linalg import (
     shift_for,
     zero_count,
 )
-from albo.mesh import MeshLike, as_mesh, read_only
+from albo.mesh import Immutable, MeshLike, as_mesh, read_only
 from albo.operators import OperatorLike, as_operator
 
 __all__ = [
@@ -87,7 +87,7 @@ class SpectrumWarning(UserWarning):
 
 
 @dataclass(frozen=True, eq=False)
-class Spectrum:
+class Spectrum(Immutable):
     """The k smallest eigenpairs of S φ = λ M φ.
 
     Attributes

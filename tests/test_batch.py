@@ -21,6 +21,7 @@ from albo import batch
 from albo.batch import Step
 from albo.cli import main
 from albo.validation import MeshWarning
+from batch_faults import CRASH
 from shapes import cylinder, icosphere
 
 PYTHON = sys.executable
@@ -352,6 +353,35 @@ def test_cli_parameter_grid_summary_and_exit_status(small_inputs, corrupt_mesh, 
     assert main(["batch", pattern, "--operator", "lb", "--alpha", "3", "--out", str(out)]) == 1
 
 
+def vertex_array_shape(mesh: albo.Mesh) -> tuple[int, ...]:
+    return mesh.vertices.shape
+
+
+def test_step_registry_extension_point_and_no_fault_injection_in_the_library(tmp_path):
+    import albo.batch.steps as steps_module
+
+    with pytest.raises(ValueError, match="registered already"):
+        batch.register_step(batch.StepKind("crash", "path", "os:getcwd"))
+    with pytest.raises(ValueError, match="unknown context"):
+        batch.StepKind("odd", "spectrum", "os:getcwd", context=("colour",))
+    # a registered step runs like a built-in one and its arrays reach the npz file
+    kind = batch.StepKind(
+        "sizes", "mesh", vertex_array_shape, arrays=lambda name, shape: {name: np.asarray(shape)}
+    )
+    batch.register_step(kind)
+    try:
+        path = tmp_path / "ico.off"
+        albo.save_mesh(path, icosphere(1))
+        summary = batch.run(path, [Step("sizes")], tmp_path / "out", workers=0, progress=False)
+        assert summary.count("ok") == 1
+        with np.load(tmp_path / "out" / f"{summary.records[0].task.key}.npz") as stored:
+            assert stored["sizes"].tolist() == [42, 3]
+    finally:
+        del steps_module.STEP_KINDS["sizes"]
+    library = Path(batch.__file__).parent
+    assert not any("os._exit" in f.read_text() for f in library.glob("*.py"))
+
+
 def test_importing_albo_and_the_batch_module_does_not_import_dask():
     code = (
         "import sys, albo, albo.batch, albo.cli; albo.cli.build_parser();"
@@ -371,7 +401,7 @@ def test_corrupt_mesh_and_killed_worker_are_reported_while_others_complete(
 ):
     out = tmp_path / "results"
     inputs = [*small_inputs, corrupt_mesh]
-    crash_on_ico = (Step("crash", {"only": "ico.off"}), *small_pipeline())
+    crash_on_ico = (Step(CRASH.name, {"only": "ico.off"}), *small_pipeline())
     summary = batch.run(inputs, [small_pipeline(), crash_on_ico], out, workers=2, progress=False)
     statuses = {(Path(r.task.shape).name, "crash" in r.task.label): r for r in summary.records}
     assert statuses[("ico.off", True)].status == "error"

@@ -1,0 +1,258 @@
+"""The batch data model: steps, tasks, their records and the summary of a batch."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from albo.batch.steps import StepKind
+
+__all__ = [
+    "SUMMARY_COLUMNS",
+    "SUMMARY_FILE",
+    "Step",
+    "Summary",
+    "Task",
+    "TaskRecord",
+    "canonical_json",
+    "pipeline",
+    "pipeline_label",
+]
+
+SUMMARY_FILE = "summary.csv"
+SUMMARY_COLUMNS = ("shape", "parameters", "status", "cached", "seconds", "error", "key", "params")
+
+
+def canonical_json(value: Any) -> str:
+    """Compact JSON with sorted keys (the form hashed into result keys)."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a task's pipeline.
+
+    Parameters
+    ----------
+    name : str
+        ``"load"`` (:func:`albo.load_mesh` arguments; first, added when absent),
+        ``"operator"`` (params: ``kind`` in ``"alb"``, ``"lb"``, ``"kim"`` plus the keyword
+        arguments of that :mod:`albo.operators` function), ``"spectrum"``
+        (:func:`albo.spectrum.eigen` arguments), a descriptor (``"hks"``, ``"wks"``,
+        ``"sihks"``, ``"gps"``), a region step (``"mser"``, ``"consensus"``; see
+        :data:`albo.batch.REGION_FUNCTIONS`), or a step added with
+        :func:`albo.batch.register_step`.
+    params : mapping
+        JSON-serializable keyword arguments. Omitted ones take the function's defaults,
+        which are written into the record (and the cache key) explicitly.
+
+    """
+
+    name: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """Return ``{"name": ..., "params": {...}}`` (the form stored in records)."""
+        return {"name": self.name, "params": dict(self.params)}
+
+
+@dataclass(frozen=True)
+class Task:
+    """One (shape, parameter set) unit of work, as sent to a worker.
+
+    Attributes
+    ----------
+    path : str
+        Absolute path of the mesh file.
+    shape : str
+        The path as shown in summaries (relative to the working directory when inside it).
+    input_sha256 : str
+        SHA-256 of the file's bytes (hex).
+    steps : tuple of Step
+        The normalized pipeline (every parameter explicit).
+    key : str
+        Content-addressed name of the result files.
+    kinds : tuple of StepKind
+        What each step runs (:class:`albo.batch.StepKind`), resolved when the task was
+        planned; they travel with the task, so a worker runs steps registered only in the
+        process that planned it.
+
+    """
+
+    path: str
+    shape: str
+    input_sha256: str
+    steps: tuple[Step, ...]
+    key: str
+    kinds: tuple[StepKind, ...] = ()
+
+    @property
+    def params(self) -> list[dict[str, Any]]:
+        """The pipeline as JSON-ready dictionaries."""
+        return [step.to_json() for step in self.steps]
+
+    @property
+    def label(self) -> str:
+        """Short human description of the parameter set, e.g. ``alb α=10 k=100 hks,wks``."""
+        return pipeline_label(self.steps)
+
+
+@dataclass(frozen=True)
+class TaskRecord:
+    """Outcome of one task, as listed in the summary.
+
+    Attributes
+    ----------
+    task : Task
+    status : {"ok", "error", "interrupted"}
+        ``interrupted``: the run stopped before the task finished.
+    cached : bool
+        The result existed from an earlier run and no task was submitted.
+    seconds : float
+        Compute time of the task in seconds (the earlier run's time when cached).
+    error : str
+        ``"ExceptionType: message"`` when the status is ``error``.
+
+    """
+
+    task: Task
+    status: str
+    cached: bool
+    seconds: float
+    error: str = ""
+
+    def csv_row(self) -> dict[str, str]:
+        """The record as a row of ``summary.csv``."""
+        return {
+            "shape": self.task.shape,
+            "parameters": self.task.label,
+            "status": self.status,
+            "cached": "yes" if self.cached else "no",
+            "seconds": f"{self.seconds:.3f}",
+            "error": self.error,
+            "key": self.task.key,
+            "params": canonical_json(self.task.params),
+        }
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Everything a batch did.
+
+    Attributes
+    ----------
+    records : list of TaskRecord
+        One per (shape, parameter set), in input order then parameter-set order.
+    submitted : int
+        Number of tasks actually executed (0 on a rerun with everything cached).
+    out : Path
+        The output directory (holding ``summary.csv``).
+    wall_seconds : float
+        Elapsed time of the whole batch.
+
+    """
+
+    records: list[TaskRecord]
+    submitted: int
+    out: Path
+    wall_seconds: float
+
+    def count(self, status: str) -> int:
+        """Number of records with this status."""
+        return sum(record.status == status for record in self.records)
+
+    @property
+    def n_cached(self) -> int:
+        """Number of tasks whose earlier result was reused."""
+        return sum(record.cached for record in self.records)
+
+    def __str__(self) -> str:
+        header = (
+            f"{len(self.records)} tasks: {self.count('ok')} ok ({self.n_cached} cached), "
+            f"{self.count('error')} failed"
+        )
+        if self.count("interrupted"):
+            header += f", {self.count('interrupted')} interrupted"
+        header += (
+            f"; {self.submitted} executed in {self.wall_seconds:.1f} s; "
+            f"results in {self.out} ({SUMMARY_FILE})"
+        )
+        shape_width = max([5, *(len(r.task.shape) for r in self.records)])
+        label_width = max([10, *(len(r.task.label) for r in self.records)])
+        lines = [
+            header,
+            f"{'status':<11} {'seconds':>8}  {'shape':<{shape_width}}  "
+            f"{'parameters':<{label_width}}  error",
+        ]
+        for record in self.records:
+            status = record.status + (" (cached)" if record.cached else "")
+            lines.append(
+                f"{status:<11} {record.seconds:>8.2f}  {record.task.shape:<{shape_width}}  "
+                f"{record.task.label:<{label_width}}  {record.error}".rstrip()
+            )
+        return "\n".join(lines)
+
+
+def pipeline(
+    operator: str = "alb",
+    k: int = 100,
+    descriptors: Sequence[str] = ("hks",),
+    regions: Sequence[str] = (),
+    repair: bool = False,
+    **operator_params: Any,
+) -> tuple[Step, ...]:
+    """Build the usual pipeline: load, operator, spectrum, descriptors, regions.
+
+    Parameters
+    ----------
+    operator : {"alb", "lb", "kim"}
+        Operator kind (see :data:`albo.batch.OPERATOR_FUNCTIONS`).
+    k : int
+        Number of eigenpairs.
+    descriptors : sequence of str
+        Names among :data:`albo.batch.DESCRIPTOR_STEPS`, computed with default parameters.
+    regions : sequence of str
+        Names among :data:`albo.batch.REGION_FUNCTIONS`, computed with default parameters.
+    repair : bool
+        Load with :func:`albo.load_mesh` ``repair=True`` (the npz then holds
+        ``vertex_map``, file vertex → mesh vertex, −1 where removed).
+    **operator_params
+        Keyword arguments of the operator function (``alpha``, ``angle`` in radians, ...).
+
+    Returns
+    -------
+    tuple of Step
+
+    """
+    return (
+        Step("load", {"repair": repair}),
+        Step("operator", {"kind": operator, **operator_params}),
+        Step("spectrum", {"k": k}),
+        *(Step(name) for name in descriptors),
+        *(Step(name) for name in regions),
+    )
+
+
+def pipeline_label(steps: Sequence[Step]) -> str:
+    """Short description of a normalized pipeline, e.g. ``alb α=10 θ=30° k=100 hks,wks``."""
+    words, outputs = [], []
+    for step in steps:
+        params = step.params
+        if step.name == "load":
+            words.extend(["repair"] if params.get("repair") else [])
+        elif step.name == "operator":
+            words.append(params["kind"])
+            if "alpha" in params:
+                words.append(f"α={params['alpha']:g}")
+            if params.get("angle"):
+                words.append(f"θ={math.degrees(params['angle']):g}°")
+        elif step.name == "spectrum":
+            words.append(f"k={params['k']}")
+        else:
+            outputs.append(step.name)
+    return " ".join([*words, ",".join(outputs)]).strip()

@@ -1,0 +1,207 @@
+"""Planning and running a batch: inputs, tasks with their content keys, and the run loop."""
+
+from __future__ import annotations
+
+import contextlib
+import glob
+import hashlib
+import numbers
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import replace
+from pathlib import Path
+from time import perf_counter
+
+from albo import __version__
+from albo.batch.executors import dask_results, progress_bar, serial_results
+from albo.batch.model import SUMMARY_FILE, Step, Summary, Task, TaskRecord, canonical_json
+from albo.batch.steps import normalize_pipeline, step_kind
+from albo.batch.store import (
+    KEY_LENGTH,
+    completed_record,
+    file_sha256,
+    remove_incomplete_files,
+    write_result,
+    write_summary_csv,
+)
+from albo.io import READ_FORMATS
+
+__all__ = ["expand_inputs", "plan", "run"]
+
+
+def expand_inputs(inputs: str | os.PathLike | Iterable[str | os.PathLike]) -> list[Path]:
+    """Expand files, directories and glob patterns into a list of mesh files.
+
+    Parameters
+    ----------
+    inputs : path, pattern, or iterable of them
+        A file is taken as is; a directory contributes every mesh file below it
+        (suffixes :data:`albo.io.READ_FORMATS`); anything else is a glob pattern
+        (``**`` matches any depth).
+
+    Returns
+    -------
+    list of Path
+        Without duplicates, in the order given (patterns and directories sorted).
+
+    Raises
+    ------
+    FileNotFoundError
+        If a named file does not exist or a pattern matches no file.
+
+    """
+    if isinstance(inputs, (str, os.PathLike)):
+        inputs = [inputs]
+    found: dict[Path, None] = {}
+    for item in inputs:
+        path = Path(item)
+        if path.is_file():
+            matches = [path]
+        elif path.is_dir():
+            matches = sorted(p for p in path.rglob("*") if p.suffix.lower() in READ_FORMATS)
+        else:
+            matches = sorted(Path(p) for p in glob.glob(str(item), recursive=True))
+            matches = [p for p in matches if p.is_file()]
+            if not matches:
+                raise FileNotFoundError(f"no input file matches {str(item)!r}")
+        found.update(dict.fromkeys(matches))
+    return list(found)
+
+
+def plan(
+    inputs: str | os.PathLike | Iterable[str | os.PathLike],
+    steps: Sequence[Step] | Sequence[Sequence[Step]],
+) -> list[Task]:
+    """List the tasks of a batch without running anything.
+
+    Parameters
+    ----------
+    inputs : path, pattern, or iterable of them
+        See :func:`expand_inputs`.
+    steps : sequence of Step, or sequence of such sequences
+        One parameter set, or several (each gives one task per shape).
+
+    Returns
+    -------
+    list of Task
+        Shapes in input order, parameter sets in the order given for each shape.
+
+    Raises
+    ------
+    ValueError
+        If a step is unknown, misses its prerequisite step, repeats, or has a parameter
+        its function does not take (raised before any work starts).
+
+    """
+    pipelines = [normalize_pipeline(p) for p in _as_pipelines(steps)]
+    tasks = []
+    for path in expand_inputs(inputs):
+        digest = file_sha256(path)
+        for normalized in pipelines:
+            kinds = tuple(step_kind(step.name) for step in normalized)
+            params = [step.to_json() for step in normalized]
+            key_source = {"albo": __version__, "input_sha256": digest, "steps": params}
+            key = hashlib.sha256(canonical_json(key_source).encode()).hexdigest()[:KEY_LENGTH]
+            tasks.append(Task(str(path.resolve()), _display(path), digest, normalized, key, kinds))
+    return tasks
+
+
+def run(
+    inputs: str | os.PathLike | Iterable[str | os.PathLike],
+    steps: Sequence[Step] | Sequence[Sequence[Step]],
+    out: str | os.PathLike,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    force: bool = False,
+    progress: bool = True,
+) -> Summary:
+    """Run every (shape, parameter set) task, skipping those already done.
+
+    Parameters
+    ----------
+    inputs : path, pattern, or iterable of them
+        Mesh files, directories or glob patterns (see :func:`expand_inputs`).
+    steps : sequence of Step, or sequence of such sequences
+        One parameter set, or several; see :class:`Step` and :func:`pipeline`.
+    out : path
+        Output directory (created): ``<key>.npz``, ``<key>.json``, ``summary.csv``.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://HOST:PORT``), or ``"serial"`` to
+        run in this process without Dask. Default: a new local cluster.
+    workers : int, optional
+        Worker processes of the local cluster (one thread each); default the number of
+        CPUs; 0 runs serially. Ignored with a scheduler address.
+    force : bool
+        Recompute tasks whose results exist.
+    progress : bool
+        Show a progress bar on standard error.
+
+    Returns
+    -------
+    Summary
+        Every task's status and time; also written to ``<out>/summary.csv``.
+
+    Raises
+    ------
+    ValueError, FileNotFoundError
+        For invalid steps or inputs, before any task runs. Failures of single tasks
+        never raise: they are recorded.
+
+    """
+    integral = isinstance(workers, numbers.Integral) and not isinstance(workers, bool)
+    if workers is not None and not (integral and workers >= 0):
+        raise ValueError(f"workers must be a non-negative integer, got {workers!r}")
+    started = perf_counter()
+    out = Path(out)
+    tasks = plan(inputs, steps)
+    out.mkdir(parents=True, exist_ok=True)
+    remove_incomplete_files(out)
+    records: dict[str, TaskRecord] = {}
+    to_run: dict[str, Task] = {}
+    for task in tasks:
+        done = None if force else completed_record(out, task.key)
+        if done is not None:
+            records[task.key] = TaskRecord(task, "ok", True, float(done["seconds"]))
+        else:
+            to_run.setdefault(task.key, task)
+    serial = scheduler == "serial" or workers == 0
+    executions = serial_results if serial or not to_run else dask_results
+    failed = 0
+    try:
+        with (
+            progress_bar(len(to_run), progress) as bar,
+            contextlib.closing(executions(list(to_run.values()), scheduler, workers)) as results,
+        ):
+            for task, record, arrays in results:
+                write_result(out, record, arrays)
+                records[task.key] = TaskRecord(
+                    task, record["status"], False, record["seconds"], record["error"]
+                )
+                failed += record["status"] == "error"
+                bar.update()
+                bar.set_postfix(failed=failed)
+    finally:
+        ordered = [
+            records.get(task.key) or TaskRecord(task, "interrupted", False, 0.0) for task in tasks
+        ]
+        # tasks sharing a key (identical files) share one result
+        ordered = [replace(record, task=task) for record, task in zip(ordered, tasks, strict=True)]
+        summary = Summary(ordered, len(to_run), out, perf_counter() - started)
+        write_summary_csv(out / SUMMARY_FILE, summary.records)
+    return summary
+
+
+def _display(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
+
+
+def _as_pipelines(steps: Sequence[Step] | Sequence[Sequence[Step]]) -> list[Sequence[Step]]:
+    if isinstance(steps, Step):
+        return [[steps]]
+    steps = list(steps)
+    if not steps:
+        raise ValueError("no steps given")
+    return [steps] if isinstance(steps[0], Step) else steps

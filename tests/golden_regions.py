@@ -45,7 +45,7 @@ def _ragged(regions: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
 
 def _region_lists(result: object) -> list[np.ndarray]:
     """The vertex index arrays of a detector result, whatever the result type calls them."""
-    return list(result.vertices if hasattr(result, "vertices") else result.regions)
+    return list(result.regions if hasattr(result, "regions") else result.vertices)
 
 
 def fingerprints(name: str) -> dict[str, str]:
@@ -66,7 +66,7 @@ def fingerprints(name: str) -> dict[str, str]:
     spectrum = albo.eigen(op, k=K)
     out = {"spectrum": _digest(spectrum.values, spectrum.vectors)}
     for weighting in ("vertex", "edge"):
-        result = diffusion_mser(spectrum, mesh, weighting=weighting, mass=op.mass)
+        result = diffusion_mser(spectrum, mesh, weighting=weighting, areas=op.mass)
         out[f"mser_{weighting}"] = _digest(
             *_ragged(_region_lists(result)),
             np.asarray(result.level, dtype=np.float64),
@@ -74,7 +74,7 @@ def fingerprints(name: str) -> dict[str, str]:
             np.asarray(result.variation, dtype=np.float64),
             np.asarray(result.polarity, dtype="<U3"),
         )
-    segmentation = consensus_segmentation(spectrum, mesh, n_runs=10, mass=op.mass)
+    segmentation = consensus_segmentation(spectrum, mesh, n_runs=10, areas=op.mass)
     out["consensus"] = _digest(
         np.asarray(segmentation.labels, dtype=np.int64),
         *_ragged(_region_lists(segmentation)),

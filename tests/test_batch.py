@@ -298,15 +298,18 @@ def test_every_descriptor_and_region_step_stores_what_the_library_computes(small
         for name in batch.DESCRIPTOR_STEPS:
             expected = getattr(albo, name)(spectrum)
             assert_agree_to_1e12(arrays[name], expected, name)
-        regions = albo.regions.diffusion_mser(spectrum, mesh, mass=op.mass)
+        regions = albo.regions.diffusion_mser(spectrum, mesh, areas=op.mass)
         offsets = arrays["mser_offsets"]
         stored = [
             arrays["mser_vertices"][a:b] for a, b in zip(offsets[:-1], offsets[1:], strict=True)
         ]
         assert len(stored) == len(regions) > 0
-        assert all(np.array_equal(x, y) for x, y in zip(stored, regions.vertices, strict=True))
+        assert all(np.array_equal(x, y) for x, y in zip(stored, regions.regions, strict=True))
         np.testing.assert_array_equal(arrays["mser_polarity"], regions.polarity)
-        segmentation = albo.regions.consensus_segmentation(spectrum, mesh, mass=op.mass)
+        back = albo.regions.RegionSet.from_arrays(arrays, "mser")
+        assert back.detector == "mser" and back.params == regions.params
+        np.testing.assert_array_equal(back.variation, regions.variation)
+        segmentation = albo.regions.consensus_segmentation(spectrum, mesh, areas=op.mass)
         np.testing.assert_array_equal(arrays["consensus_labels"], segmentation.labels)
         assert len(arrays["consensus_offsets"]) == len(segmentation.regions) + 1
 

@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import connected_components
 
-from albo.regions import consensus_from_labelings, consensus_objective, consensus_segmentation
+from albo.regions import (
+    RegionSet,
+    consensus_from_labelings,
+    consensus_objective,
+    consensus_segmentation,
+)
 from shapes import barbell
 from test_mser import horse_spectrum, reference_spectrum
 
@@ -146,13 +151,13 @@ def test_barbell_splits_into_its_two_bulbs():
     mesh, spectrum, mass = barbell_spectrum()
     z = mesh.vertices[:, 2]
     top, bottom = np.flatnonzero(z > 1.0), np.flatnonzero(z < -1.0)
-    segmentation = consensus_segmentation(spectrum, mesh, n_clusters=2, mass=mass)
+    segmentation = consensus_segmentation(spectrum, mesh, n_clusters=2, areas=mass)
     assert len(segmentation.regions) == 2
     for bulb, other in ((top, bottom), (bottom, top)):
         holders = [r for r in segmentation.regions if np.isin(bulb, r).all()]
         assert len(holders) == 1 and not np.isin(other, holders[0]).any()
     # With more clusters than parts the bulbs are subdivided, but no region crosses the neck.
-    finer = consensus_segmentation(spectrum, mesh, n_clusters=4, mass=mass)
+    finer = consensus_segmentation(spectrum, mesh, n_clusters=4, areas=mass)
     assert len(finer.regions) >= 3
     for region in finer.regions:
         assert not (np.isin(top, region).any() and np.isin(bottom, region).any())
@@ -160,13 +165,13 @@ def test_barbell_splits_into_its_two_bulbs():
 
 def test_fixed_seed_gives_identical_output_and_seeds_matter():
     mesh, spectrum, mass = barbell_spectrum()
-    first = consensus_segmentation(spectrum, mesh, n_clusters=3, seed=3, mass=mass)
-    second = consensus_segmentation(spectrum, mesh, n_clusters=3, seed=3, mass=mass)
+    first = consensus_segmentation(spectrum, mesh, n_clusters=3, seed=3, areas=mass)
+    second = consensus_segmentation(spectrum, mesh, n_clusters=3, seed=3, areas=mass)
     assert np.array_equal(first.labels, second.labels)
     assert np.array_equal(first.objective, second.objective)
     assert len(first.regions) == len(second.regions)
     assert all(np.array_equal(a, b) for a, b in zip(first.regions, second.regions, strict=True))
-    other = consensus_segmentation(spectrum, mesh, n_clusters=3, seed=4, mass=mass)
+    other = consensus_segmentation(spectrum, mesh, n_clusters=3, seed=4, areas=mass)
     assert not np.array_equal(first.objective, other.objective)
 
 
@@ -177,12 +182,12 @@ def test_segmentation_rejects_bad_input():
     with pytest.raises(ValueError, match="weights"):
         consensus_segmentation(spectrum, mesh, weights="volume")
     with pytest.raises(ValueError, match="mass"):
-        consensus_segmentation(spectrum, mesh, mass=np.ones(3))
+        consensus_segmentation(spectrum, mesh, areas=np.ones(3))
 
 
 def test_horse_segmentation_with_defaults():
     mesh, spectrum, mass = horse_spectrum()
-    segmentation = consensus_segmentation(spectrum, mesh, mass=mass)
+    segmentation = consensus_segmentation(spectrum, mesh, areas=mass)
     areas = mass.diagonal()
     assert 5 <= len(segmentation.regions) <= 200
     assert np.all(np.diff(segmentation.objective) <= 0.0)
@@ -204,10 +209,12 @@ def test_cli_segment_consensus_writes_labels_and_regions(tmp_path):
     args = ["segment", "sample:wolf", "--method", "consensus", "-k", "20", "--operator", "lb"]
     assert main([*args, "-o", str(output), "--clusters", "6"]) == 0
     saved = np.load(output)
-    labels, offsets = saved["labels"], saved["region_offsets"]
+    labels, offsets = saved["region_labels"], saved["region_offsets"]
     assert labels.shape == (4344,) and len(np.unique(labels)) <= 6
     regions = np.split(saved["region_vertices"], offsets[1:-1])
     assert len(regions) >= 6
     assert all(len(np.unique(labels[r])) == 1 for r in regions)
-    assert np.all(np.diff(saved["objective"]) <= 0.0)
+    assert np.all(np.diff(saved["region_objective"]) <= 0.0)
+    loaded = RegionSet.load(output)
+    assert loaded.detector == "consensus" and loaded.params["operator"]["kind"] == "lb"
     assert output.with_suffix(".ply").stat().st_size > 0

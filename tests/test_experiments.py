@@ -167,9 +167,7 @@ def _stub_detector(offset: int):
     def detect(mesh, cache, spec):
         shift = 0 if mesh.name == "wolf0" else offset
         blocks = [np.arange(0, 400) + shift, np.arange(1000, 1600) + shift]
-        return albo.regions.Regions(
-            blocks, np.zeros(2), np.zeros(2), np.zeros(2), np.array(["min", "min"])
-        )
+        return albo.regions.RegionSet(blocks, {"level": np.zeros(2)}, detector="stub")
 
     return detect
 

@@ -119,7 +119,7 @@ def test_component_tree_matches_every_sublevel_set(seed, n_points, drop, n_value
     # n_values = 0: continuous values; otherwise few integer levels (many ties).
     f = rng.standard_normal(n) if n_values == 0 else rng.integers(0, n_values, n).astype(float)
     area = rng.uniform(0.5, 2.0, n)
-    tree = component_tree(mesh, f, mass=area)
+    tree = component_tree(mesh, f, areas=area)
     edges = mesh.edges
     edge_level = np.maximum(f[edges[:, 0]], f[edges[:, 1]])
     assert_same_components(tree, brute_force_components(n, edges, f, edge_level, area))
@@ -134,7 +134,7 @@ def test_edge_component_tree_matches_every_sublevel_graph(seed, n_points, ties):
     edges = mesh.edges
     w = rng.integers(0, 4, len(edges)).astype(float) if ties else rng.random(len(edges))
     area = rng.uniform(0.5, 2.0, mesh.n_vertices)
-    tree = edge_component_tree(mesh, w, mass=area)
+    tree = edge_component_tree(mesh, w, areas=area)
     vertex_level = np.full(mesh.n_vertices, np.inf)
     np.minimum.at(vertex_level, edges.ravel(), np.repeat(w, 2))
     expected = brute_force_components(mesh.n_vertices, edges, vertex_level, w, area)
@@ -229,7 +229,7 @@ def test_component_trees_of_a_real_shape_match_a_union_find_oracle(wolf, quantiz
     f = (spectrum.vectors**2) @ np.exp(-spectrum.values * 100.0)
     if quantized:  # a few dozen distinct levels: long runs of ties
         f = np.round(f / f.max() * 30)
-    tree = component_tree(wolf, f, mass=areas)
+    tree = component_tree(wolf, f, areas=areas)
     edge_level = np.maximum(f[edges[:, 0]], f[edges[:, 1]])
     assert_tree_matches_union_find(tree, wolf.n_vertices, edges, f, edge_level, areas)
     # Edge-weighted: the distance between the endpoints' HKS embeddings at two times.
@@ -237,7 +237,7 @@ def test_component_trees_of_a_real_shape_match_a_union_find_oracle(wolf, quantiz
     w = np.hypot(f[edges[:, 0]] - f[edges[:, 1]], g[edges[:, 0]] - g[edges[:, 1]])
     if quantized:
         w = np.round(w / w.max() * 30)
-    edge_tree = edge_component_tree(wolf, w, mass=areas)
+    edge_tree = edge_component_tree(wolf, w, areas=areas)
     vertex_level = np.full(wolf.n_vertices, np.inf)
     np.minimum.at(vertex_level, edges.ravel(), np.repeat(w, 2))
     assert_tree_matches_union_find(edge_tree, wolf.n_vertices, edges, vertex_level, w, areas)
@@ -274,7 +274,7 @@ def bump_function() -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
 
 
 def as_sets(regions) -> set[frozenset]:
-    return {frozenset(r.tolist()) for r in regions.vertices}
+    return {frozenset(r.tolist()) for r in regions.regions}
 
 
 def test_gaussian_bumps_give_exactly_their_basins():
@@ -299,7 +299,7 @@ def test_polarity_selects_minima_maxima_or_both():
     assert np.all(maxima.polarity == "max")
     both = mser(GRID, f, delta=0.2, polarity="both")
     assert as_sets(both) == wells_set | peaks_set
-    maxima_in_both = [r for r, p in zip(both.vertices, both.polarity, strict=True) if p == "max"]
+    maxima_in_both = [r for r, p in zip(both.regions, both.polarity, strict=True) if p == "max"]
     assert {frozenset(r.tolist()) for r in maxima_in_both} == peaks_set
     flipped = mser(GRID, -f, delta=0.2, polarity="min")
     assert as_sets(flipped) == peaks_set
@@ -355,7 +355,7 @@ def test_select_stable_variation_is_the_vlfeat_definition():
 def test_two_sided_variation_spans_delta_below_on_the_larger_child_branch(wolf):
     spectrum, mass = reference_spectrum(wolf, 30)
     f = (spectrum.vectors**2) @ np.exp(-spectrum.values * 100.0)
-    tree = component_tree(wolf, f, mass=mass)
+    tree = component_tree(wolf, f, areas=mass)
     delta = 0.02 * (f.max() - f.min())
     _, one_sided = select_stable(tree, delta)
     _, two_sided = select_stable(tree, delta, stability="two-sided")
@@ -415,7 +415,7 @@ def test_select_stable_matches_the_sequential_vlfeat_selection(wolf):
     delta = 0.02 * (f.max() - f.min())
     counts = []
     for polarity in (1.0, -1.0):
-        tree = component_tree(wolf, polarity * f, mass=mass)
+        tree = component_tree(wolf, polarity * f, areas=mass)
         for min_diversity in (0.0, 0.2, 0.5, 0.9):
             settings = dict(min_area=0.001, max_area=0.9, max_variation=1.0)
             nodes, _ = select_stable(tree, delta, min_diversity=min_diversity, **settings)
@@ -435,7 +435,7 @@ def test_bad_input_is_rejected_with_a_message():
     with pytest.raises(ValueError, match="polarity"):
         mser(mesh, mesh.vertices[:, 0], polarity="dark")
     with pytest.raises(ValueError, match="positive"):
-        mser(mesh, mesh.vertices[:, 0], mass=np.zeros(mesh.n_vertices))
+        mser(mesh, mesh.vertices[:, 0], areas=np.zeros(mesh.n_vertices))
     assert len(mser(mesh, np.ones(mesh.n_vertices))) == 0  # constant: nothing is stable
     with pytest.raises(ValueError, match="polarity"):
         mser(mesh, np.ones(mesh.n_vertices), polarity="dark")
@@ -459,11 +459,11 @@ def test_diffusion_mser_kinds_on_a_small_shape(wolf):
         ("edge", "commute"),
         ("edge", "heat"),
     ]:
-        regions = diffusion_mser(spectrum, wolf, weighting=weighting, kind=kind, mass=mass)
+        regions = diffusion_mser(spectrum, wolf, weighting=weighting, kind=kind, areas=mass)
         assert 1 <= len(regions) <= 200, (weighting, kind)
         assert regions.params["kind"] == kind
         assert np.all(regions.area_fraction <= 0.75)
-        assert all(is_connected(wolf, r) for r in regions.vertices)
+        assert all(is_connected(wolf, r) for r in regions.regions)
     with pytest.raises(ValueError, match="does not go with"):
         diffusion_mser(spectrum, wolf, weighting="vertex", kind="commute")
 
@@ -472,20 +472,20 @@ def test_vertex_diffusion_mser_is_mser_of_the_heat_kernel_signature(wolf):
     spectrum, mass = reference_spectrum(wolf, 30)
     t = 50.0
     hks = (spectrum.vectors**2) @ np.exp(-spectrum.values * t)
-    direct = mser(wolf, hks, mass=mass)
-    diffusion = diffusion_mser(spectrum, wolf, t=t, mass=mass)
+    direct = mser(wolf, hks, areas=mass)
+    diffusion = diffusion_mser(spectrum, wolf, t=t, areas=mass)
     assert as_sets(direct) == as_sets(diffusion)
 
 
 def test_horse_both_weightings_with_defaults():
     mesh, spectrum, mass = horse_spectrum()
     for weighting in ("vertex", "edge"):
-        regions = diffusion_mser(spectrum, mesh, weighting=weighting, mass=mass)
+        regions = diffusion_mser(spectrum, mesh, weighting=weighting, areas=mass)
         assert 5 <= len(regions) <= 200, weighting
         assert np.all(regions.area_fraction <= 0.75)
-        fractions = [mass.diagonal()[r].sum() / mass.diagonal().sum() for r in regions.vertices]
+        fractions = [mass.diagonal()[r].sum() / mass.diagonal().sum() for r in regions.regions]
         assert fractions == pytest.approx(list(regions.area_fraction))
-        assert all(is_connected(mesh, r) for r in regions.vertices)
+        assert all(is_connected(mesh, r) for r in regions.regions)
 
 
 def test_cli_segment_mser_writes_regions_and_colored_ply(tmp_path):
@@ -496,8 +496,8 @@ def test_cli_segment_mser_writes_regions_and_colored_ply(tmp_path):
     assert main(["segment", "sample:wolf", "--method", "mser", "-k", "20", "-o", str(output)]) == 0
     saved = np.load(output)
     offsets = saved["region_offsets"]
-    assert len(offsets) == len(saved["area_fraction"]) + 1 >= 2
-    assert np.all(saved["area_fraction"] <= 0.75)
+    assert len(offsets) == len(saved["region_area_fraction"]) + 1 >= 2
+    assert np.all(saved["region_area_fraction"] <= 0.75)
     mesh = load_mesh(output.with_suffix(".ply"))
     assert mesh.n_vertices == 4344
     colors = trimesh.load(output.with_suffix(".ply"), process=False).visual.vertex_colors
@@ -506,7 +506,7 @@ def test_cli_segment_mser_writes_regions_and_colored_ply(tmp_path):
     two_sided = tmp_path / "two_sided.npz"
     arguments = ["--method", "mser", "-k", "20", "--stability", "two-sided", "-o", str(two_sided)]
     assert main(["segment", "sample:wolf", *arguments]) == 0
-    assert json.loads(str(np.load(two_sided)["params"]))["stability"] == "two-sided"
+    assert json.loads(str(np.load(two_sided)["region_params"]))["stability"] == "two-sided"
 
 
 def test_edge_weights_match_their_spectral_definitions(wolf):

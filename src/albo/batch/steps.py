@@ -51,10 +51,11 @@ diffusion-geometric MSER (Litman et al. 2011) and consensus segmentation (RodolÃ
 
 CONTEXT_VALUES: dict[str, Callable[[Mapping[str, Any]], Any]] = {
     "mesh": lambda state: state["mesh"],
-    "mass": lambda state: state["operator"].mass,
+    "areas": lambda state: state["operator"].mass,
 }
 """Keyword arguments a step may take from the task's earlier results instead of its
-parameters: the mesh (Dirichlet boundaries, region graphs) and the operator's mass."""
+parameters: the mesh (Dirichlet boundaries, region graphs) and the vertex areas (the
+operator's lumped mass)."""
 
 FunctionRef = str | Callable[..., Any]
 
@@ -128,39 +129,10 @@ def _signature_arrays(name: str, result: Any) -> dict[str, np.ndarray]:
     return {name: np.asarray(result)}
 
 
-def _ragged(prefix: str, groups: Sequence[np.ndarray]) -> dict[str, np.ndarray]:
-    """Vertex sets as one index array plus offsets.
+def _region_arrays(name: str, result: Any) -> dict[str, np.ndarray]:
+    """The region set's arrays (:meth:`albo.regions.RegionSet.to_arrays`, prefix ``name``)."""
+    return result.to_arrays(name)
 
-    Returns ``{prefix}_vertices`` (int64, total size) and ``{prefix}_offsets`` (r + 1,):
-    set i is ``vertices[offsets[i]:offsets[i + 1]]``.
-    """
-    sizes = np.array([len(group) for group in groups], dtype=np.int64)
-    vertices = np.concatenate(groups) if len(groups) else np.zeros(0, dtype=np.int64)
-    return {
-        f"{prefix}_vertices": vertices.astype(np.int64),
-        f"{prefix}_offsets": np.concatenate([[0], np.cumsum(sizes)]),
-    }
-
-
-def _mser_arrays(name: str, result: Any) -> dict[str, np.ndarray]:
-    return {
-        **_ragged(name, result.vertices),
-        f"{name}_level": np.asarray(result.level),
-        f"{name}_area_fraction": np.asarray(result.area_fraction),
-        f"{name}_variation": np.asarray(result.variation),
-        f"{name}_polarity": np.asarray(result.polarity, dtype=str),
-    }
-
-
-def _consensus_arrays(name: str, result: Any) -> dict[str, np.ndarray]:
-    return {
-        f"{name}_labels": np.asarray(result.labels),
-        **_ragged(name, result.regions),
-        f"{name}_objective": np.asarray(result.objective),
-    }
-
-
-_REGION_ARRAYS = {"mser": _mser_arrays, "consensus": _consensus_arrays}
 
 STEP_KINDS: dict[str, StepKind] = {
     "load": StepKind("load", "path", "albo.io:load_mesh", provides="mesh"),
@@ -181,8 +153,8 @@ STEP_KINDS: dict[str, StepKind] = {
             name,
             "spectrum",
             f"albo.regions:{function}",
-            context=("mesh", "mass"),
-            arrays=_REGION_ARRAYS[name],
+            context=("mesh", "areas"),
+            arrays=_region_arrays,
         )
         for name, function in REGION_FUNCTIONS.items()
     },

@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
-
-import numpy as np
 
 from albo.cli._common import add_mesh_argument, add_operator_arguments, build_operator, read_mesh
 from albo.cli.spectrum import add_eigen_arguments, eigenpairs
@@ -24,11 +21,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "consensus segmentation of k-means runs on the GPS embedding (Fig. 1) or "
             "maximally stable components of the heat diffusion (Figs. 6, 7). Writes the "
             "regions to an .npz file and a PLY with one color per region (vertices in no "
-            "region gray; where MSER regions nest, the smallest one shows). The .npz holds "
+            "region gray; where MSER regions nest, the smallest one shows). The .npz is "
+            "albo.regions.RegionSet's layout, read back with RegionSet.load: "
             "region_vertices and region_offsets (region i is "
-            "region_vertices[region_offsets[i]:region_offsets[i + 1]]), params (JSON), and "
-            "labels and objective (consensus) or level, area_fraction, variation and "
-            "polarity (mser)."
+            "region_vertices[region_offsets[i]:region_offsets[i + 1]]), region_params "
+            "(JSON), region_detector, and region_labels and region_objective (consensus) or "
+            "region_level, region_area_fraction, region_variation and region_polarity "
+            "(mser)."
         ),
     )
     add_mesh_argument(parser)
@@ -83,8 +82,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute the regions and write the .npz and .ply files."""
+    from dataclasses import replace
+
     from albo.colors import label_colors
-    from albo.evaluation.experiments import regions_to_labels
     from albo.io import save_mesh
     from albo.regions import consensus_segmentation, diffusion_mser
     from albo.regions.mser import resolve_kind
@@ -107,9 +107,8 @@ def run(args: argparse.Namespace) -> int:
             dims=args.dims,
             seed=args.seed,
             min_area=0.01 if args.min_area is None else args.min_area,
-            mass=op.mass,
+            areas=op.mass,
         )
-        regions, extra = result.regions, {"labels": result.labels, "objective": result.objective}
     else:
         result = diffusion_mser(
             spectrum,
@@ -120,27 +119,14 @@ def run(args: argparse.Namespace) -> int:
             delta=args.delta,
             min_area=0.005 if args.min_area is None else args.min_area,
             max_area=args.max_area,
-            mass=op.mass,
+            areas=op.mass,
             stability=args.stability,
         )
-        regions = result.vertices
-        extra = {
-            "level": result.level,
-            "area_fraction": result.area_fraction,
-            "variation": result.variation,
-            "polarity": result.polarity,
-        }
     params = {"method": args.method, "operator": op.params, **result.params}
-    lengths = np.array([len(r) for r in regions], dtype=np.int64)
+    result = replace(result, params=params)
     output.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(
-        output,
-        region_vertices=np.concatenate(regions) if regions else np.zeros(0, dtype=np.int64),
-        region_offsets=np.concatenate([[0], np.cumsum(lengths)]),
-        params=np.array(json.dumps(params, default=str)),
-        **extra,
-    )
-    per_vertex = regions_to_labels(regions, mesh.n_vertices)
+    result.save(output)
+    per_vertex = result.to_labels(mesh.n_vertices)
     save_mesh(ply, mesh, vertex_colors=label_colors(per_vertex), vertex_data={"region": per_vertex})
-    print(f"{len(regions)} regions -> {output}, {ply}")
+    print(f"{len(result)} regions -> {output}, {ply}")
     return 0

@@ -430,13 +430,13 @@ def detect_regions(
 
     Returns
     -------
-    albo.regions.Regions
-        ``vertices`` is a list of vertex index arrays.
+    albo.regions.RegionSet
+        ``regions`` is a tuple of vertex index arrays.
     """
     from albo.regions import diffusion_mser
 
     op = cache.operator(mesh, spec)
-    return diffusion_mser(cache.spectrum(mesh, spec, k), mesh, mass=op.mass)
+    return diffusion_mser(cache.spectrum(mesh, spec, k), mesh, areas=op.mass)
 
 
 def regions_to_labels(regions: Sequence[np.ndarray], n_vertices: int) -> np.ndarray:
@@ -450,13 +450,13 @@ def regions_to_labels(regions: Sequence[np.ndarray], n_vertices: int) -> np.ndar
 
     Returns
     -------
-    ndarray of int64, shape (n_vertices,)
-        Index of the smallest region containing each vertex, −1 for none.
+    ndarray of int64, shape (n_vertices,), read-only
+        Index of the smallest region containing each vertex, −1 for none
+        (:meth:`albo.regions.RegionSet.to_labels`).
     """
-    labels = np.full(n_vertices, -1, dtype=np.int64)
-    for region in sorted(range(len(regions)), key=lambda r: -len(regions[r])):
-        labels[regions[region]] = region
-    return labels
+    from albo.regions import RegionSet
+
+    return RegionSet(regions).to_labels(n_vertices)
 
 
 def fig6_mser(
@@ -486,7 +486,7 @@ def fig6_mser(
     fields, titles, numbers = [], [], {}
     for alpha in alphas:
         spec = LB if alpha == 0 else OperatorSpec("alb", float(alpha))
-        regions = detect_regions(mesh, cache, spec, k).vertices
+        regions = detect_regions(mesh, cache, spec, k).regions
         fields.append(regions_to_labels(regions, mesh.n_vertices))
         titles.append(f"α = {alpha:g} ({len(regions)} regions)")
         numbers[f"α={alpha:g}: number of regions"] = float(len(regions))
@@ -578,7 +578,7 @@ def fig1_consensus(
     for spec in (LB, OperatorSpec("alb", alpha)):
         seg_a, seg_b = (
             consensus_segmentation(
-                cache.spectrum(m, spec), m, seed=seed, mass=cache.operator(m, spec).mass
+                cache.spectrum(m, spec), m, seed=seed, areas=cache.operator(m, spec).mass
             ).labels
             for m in (mesh_a, mesh_b)
         )
@@ -735,7 +735,7 @@ def fig7_repeatability(
     total : int, optional
         Number of pairs, for the progress bar when ``pairs`` is a generator.
     detector : callable, optional
-        ``detector(mesh, cache, spec) -> Regions``; default :func:`detect_regions`.
+        ``detector(mesh, cache, spec) -> RegionSet``; default :func:`detect_regions`.
 
     Returns
     -------
@@ -758,8 +758,8 @@ def fig7_repeatability(
         for spec in specs:
             key = (null_key, spec)
             if key not in null_regions:
-                null_regions[key] = detector(pair.null, cache, spec).vertices
-            regions_deformed = detector(pair.deformed, cache, spec).vertices
+                null_regions[key] = detector(pair.null, cache, spec).regions
+            regions_deformed = detector(pair.deformed, cache, spec).regions
             mass = cache.operator(pair.deformed, spec).mass
             pooled[pair.row][spec.label].append(
                 best_overlaps(null_regions[key], regions_deformed, pair.labels, mass)

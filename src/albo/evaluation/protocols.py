@@ -8,8 +8,8 @@ Regions may be given as any of:
 
 - a sequence of regions, each an array of vertex indices or a boolean mask over the vertices;
 - a 2-D boolean / 0-1 array or a scipy sparse matrix of shape (r, n), one row per region;
-- an object with a ``regions`` attribute (:class:`albo.regions.consensus.Segmentation`) or
-  a ``vertices`` attribute (:class:`albo.regions.mser.Regions`) holding one of the above.
+- an object with a ``regions`` attribute (:class:`albo.regions.RegionSet`, what both
+  detectors return) or a ``vertices`` attribute holding one of the above.
 """
 
 from __future__ import annotations
@@ -120,7 +120,7 @@ def _unwrap(regions: Any) -> Any:
     """The region list held by a segmentation / MSER result, or the argument itself."""
     if isinstance(regions, Mesh):
         raise TypeError("pass regions, not a Mesh")
-    for attribute in ("regions", "vertices"):
+    for attribute in ("regions", "vertices"):  # regions first: RegionSet.vertices warns
         if not isinstance(regions, np.ndarray | Sequence) and hasattr(regions, attribute):
             return getattr(regions, attribute)
     return regions

@@ -1,6 +1,6 @@
 """Consensus segmentation (Rodolà, Rota Bulò & Cremers 2014), as the ALB paper uses it.
 
-Pipeline (SPEC §7):
+Pipeline (the ALB paper, Sec. 3.1):
 
 1. ``n_runs`` k-means clusterings (scikit-learn, one initialisation each, distinct seeds
    derived from ``seed``) of the Global Point Signature embedding ``phi_i / sqrt(lambda_i)``,
@@ -15,7 +15,7 @@ Pipeline (SPEC §7):
    between its worst label (highest gradient among labels with positive mass) and its best
    label (lowest gradient), and moves mass from worst to best by the step that minimises f
    exactly along that move (a quartic in the step), capped by the mass available; the
-   iteration stops when every gap is ``<= tol``. SPEC §7's step ``min(gap / den,
+   iteration stops when every gap is ``<= tol``. The linearised step ``min(gap / den,
    Y[u-, s])`` is this step with the quartic self-pair term (s, s) left out; keeping it
    makes every step a guaranteed decrease.
 4. Each vertex takes the label of largest membership; regions are the connected
@@ -32,23 +32,26 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from albo.deprecation import renamed_keywords
 from albo.descriptors import gps
 from albo.mesh import MeshLike, as_mesh
+from albo.regions.inputs import vertex_areas
+from albo.regions.regionset import RegionSet
 from albo.spectrum import Spectrum
 
 MAX_SUPER_VERTICES = 15000
 """Largest number of super-vertices (the co-association is a dense n_u x n_u array)."""
 
 __all__ = [
+    "MAX_SUPER_VERTICES",
     "ConsensusResult",
-    "Segmentation",
     "consensus_from_labelings",
     "consensus_objective",
     "consensus_segmentation",
@@ -86,29 +89,6 @@ class ConsensusResult:
     coassociation: np.ndarray
     objective: np.ndarray
     converged: bool
-
-
-@dataclass(frozen=True, eq=False)
-class Segmentation:
-    """A consensus segmentation of a mesh.
-
-    Attributes
-    ----------
-    labels : ndarray, shape (n,), int64
-        Consensus label per vertex (0, 1, ... in order of first vertex).
-    regions : list of ndarray
-        Connected components of the labels (sorted vertex indices), each covering at least
-        ``min_area`` of the surface; vertices of smaller components are in no region.
-    objective : ndarray, shape (T + 1,)
-        Trace of the consensus objective over the solver's iterations (non-increasing).
-    params : dict
-        The parameters used (JSON-serializable).
-    """
-
-    labels: np.ndarray
-    regions: list[np.ndarray]
-    objective: np.ndarray
-    params: dict[str, Any] = field(default_factory=dict)
 
 
 def consensus_objective(
@@ -408,19 +388,21 @@ def label_regions(
     return [order[boundaries[c] : boundaries[c + 1]] for c in kept]
 
 
+@renamed_keywords(mass="areas")
 def consensus_segmentation(
     spectrum: Spectrum,
     mesh: MeshLike,
+    *,
     n_runs: int = 20,
     n_clusters: int = 10,
     dims: int = 10,
     seed: int = 0,
     min_area: float = 0.01,
     weights: Literal["area", "uniform"] = "area",
-    mass: Any = None,
+    areas: Any = None,
     tol: float = 1e-7,
     max_iter: int | None = None,
-) -> Segmentation:
+) -> RegionSet:
     """Consensus segmentation of a shape from the GPS embedding of an operator's eigenpairs.
 
     Parameters
@@ -430,7 +412,7 @@ def consensus_segmentation(
         ``dims`` non-zero eigenvalues. The embedding is :func:`albo.gps`.
     mesh : Mesh, (V, F) tuple or trimesh.Trimesh
         The shape (n vertices); gives the graph for the connected regions and, unless
-        ``mass`` is given, the vertex areas (barycentric).
+        ``areas`` is given, the vertex areas (barycentric).
     n_runs : int, default 20
         Number m of k-means segmentations.
     n_clusters : int, default 10
@@ -444,20 +426,23 @@ def consensus_segmentation(
     weights : {"area", "uniform"}
         Weights of the vertices in the consensus (summed into the super-vertex weights w):
         vertex areas or uniform. The k-means runs themselves are unweighted.
-    mass : sparse matrix (n, n) or array_like (n,), optional
-        Lumped mass whose diagonal gives the vertex areas (e.g. ``Operator.mass``; a
-        Spectrum does not carry it). Default ``mesh.vertex_areas``.
+    areas : sparse matrix (n, n) or array_like (n,), optional
+        Vertex areas, or a lumped mass whose diagonal gives them (e.g. ``Operator.mass``;
+        a Spectrum does not carry it). Default ``mesh.vertex_areas``. ``mass=`` is its
+        deprecated name.
     tol, max_iter
         Consensus solver stopping rule, see :func:`consensus_from_labelings`.
 
     Returns
     -------
-    Segmentation
+    RegionSet
+        The regions (connected components of the consensus labels, each covering at least
+        ``min_area`` of the surface, sorted vertex indices, in order of first vertex), with
+        the extras ``labels`` (n,), the consensus label per vertex (0, 1, ... in order of
+        first vertex), and ``objective`` (T + 1,), the solver's non-increasing objective.
     """
     from sklearn.cluster import KMeans
     from threadpoolctl import threadpool_limits
-
-    from albo.regions.mser import _vertex_areas
 
     mesh = as_mesh(mesh)
     if weights not in ("area", "uniform"):
@@ -466,7 +451,7 @@ def consensus_segmentation(
         raise ValueError(f"n_runs and dims must be at least 1, got {n_runs}, {dims}")
     if not 0.0 <= min_area < 1.0:
         raise ValueError(f"min_area must be in [0, 1), got {min_area}")
-    areas = _vertex_areas(mesh, mass)
+    areas = vertex_areas(mesh, areas)
     embedding = np.ascontiguousarray(gps(spectrum, dims))
     if embedding.shape[0] != mesh.n_vertices:
         raise ValueError(
@@ -486,10 +471,10 @@ def consensus_segmentation(
     result = consensus_from_labelings(
         label_matrix, vertex_weights, n_clusters=n_clusters, tol=tol, max_iter=max_iter
     )
-    return Segmentation(
-        labels=result.labels,
-        regions=label_regions(mesh, result.labels, areas, min_area),
-        objective=result.objective,
+    return RegionSet(
+        label_regions(mesh, result.labels, areas, min_area),
+        extras={"labels": result.labels, "objective": result.objective},
+        detector="consensus",
         params={
             "n_runs": n_runs,
             "n_clusters": n_clusters,
@@ -502,3 +487,12 @@ def consensus_segmentation(
             "converged": result.converged,
         },
     )
+
+
+def __getattr__(name: str) -> Any:
+    # deprecated: ``Segmentation`` builds a RegionSet, with a DeprecationWarning when called
+    if name == "Segmentation":
+        from albo.regions.regionset import consensus_regions
+
+        return consensus_regions
+    raise AttributeError(f"module 'albo.regions.consensus' has no attribute {name!r}")

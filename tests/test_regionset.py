@@ -1,0 +1,105 @@
+"""The one region-set type of both detectors: read-only arrays, one npz layout, old names."""
+
+from __future__ import annotations
+
+import warnings
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+import albo
+from albo.regions import RegionSet, consensus_segmentation, diffusion_mser
+
+
+@lru_cache(maxsize=1)
+def wolf_results():
+    mesh = albo.datasets.sample("wolf")
+    op = albo.laplacian(mesh)
+    spectrum = albo.eigen(op, k=20)
+    mser = diffusion_mser(spectrum, mesh, areas=op.mass)
+    consensus = consensus_segmentation(spectrum, mesh, n_runs=4, areas=op.mass)
+    return mesh, op, spectrum, mser, consensus
+
+
+def handed_out_arrays(region_set: RegionSet, n_vertices: int):
+    """Every array a region set hands out, by a description."""
+    yield from ((f"regions[{i}]", r) for i, r in enumerate(region_set.regions))
+    yield from ((f"values[{k}]", v) for k, v in region_set.values.items())
+    yield from ((f"extras[{k}]", v) for k, v in region_set.extras.items())
+    yield from ((f".{k}", getattr(region_set, k)) for k in (*region_set.values, *region_set.extras))
+    yield from ((f"to_arrays[{k}]", v) for k, v in region_set.to_arrays().items())
+    yield "to_labels", region_set.to_labels(n_vertices)
+
+
+@pytest.mark.parametrize("detector", ["mser", "consensus"])
+def test_every_array_a_region_set_hands_out_is_read_only(detector):
+    mesh, *_, mser, consensus = wolf_results()
+    region_set = mser if detector == "mser" else consensus
+    assert region_set.detector == detector and len(region_set) > 0
+    seen = 0
+    for what, array in handed_out_arrays(region_set, mesh.n_vertices):
+        assert isinstance(array, np.ndarray), what
+        with pytest.raises(ValueError, match="read-only"):
+            array[...] = 0  # noqa: B018 (the write must raise)
+        seen += 1
+    assert seen > len(region_set) + 4
+    with pytest.raises(TypeError):
+        region_set.values["level"] = np.zeros(len(region_set))
+
+
+def test_both_detectors_share_one_layout_and_round_trip_through_npz(tmp_path):
+    mesh, *_, mser, consensus = wolf_results()
+    assert set(mser.values) == {"level", "area_fraction", "variation", "polarity"}
+    assert set(consensus.extras) == {"labels", "objective"}
+    for region_set in (mser, consensus):
+        path = tmp_path / f"{region_set.detector}.npz"
+        region_set.save(path)
+        back = RegionSet.load(path)
+        assert back.detector == region_set.detector and back.params == region_set.params
+        assert all(
+            np.array_equal(a, b) for a, b in zip(back.regions, region_set.regions, strict=True)
+        )
+        for name in (*region_set.values, *region_set.extras):
+            np.testing.assert_array_equal(getattr(back, name), getattr(region_set, name))
+        assert set(back.values) == set(region_set.values)
+
+
+def test_to_labels_paints_the_smallest_region_on_top():
+    region_set = RegionSet([np.arange(6), np.array([1, 2]), np.array([4])])
+    np.testing.assert_array_equal(region_set.to_labels(8), [0, 1, 1, 0, 2, 0, -1, -1])
+
+
+def test_values_need_one_entry_per_region():
+    with pytest.raises(ValueError, match="one entry per region"):
+        RegionSet([np.arange(3)], {"level": np.zeros(2)})
+
+
+def test_old_names_warn_and_still_work():
+    mesh, op, spectrum, mser, consensus = wolf_results()
+    with pytest.warns(DeprecationWarning, match="RegionSet.regions"):
+        assert mser.vertices is mser.regions
+    with pytest.warns(DeprecationWarning, match="mass=.*areas="):
+        old = diffusion_mser(spectrum, mesh, mass=op.mass)
+    assert all(np.array_equal(a, b) for a, b in zip(old.regions, mser.regions, strict=True))
+    with pytest.warns(DeprecationWarning, match="n_eigen=.*k="):
+        diffusion_mser(op, mesh, n_eigen=20, areas=op.mass)
+    with pytest.warns(DeprecationWarning, match="mass=.*areas="):
+        albo.regions.component_tree(mesh, mesh.vertices[:, 0], mass=op.mass)
+    with pytest.warns(DeprecationWarning, match="mass=.*areas="):
+        consensus_segmentation(spectrum, mesh, n_runs=2, mass=op.mass)
+    with pytest.raises(TypeError, match="both"):
+        albo.regions.mser(mesh, mesh.vertices[:, 0], mass=op.mass, areas=op.mass)
+    with pytest.warns(DeprecationWarning, match="albo.regions.Regions"):
+        regions = albo.regions.Regions([np.arange(3)], [0.5], [0.1], [0.0], ["min"])
+    assert isinstance(regions, RegionSet) and regions.level.tolist() == [0.5]
+    with pytest.warns(DeprecationWarning, match="albo.regions.Segmentation"):
+        segmentation = albo.regions.Segmentation(np.zeros(3, int), [np.arange(3)], [1.0, 0.5])
+    assert segmentation.labels.tolist() == [0, 0, 0] and segmentation.detector == "consensus"
+    from albo.regions.consensus import Segmentation
+    from albo.regions.mser import Regions  # the module paths keep working too
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mser.regions, consensus.labels  # noqa: B018 (the new names do not warn)
+    assert Regions is albo.regions.Regions and Segmentation is albo.regions.Segmentation

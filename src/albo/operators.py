@@ -17,11 +17,12 @@ The operator is L = −M⁻¹S; eigenpairs solve S φ = λ M φ.
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from functools import cached_property
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -33,7 +34,7 @@ from albo.curvature import (
     principal_curvature,
     vertex_frames,
 )
-from albo.mesh import Mesh, MeshLike, as_mesh, cached_derived, sort_with_order
+from albo.mesh import Mesh, MeshLike, as_mesh, cached, derived, read_only, sort_with_order
 from albo.tensor import (
     FaceTensors,
     PsiLike,
@@ -56,9 +57,11 @@ class Operator:
     Attributes
     ----------
     stiffness : scipy.sparse.csr_matrix, shape (n, n)
-        S: symmetric positive semi-definite, S·1 = 0.
+        S: symmetric positive semi-definite, S·1 = 0. Read-only (``data``, ``indices``,
+        ``indptr``), canonical CSR; a copy of the matrix given.
     mass : scipy.sparse.csr_matrix, shape (n, n)
-        M: symmetric positive (semi-)definite; diagonal for lumped types.
+        M: symmetric positive (semi-)definite; diagonal for lumped types. Read-only,
+        canonical CSR, like ``stiffness``.
     params : dict
         JSON-serializable description: ``kind`` ("alb" | "lb" | "kim"),
         ``alpha``, ``psi``, ``pairing``, ``angle`` (radians), ``mass``,
@@ -71,6 +74,15 @@ class Operator:
     mass: sp.csr_matrix
     params: dict[str, Any] = field(default_factory=dict)
     curvature: Curvature | None = None
+
+    def __post_init__(self) -> None:
+        # read-only canonical CSR copies (sorted indices, no duplicates), so that nothing
+        # alters an operator after it is built and the caller's matrices stay as they were
+        for name in ("stiffness", "mass"):
+            matrix = sp.csr_matrix(getattr(self, name), dtype=np.float64, copy=True)
+            matrix.sum_duplicates()
+            object.__setattr__(self, name, read_only(matrix))
+        object.__setattr__(self, "params", dict(self.params))
 
     @property
     def n(self) -> int:
@@ -144,9 +156,9 @@ class _FaceGeometry:
     @classmethod
     def of(cls, mesh: Mesh) -> _FaceGeometry:
         """The geometry of ``mesh``, cached on it."""
-        return cached_derived(mesh, "fem_geometry", lambda: cls(mesh))
+        return cached(mesh, cls)
 
-    @cached_property
+    @derived
     def basis_coordinates(self) -> tuple[np.ndarray, np.ndarray]:
         """Coordinates (x_a, y_a) of the edges e_a in :func:`albo.tensor.face_basis`, (k, 3) each.
 
@@ -164,17 +176,15 @@ class _FaceGeometry:
         np.negative(y[:, 0], out=y[:, 1])
         return x, y
 
-    @cached_property
+    @derived
     def identity_stiffness(self) -> np.ndarray:
         """Local stiffness K_f[a, b] = r_a · r_b / 4A_f of D_f = I − n nᵀ, pairs (k, 3).
 
         r_a · r_b = e_a · e_b, so these are the cotangent weights −cot θ_c / 2.
         """
-        weights = self.pair_dots / (4.0 * self.areas[:, None])
-        weights.setflags(write=False)  # cached and shared by every stiffness of the mesh
-        return weights
+        return self.pair_dots / (4.0 * self.areas[:, None])
 
-    @cached_property
+    @derived
     def deviator_stiffness(self) -> tuple[np.ndarray, np.ndarray]:
         """Local stiffness of the two unit deviators b1b1ᵀ − b2b2ᵀ and b1b2ᵀ + b2b1ᵀ, (k, 3) each.
 
@@ -190,11 +200,9 @@ class _FaceGeometry:
         sin_part = y * xb
         sin_part += x * yb
         sin_part /= -quarter_area
-        for part in (cos_part, sin_part):
-            part.setflags(write=False)  # cached and shared, like identity_stiffness
         return cos_part, sin_part
 
-    @cached_property
+    @derived
     def voronoi_corner_areas(self) -> np.ndarray:
         """Meyer et al. (2003) mixed Voronoi area of each face corner, shape (k, 3)."""
         areas = self.areas[:, None]
@@ -255,7 +263,7 @@ class _SymmetricPattern:
     @classmethod
     def of(cls, mesh: Mesh) -> _SymmetricPattern:
         """The pattern of ``mesh``, cached on it."""
-        return cached_derived(mesh, "symmetric_pattern", lambda: cls(mesh))
+        return cached(mesh, cls)
 
 
 def _pair_matrix(
@@ -678,3 +686,81 @@ def kim_laplacian(
         "kim", mesh, alpha, psi, pairing, angle, curvature, curvature_method, mass,
         normalize_area, normalize_tensor, curvature_scale, rings, smoothing,
     )  # fmt: skip
+
+
+OPERATOR_KINDS: Mapping[str, Callable[..., Operator]] = MappingProxyType(
+    {"alb": anisotropic_laplacian, "lb": laplacian, "kim": kim_laplacian}
+)
+"""The operator kinds (``Operator.params["kind"]``) and the function that builds each."""
+
+
+def build(kind: str, mesh: MeshLike, /, **options: Any) -> Operator:
+    """Build the operator of the given kind: the one registry every caller goes through.
+
+    Parameters
+    ----------
+    kind : {"alb", "lb", "kim"}
+        :func:`anisotropic_laplacian`, :func:`laplacian` or :func:`kim_laplacian`.
+    mesh : Mesh, (V, F) tuple or trimesh.Trimesh
+        Mesh with n vertices.
+    **options
+        Keyword options of that function (``alpha``, ``mass``, ...); omitted ones take
+        the function's defaults.
+
+    Returns
+    -------
+    Operator
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind, or an option the kind does not take.
+    """
+    if kind not in OPERATOR_KINDS:
+        raise ValueError(f"unknown operator kind {kind!r}; choose one of {tuple(OPERATOR_KINDS)}")
+    builder = OPERATOR_KINDS[kind]
+    accepted = list(inspect.signature(builder).parameters)[1:]
+    unknown = sorted(set(options) - set(accepted))
+    if unknown:
+        raise ValueError(
+            f"operator kind {kind!r} takes no option {', '.join(map(repr, unknown))}; "
+            f"its options are {', '.join(accepted)}"
+        )
+    return builder(mesh, **options)
+
+
+OperatorLike = Any
+"""Anything :func:`as_operator` accepts: an Operator or a ``(stiffness, mass)`` pair."""
+
+
+def as_operator(obj: OperatorLike) -> Operator:
+    """The one conversion of operator-like input, used by :func:`albo.eigen` and diffusion.
+
+    Parameters
+    ----------
+    obj : Operator, tuple of (sparse (n, n), sparse (n, n)), or an object with ``stiffness``
+        and ``mass`` (and optionally ``params`` and ``curvature``) attributes
+        The operator; a pair is read as (S, M) with empty params.
+
+    Returns
+    -------
+    Operator
+        ``obj`` itself when it is one. Shapes and values are checked by the consumers
+        (:func:`albo.eigen` refuses NaN and a non-positive mass diagonal).
+
+    Raises
+    ------
+    TypeError
+        For anything else.
+    """
+    if isinstance(obj, Operator):
+        return obj
+    if isinstance(obj, tuple) and len(obj) == 2:
+        return Operator(obj[0], obj[1])
+    if hasattr(obj, "stiffness") and hasattr(obj, "mass"):
+        params = dict(getattr(obj, "params", None) or {})
+        return Operator(obj.stiffness, obj.mass, params, getattr(obj, "curvature", None))
+    raise TypeError(
+        f"cannot use {type(obj).__name__} as an operator; pass an albo Operator or a "
+        "(stiffness, mass) pair of sparse matrices"
+    )

@@ -56,6 +56,8 @@ Dask is imported only when a batch runs on it (it is the ``batch`` extra).
 
 from __future__ import annotations
 
+from typing import Any
+
 from albo.batch.model import (
     SUMMARY_COLUMNS,
     SUMMARY_FILE,
@@ -69,7 +71,6 @@ from albo.batch.model import (
 from albo.batch.runner import expand_inputs, plan, run
 from albo.batch.steps import (
     DESCRIPTOR_STEPS,
-    OPERATOR_FUNCTIONS,
     REGION_FUNCTIONS,
     STEP_KINDS,
     StepKind,
@@ -81,7 +82,6 @@ from albo.batch.worker import execute
 
 __all__ = [
     "DESCRIPTOR_STEPS",
-    "OPERATOR_FUNCTIONS",
     "REGION_FUNCTIONS",
     "STEP_KINDS",
     "SUMMARY_COLUMNS",
@@ -101,3 +101,14 @@ __all__ = [
     "register_step",
     "run",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # deprecated: the operator kinds are albo.operators.OPERATOR_KINDS
+    if name == "OPERATOR_FUNCTIONS":
+        from albo.deprecation import warn_renamed
+        from albo.operators import OPERATOR_KINDS
+
+        warn_renamed("albo.batch.OPERATOR_FUNCTIONS", "albo.operators.OPERATOR_KINDS")
+        return {kind: function.__name__ for kind, function in OPERATOR_KINDS.items()}
+    raise AttributeError(f"module 'albo.batch' has no attribute {name!r}")

@@ -211,7 +211,7 @@ def pipeline(
     Parameters
     ----------
     operator : {"alb", "lb", "kim"}
-        Operator kind (see :data:`albo.batch.OPERATOR_FUNCTIONS`).
+        Operator kind (see :data:`albo.operators.OPERATOR_KINDS`).
     k : int
         Number of eigenpairs.
     descriptors : sequence of str
@@ -219,7 +219,7 @@ def pipeline(
     regions : sequence of str
         Names among :data:`albo.batch.REGION_FUNCTIONS`, computed with default parameters.
     repair : bool
-        Load with :func:`albo.load_mesh` ``repair=True`` (the npz then holds
+        Load with :func:`albo.io.load_repaired` (the npz then holds
         ``vertex_map``, file vertex → mesh vertex, −1 where removed).
     **operator_params
         Keyword arguments of the operator function (``alpha``, ``angle`` in radians, ...).

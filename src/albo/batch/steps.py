@@ -20,16 +20,17 @@ from typing import Any
 import numpy as np
 
 from albo.batch.model import Step
+from albo.operators import OPERATOR_KINDS
 
 __all__ = [
     "CONTEXT_VALUES",
     "DESCRIPTOR_STEPS",
-    "OPERATOR_FUNCTIONS",
     "REGION_FUNCTIONS",
     "STEP_KINDS",
     "StepKind",
     "json_value",
     "keep",
+    "load",
     "keyword_args",
     "normalize_pipeline",
     "register_step",
@@ -37,9 +38,6 @@ __all__ = [
     "step_function",
     "step_kind",
 ]
-
-OPERATOR_FUNCTIONS = {"alb": "anisotropic_laplacian", "lb": "laplacian", "kim": "kim_laplacian"}
-"""Operator kinds of the ``operator`` step and the :mod:`albo.operators` function of each."""
 
 DESCRIPTOR_STEPS = ("hks", "wks", "sihks", "gps")
 """Steps computing a point signature (n, d) from the spectrum (:mod:`albo.descriptors`)."""
@@ -134,13 +132,20 @@ def _region_arrays(name: str, result: Any) -> dict[str, np.ndarray]:
     return result.to_arrays(name)
 
 
+def load(path: str, repair: bool = False) -> Any:
+    """The ``load`` step: the mesh, or its repaired ``(mesh, index_map)`` with ``repair``.
+
+    :func:`albo.load_mesh`, or :func:`albo.io.load_repaired` when ``repair`` is True.
+    """
+    from albo.io import load_mesh, load_repaired
+
+    return load_repaired(path) if repair else load_mesh(path)
+
+
 STEP_KINDS: dict[str, StepKind] = {
-    "load": StepKind("load", "path", "albo.io:load_mesh", provides="mesh"),
-    "operator": StepKind(
-        "operator",
-        "mesh",
-        {kind: f"albo.operators:{name}" for kind, name in OPERATOR_FUNCTIONS.items()},
-    ),
+    "load": StepKind("load", "path", load, provides="mesh"),
+    # the operator registry of albo.operators, chosen by the step's ``kind`` parameter
+    "operator": StepKind("operator", "mesh", OPERATOR_KINDS),
     "spectrum": StepKind(
         "spectrum", "operator", "albo.spectrum:eigen", context=("mesh",), arrays=_spectrum_arrays
     ),

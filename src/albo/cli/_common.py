@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from albo.curvature import CURVATURE_METHODS
 from albo.mesh import Mesh
@@ -69,76 +71,121 @@ def write_figures_report(command: str, make_report: Callable[[], Path]) -> int:
     return 0
 
 
+def library_default(function: Callable[..., Any], name: str) -> Any:
+    """The default of parameter ``name`` of a library function, as its signature states it."""
+    return inspect.signature(function).parameters[name].default
+
+
+def given_options(args: argparse.Namespace, names: tuple[str, ...]) -> dict[str, Any]:
+    """The options among ``names`` that the user gave (their defaults are ``SUPPRESS``)."""
+    return {name: getattr(args, name) for name in names if hasattr(args, name)}
+
+
+OPERATOR_OPTIONS = (
+    "alpha",
+    "psi",
+    "pairing",
+    "angle",
+    "mass",
+    "curvature_method",
+    "curvature_scale",
+    "normalize_area",
+)
+"""The operator options :func:`add_operator_arguments` adds (library keyword names)."""
+
+
 def add_operator_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the options that choose and parametrize the Laplace-Beltrami operator."""
-    group = parser.add_argument_group("operator")
+    """Add the options that choose and parametrize the Laplace-Beltrami operator.
+
+    Options left out are not passed on, so the operator function's own defaults apply;
+    the help texts show those defaults, read from the function's signature.
+    """
+    from albo.operators import OPERATOR_KINDS, anisotropic_laplacian
+
+    def default(name: str) -> Any:
+        return library_default(anisotropic_laplacian, name)
+
+    group = parser.add_argument_group("operator (options left out take the library's defaults)")
     group.add_argument(
         "--operator",
-        choices=["alb", "lb", "kim"],
+        choices=list(OPERATOR_KINDS),
         default="alb",
         help="anisotropic (alb, default), isotropic cotangent (lb) or Kim et al. (kim)",
     )
+    suppress = argparse.SUPPRESS
     group.add_argument(
-        "--alpha", type=float, default=10.0, help="anisotropy strength α (0 = isotropic)"
+        "--alpha",
+        type=float,
+        default=suppress,
+        help=f"anisotropy strength α, 0 = isotropic (default {default('alpha'):g})",
     )
     group.add_argument(
         "--psi",
         choices=list(PSI_FUNCTIONS),
-        default="rational",
-        help="damping ψ_α(κ): 1/(1+α|κ|) (rational) or exp(−α|κ|)",
+        default=suppress,
+        help=f"damping ψ_α(κ): 1/(1+α|κ|) (rational) or exp(−α|κ|) (default {default('psi')})",
     )
     group.add_argument(
         "--pairing",
         choices=list(PAIRINGS),
-        default="own",
-        help="own: each direction damped by its own curvature (authors' code); cross: Eq. (3)",
+        default=suppress,
+        help="own: each direction damped by its own curvature (authors' code); cross: Eq. (3) "
+        f"(default {default('pairing')})",
     )
     group.add_argument(
         "--angle",
         type=float,
-        default=0.0,
-        help="rotate the principal frame by this angle in degrees (anisotropic descriptors)",
+        default=suppress,
+        help="rotate the principal frame by this angle in degrees, for anisotropic descriptors "
+        f"(default {math.degrees(default('angle')):g})",
     )
     group.add_argument(
         "--mass",
         choices=list(MASS_TYPES),
-        default="voronoi",
-        help="mass matrix type",
+        default=suppress,
+        help=f"mass matrix type (default {default('mass')})",
     )
     group.add_argument(
         "--curvature-method",
         choices=list(CURVATURE_METHODS),
-        default="normal_cycle",
-        help="principal curvature estimator (reference = the toolbox the paper used)",
+        default=suppress,
+        help="principal curvature estimator, reference = the toolbox the paper used "
+        f"(default {default('curvature_method')})",
     )
     group.add_argument(
         "--curvature-scale",
-        default="auto",
-        help="length multiplying κ before ψ: auto, mean_edge, sqrt_area, none or a number",
+        default=suppress,
+        help="length multiplying κ before ψ: auto, mean_edge, sqrt_area, none or a number "
+        f"(default {default('curvature_scale')})",
     )
     group.add_argument(
-        "--normalize-area", action="store_true", help="scale the mesh to unit total area first"
+        "--normalize-area",
+        action="store_true",
+        default=suppress,
+        help="scale the mesh to unit total area first",
     )
 
 
 def build_operator(mesh: Mesh, args: argparse.Namespace):
-    """Build the operator chosen by :func:`add_operator_arguments` options."""
-    from albo import operators
+    """Build the operator chosen by :func:`add_operator_arguments` options.
 
-    if args.operator == "lb":
-        return operators.laplacian(mesh, mass=args.mass, normalize_area=args.normalize_area)
-    build = operators.kim_laplacian if args.operator == "kim" else operators.anisotropic_laplacian
-    return build(
-        mesh,
-        alpha=args.alpha,
-        psi=args.psi,
-        pairing=args.pairing,
-        angle=math.radians(args.angle),
-        mass=args.mass,
-        curvature_method=args.curvature_method,
-        curvature_scale=_scale(args.curvature_scale),
-        normalize_area=args.normalize_area,
-    )
+    Only the options given, and among them those the operator kind takes, are passed to
+    :func:`albo.operators.build` (``lb`` takes ``--mass`` and ``--normalize-area``; the
+    curvature options still choose the curvature ``albo operator`` stores with it).
+    """
+    from albo.operators import OPERATOR_KINDS, build
+
+    accepted = inspect.signature(OPERATOR_KINDS[args.operator]).parameters
+    options = {
+        name: value
+        for name, value in given_options(args, OPERATOR_OPTIONS).items()
+        if name in accepted
+    }
+    if "angle" in options:
+        options["angle"] = math.radians(options["angle"])
+    if "curvature_scale" in options:
+        options["curvature_scale"] = _scale(options["curvature_scale"])
+    return build(args.operator, mesh, **options)
 
 
 def _scale(text: str) -> str | float:

@@ -44,7 +44,8 @@ def _names(choices: tuple[str, ...]):
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``batch`` subcommand."""
-    from albo.batch import DESCRIPTOR_STEPS, OPERATOR_FUNCTIONS, REGION_FUNCTIONS
+    from albo.batch import DESCRIPTOR_STEPS, REGION_FUNCTIONS
+    from albo.operators import OPERATOR_KINDS
 
     parser = subparsers.add_parser(
         "batch",
@@ -64,7 +65,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="drop unreferenced vertices, zero-area and duplicate faces, fix orientation",
     )
     operator = parser.add_argument_group("operator (one parameter set per --alpha × --angle)")
-    operator.add_argument("--operator", choices=list(OPERATOR_FUNCTIONS), default="alb")
+    operator.add_argument("--operator", choices=list(OPERATOR_KINDS), default="alb")
     operator.add_argument(
         "--alpha",
         type=_numbers,

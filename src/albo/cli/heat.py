@@ -6,7 +6,13 @@ import argparse
 
 import numpy as np
 
-from albo.cli._common import add_mesh_argument, add_operator_arguments, build_operator, read_mesh
+from albo.cli._common import (
+    add_mesh_argument,
+    add_operator_arguments,
+    build_operator,
+    library_default,
+    read_mesh,
+)
 from albo.cli.spectrum import Stages
 
 
@@ -32,9 +38,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--method", choices=["implicit", "spectral"], default="implicit", help="(implicit)"
     )
     parser.add_argument("--steps", type=int, default=10, help="implicit Euler steps (10)")
+    from albo.diffusion import heat_diffusion
+
+    k = library_default(heat_diffusion, "k")
     parser.add_argument(
-        "-k", "--eigenpairs", type=int, default=200, metavar="K", help="spectral method (200)"
+        "-k", type=int, default=k, metavar="K", help=f"eigenpairs of the spectral method ({k})"
     )
+    parser.add_argument("--eigenpairs", type=int, dest="k", help=argparse.SUPPRESS)
     add_operator_arguments(parser)
     parser.add_argument("-o", "--output", default="heat.ply", metavar="PLY", help="output .ply")
     parser.set_defaults(func=run)
@@ -58,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
             initial = np.zeros(mesh.n_vertices)
             initial[args.source] = 1.0 / op.mass.diagonal()[args.source]
             heat = heat_diffusion(
-                op, initial, args.time, method=args.method, steps=args.steps, k=args.eigenpairs
+                op, initial, args.time, method=args.method, steps=args.steps, k=args.k
             )
         with stages.stage("saving"):
             save_mesh(

@@ -82,8 +82,12 @@ def _requested_curvature(mesh: Mesh, args: argparse.Namespace) -> Curvature:
         kmin, kmax (n,) and frames (n, 3); with ``--normalize-area`` estimated on
         the mesh scaled to unit total area.
     """
+    from albo.cli._common import given_options
     from albo.curvature import principal_curvature
 
-    if args.normalize_area:
+    options = given_options(args, ("curvature_method", "normalize_area"))
+    if options.get("normalize_area"):
         mesh = mesh.with_vertices(mesh.vertices / math.sqrt(mesh.area))
-    return principal_curvature(mesh, method=args.curvature_method)
+    if "curvature_method" in options:
+        return principal_curvature(mesh, method=options["curvature_method"])
+    return principal_curvature(mesh)

@@ -258,12 +258,12 @@ BUNDLED = {"horse0": "horse", "wolf0": "wolf"}
 def _find(entries: Sequence[Any], stem: str) -> Any:
     """The mesh with file stem ``stem`` among the discovered pairs, else a bundled sample."""
     from albo.datasets import sample
-    from albo.io import load_mesh
+    from albo.io import load_repaired
 
     for entry in entries:
         for path in (entry.null_path, entry.deformed_path):
             if path.stem == stem:
-                return load_mesh(path, repair=True)[0]
+                return load_repaired(path).mesh
     if stem in BUNDLED:
         return sample(BUNDLED[stem])
     raise FileNotFoundError(f"shape {stem!r} is not in the data folder")

@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     mesh = read_mesh(args)
     print(f"albo segment: {mesh.n_vertices} vertices; building the operator", file=sys.stderr)
     op = build_operator(mesh, args)
-    print(f"albo segment: computing {args.eigenpairs} eigenpairs", file=sys.stderr)
+    print(f"albo segment: computing {args.k} eigenpairs", file=sys.stderr)
     spectrum = eigenpairs(mesh, op, args)
     if args.method == "consensus":
         result = consensus_segmentation(

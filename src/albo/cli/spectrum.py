@@ -7,6 +7,7 @@ the eigen-solver options and a staged progress bar.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -36,28 +37,46 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int = 100) -> None:
-    """Add ``-k/--eigenpairs``, ``--boundary`` and ``--solver``."""
+class _CountOption(argparse.Action):
+    """Store the number of eigenpairs as ``k`` (and as ``eigenpairs``, still read by match).
+
+    ``--eigenpairs`` is the deprecated spelling of ``-k``; using it prints a notice.
+    """
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:  # noqa: ANN001
+        if option_string == "--eigenpairs":
+            print("albo: --eigenpairs is deprecated; use -k", file=sys.stderr)
+        namespace.k = namespace.eigenpairs = values
+
+
+def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int | None = None) -> None:
+    """Add ``-k`` (``--eigenpairs`` is its deprecated spelling), ``--boundary``, ``--solver``.
+
+    Defaults are :func:`albo.eigen`'s, read from its signature (``default_k`` overrides k).
+    """
+    from albo.cli._common import library_default
+    from albo.spectrum import eigen
+
+    k = library_default(eigen, "k") if default_k is None else default_k
     group = parser.add_argument_group("eigenpairs")
     group.add_argument(
-        "-k",
-        "--eigenpairs",
-        type=int,
-        default=default_k,
-        metavar="K",
-        help=f"number of eigenpairs (default {default_k})",
+        "-k", type=int, action=_CountOption, metavar="K", help=f"number of eigenpairs (default {k})"
     )
+    group.add_argument(
+        "--eigenpairs", type=int, action=_CountOption, dest="k", help=argparse.SUPPRESS
+    )
+    parser.set_defaults(k=k, eigenpairs=k)
     group.add_argument(
         "--boundary",
         choices=["neumann", "dirichlet"],
-        default="neumann",
-        help="boundary condition on open meshes (default neumann)",
+        default=library_default(eigen, "boundary"),
+        help="boundary condition on open meshes (default %(default)s)",
     )
     group.add_argument(
         "--solver",
         choices=["auto", "block", "arpack", "dense"],
-        default="auto",
-        help="eigensolver (default auto: block Lanczos, dense LAPACK for small meshes)",
+        default=library_default(eigen, "solver"),
+        help="eigensolver (default %(default)s: block Lanczos, dense LAPACK for small meshes)",
     )
 
 
@@ -85,7 +104,7 @@ def eigenpairs(mesh, op, args: argparse.Namespace):
     """The eigenpairs of ``op`` (built on ``mesh``) chosen by :func:`add_eigen_arguments`."""
     from albo.spectrum import eigen
 
-    return eigen(op, k=args.eigenpairs, boundary=args.boundary, mesh=mesh, solver=args.solver)
+    return eigen(op, k=args.k, boundary=args.boundary, mesh=mesh, solver=args.solver)
 
 
 def compute_spectrum(args: argparse.Namespace, stages: Stages):
@@ -94,7 +113,7 @@ def compute_spectrum(args: argparse.Namespace, stages: Stages):
         mesh = read_mesh(args)
     with stages.stage("building operator"):
         op = build_operator(mesh, args)
-    with stages.stage(f"{args.eigenpairs} eigenpairs"):
+    with stages.stage(f"{args.k} eigenpairs"):
         spectrum = eigenpairs(mesh, op, args)
     return mesh, op, spectrum
 

@@ -88,8 +88,12 @@ class OperatorSpec:
     pairing: str = "own"
 
     def __post_init__(self) -> None:
-        if self.kind not in {"lb", "alb", "kim"}:
-            raise ValueError(f"operator kind must be 'lb', 'alb' or 'kim', got {self.kind!r}")
+        from albo.operators import OPERATOR_KINDS
+
+        if self.kind not in OPERATOR_KINDS:
+            raise ValueError(
+                f"operator kind must be one of {tuple(OPERATOR_KINDS)}, got {self.kind!r}"
+            )
 
     @property
     def label(self) -> str:
@@ -102,12 +106,11 @@ class OperatorSpec:
 
     def build(self, mesh: Mesh, curvature: Any) -> Any:
         """The :class:`albo.operators.Operator` of ``mesh`` (curvature reused)."""
-        from albo import operators
+        from albo.operators import build
 
         if self.kind == "lb":
-            return operators.laplacian(mesh)
-        build = operators.anisotropic_laplacian if self.kind == "alb" else operators.kim_laplacian
-        return build(mesh, alpha=self.alpha, pairing=self.pairing, curvature=curvature)
+            return build("lb", mesh)
+        return build(self.kind, mesh, alpha=self.alpha, pairing=self.pairing, curvature=curvature)
 
 
 LB = OperatorSpec("lb")

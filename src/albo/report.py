@@ -26,6 +26,24 @@ from albo.evaluation.experiments import (
     value_at,
 )
 
+__all__ = [
+    "FIG1_CLAIM",
+    "FIG4_CLAIM",
+    "HIT_RATIO_CLAIM",
+    "HIT_RATIO_MARGIN",
+    "REPEATABILITY_CLAIM",
+    "REPEATABILITY_MARGIN",
+    "Verdict",
+    "figure_verdicts",
+    "hit_ratio_section",
+    "hit_ratio_verdict",
+    "repeatability_section",
+    "repeatability_verdicts",
+    "write_curve_csv",
+    "write_report",
+]
+
+
 REPEATABILITY_CLAIM = (
     "Both anisotropic operators (here computed with α = 10) outperform the standard "
     "Laplacian by a large margin, while there is only a minor difference in performance "

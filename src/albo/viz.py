@@ -25,6 +25,22 @@ import numpy as np
 from albo.colors import NO_LABEL_GRAY, label_colors, scalar_colors
 from albo.mesh import Mesh, as_mesh
 
+__all__ = [
+    "BACKGROUND",
+    "FRONT",
+    "UNLABELLED_GRAY",
+    "UP",
+    "VIEW_ANGLE_DEG",
+    "Camera",
+    "export_ply",
+    "plot_curves",
+    "render_labels",
+    "render_panels",
+    "render_scalar",
+    "shape_camera",
+]
+
+
 VIEW_ANGLE_DEG = 30.0
 """Vertical field of view of every render (VTK's default), in degrees."""
 

@@ -17,6 +17,15 @@ import warnings
 from albo import __version__
 from albo.mesh import MeshError
 
+__all__ = [
+    "EXIT_FAILURE",
+    "EXIT_OK",
+    "EXIT_UNUSABLE",
+    "build_parser",
+    "main",
+]
+
+
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_UNUSABLE = 2

@@ -15,6 +15,18 @@ from albo.mesh import Mesh
 from albo.operators import MASS_TYPES
 from albo.tensor import PAIRINGS, PSI_FUNCTIONS
 
+__all__ = [
+    "OPERATOR_OPTIONS",
+    "add_mesh_argument",
+    "add_operator_arguments",
+    "build_operator",
+    "given_options",
+    "library_default",
+    "mesh_path",
+    "read_mesh",
+    "write_figures_report",
+]
+
 
 def add_mesh_argument(parser: argparse.ArgumentParser) -> None:
     """Add the positional MESH argument (a file, or ``sample:NAME`` for a bundled shape)."""

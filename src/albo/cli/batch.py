@@ -9,6 +9,14 @@ from albo.cli import EXIT_FAILURE, EXIT_OK
 from albo.operators import MASS_TYPES
 from albo.tensor import PAIRINGS, PSI_FUNCTIONS
 
+__all__ = [
+    "DESCRIPTION",
+    "parameter_sets",
+    "register",
+    "run",
+]
+
+
 DESCRIPTION = """\
 Run one task per (shape, parameter set): load, operator, spectrum, descriptors and
 optionally stable regions. The parameter sets are every combination of the

@@ -11,6 +11,11 @@ import numpy as np
 from albo.cli._common import add_mesh_argument, read_mesh
 from albo.curvature import CURVATURE_METHODS
 
+__all__ = [
+    "register",
+    "run",
+]
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``curvature`` subcommand."""

@@ -15,6 +15,14 @@ from albo.cli._common import write_figures_report
 from albo.cli.reproduce import render_figure
 from albo.evaluation import experiments as ex
 
+__all__ = [
+    "DEMO_K",
+    "register",
+    "run",
+    "run_demo",
+]
+
+
 DEMO_K = 50
 """Eigenpairs per spectrum in the demo."""
 

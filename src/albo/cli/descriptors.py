@@ -10,6 +10,12 @@ import numpy as np
 from albo.cli._common import add_mesh_argument, add_operator_arguments
 from albo.cli.spectrum import Stages, add_eigen_arguments, compute_spectrum
 
+__all__ = [
+    "describe",
+    "register",
+    "run",
+]
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``descriptors`` subcommand."""
@@ -20,7 +26,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Compute per-vertex spectral signatures from the K smallest eigenpairs of the "
             "chosen operator and write an .npz file with 'descriptor' (n, d), the sampled "
             "axis ('times' for hks, 'energies' for wks, 'taus' for sihks, 'eigenvalues' "
-            "for gps) and 'params' (JSON). Defaults follow SPEC section 6: 100 HKS times "
+            "for gps) and 'params' (JSON). Defaults (albo.descriptors): 100 HKS times "
             "log-spaced in [4 ln10/λmax, 4 ln10/λ1], 100 WKS energies with variance 7."
         ),
     )

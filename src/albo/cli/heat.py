@@ -15,6 +15,11 @@ from albo.cli._common import (
 )
 from albo.cli.spectrum import Stages
 
+__all__ = [
+    "register",
+    "run",
+]
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``heat`` subcommand."""

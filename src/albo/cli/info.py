@@ -9,6 +9,11 @@ import numpy as np
 from albo.cli import EXIT_UNUSABLE
 from albo.cli._common import add_mesh_argument, mesh_path
 
+__all__ = [
+    "register",
+    "run",
+]
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``info`` subcommand."""

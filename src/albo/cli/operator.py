@@ -12,6 +12,12 @@ from typing import TYPE_CHECKING
 from albo.cli._common import add_mesh_argument, add_operator_arguments, build_operator, read_mesh
 from albo.mesh import Mesh
 
+__all__ = [
+    "register",
+    "run",
+]
+
+
 if TYPE_CHECKING:
     from albo.curvature import Curvature
 

@@ -19,6 +19,22 @@ from albo import __version__
 from albo.cli._common import write_figures_report
 from albo.evaluation import experiments as ex
 
+__all__ = [
+    "BUNDLED",
+    "COLORS",
+    "FULL",
+    "NOTES",
+    "QUICK",
+    "Plan",
+    "register",
+    "render_figure",
+    "run",
+    "run_reproduce",
+    "write_hit_ratio_outputs",
+    "write_repeatability_outputs",
+]
+
+
 COLORS = {"LB": "tab:blue", ex.ALB.label: "tab:green", ex.KIM.label: "tab:red"}
 """Fig. 7 right colours of the paper: ALB green, Kim red, LB blue."""
 

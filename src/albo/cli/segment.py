@@ -10,6 +10,11 @@ from albo.cli._common import add_mesh_argument, add_operator_arguments, build_op
 from albo.cli.spectrum import add_eigen_arguments, eigenpairs
 from albo.regions.mser import STABILITIES
 
+__all__ = [
+    "register",
+    "run",
+]
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``segment`` subcommand."""

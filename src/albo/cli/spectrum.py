@@ -14,6 +14,15 @@ from contextlib import contextmanager
 
 from albo.cli._common import add_mesh_argument, add_operator_arguments, build_operator, read_mesh
 
+__all__ = [
+    "Stages",
+    "add_eigen_arguments",
+    "compute_spectrum",
+    "eigenpairs",
+    "register",
+    "run",
+]
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``spectrum`` subcommand."""

@@ -50,6 +50,38 @@ from albo.evaluation.protocols import (
 from albo.matching import farthest_point_sampling
 from albo.mesh import Mesh, as_mesh
 
+__all__ = [
+    "ALB",
+    "DATASET_NAMES",
+    "HIT_FRACTIONS_REPORTED",
+    "KIM",
+    "LB",
+    "OVERLAPS_REPORTED",
+    "PAPER_HEAT_TIME",
+    "POSE_AGREEMENT",
+    "POSE_CORRELATION",
+    "DeformationPair",
+    "OperatorSpec",
+    "Panels",
+    "SpectrumCache",
+    "detect_regions",
+    "fig1_consensus",
+    "fig2_curvature",
+    "fig3_heat",
+    "fig4_eigenfunction",
+    "fig6_mser",
+    "fig7_hit_ratio",
+    "fig7_repeatability",
+    "load_pair",
+    "match_labels",
+    "mesh_key",
+    "regions_to_labels",
+    "synthetic_pairs",
+    "top_centre_vertex",
+    "value_at",
+]
+
+
 PAPER_HEAT_TIME = 3e-3
 """Fig. 3 diffusion time for a unit-area shape."""
 

@@ -23,6 +23,21 @@ import scipy.sparse as sp
 from albo.matching import check_labels, correspondence_ranks
 from albo.mesh import Mesh
 
+__all__ = [
+    "DEFAULT_FRACTIONS",
+    "DEFAULT_THRESHOLDS",
+    "best_overlaps",
+    "hit_ratio",
+    "overlap",
+    "overlap_matrix",
+    "rank_cutoffs",
+    "region_indicator",
+    "repeatability",
+    "repeatability_curve",
+    "vertex_weights",
+]
+
+
 DEFAULT_THRESHOLDS = np.linspace(0.0, 1.0, 101)
 """Overlap levels ν at which repeatability is reported by default."""
 
@@ -283,7 +298,7 @@ def repeatability(
     mass_deformed: Any,
     thresholds: np.ndarray = DEFAULT_THRESHOLDS,
 ) -> np.ndarray:
-    """Repeatability curve of regions detected on a deformed shape (paper §3.1, SPEC §8).
+    """Repeatability curve of regions detected on a deformed shape (paper §3.1, Fig. 7).
 
     Repeatability(ν) is the percentage of the deformed shape's regions whose best overlap
     (Eq. 18, :func:`overlap_matrix`) with a null region is strictly greater than ν. At ν = 0

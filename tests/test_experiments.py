@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -304,13 +305,50 @@ def test_write_curve_csv(tmp_path):
 def test_demo_figures_on_wolf_are_rendered(wolf, cache, tmp_path):
     pytest.importorskip("pyvista")
     image = pytest.importorskip("matplotlib.image")
-    from albo.cli.reproduce import render_figure
+    from albo.evaluation.reproduction import render_figure
 
     for panels in (ex.fig2_curvature([wolf], cache), ex.fig6_mser(wolf, cache)):
         rgb = image.imread(str(render_figure(panels, tmp_path)))[..., :3]
         shape = np.any(rgb < 0.97, axis=-1)
         assert 0.05 < shape.mean() < 0.9
         assert len(np.unique(np.round(rgb[shape] * 255), axis=0)) > 10
+
+
+def test_real_pairs_follow_the_plan_limits_and_the_cli_names_still_work(tmp_path):
+    from types import SimpleNamespace
+
+    from albo.evaluation import reproduction
+    from albo.io import save_mesh
+    from shapes import icosphere
+
+    small, large = tmp_path / "small.off", tmp_path / "large.off"
+    save_mesh(small, icosphere(1))
+    save_mesh(large, icosphere(3))
+
+    def entry(dataset, strength, path=small, shape_class="a"):
+        return SimpleNamespace(
+            dataset=dataset,
+            shape_class=shape_class,
+            strength=strength,
+            null_path=small,
+            deformed_path=path,
+        )
+
+    entries = [entry("tosca", 0), entry("shrec10", 1), entry("shrec10", 3), entry("kids", 1)]
+    entries.append(entry("shrec10", 1, path=large, shape_class="b"))
+    plan = dataclasses.replace(
+        reproduction.QUICK, max_vertices=100, real_strengths=(1,), real_per_dataset=None
+    )
+    assert reproduction.select_real(entries, plan) == [entries[0], entries[1], entries[3]]
+    only = dataclasses.replace(plan, real_datasets=("shrec10",))
+    assert reproduction.select_real(entries, only) == [entries[1]]
+    assert set(reproduction.PLANS) == {"full", "quick"}
+    from albo.cli import reproduce
+
+    with pytest.warns(DeprecationWarning, match="run_reproduction"):
+        assert reproduce.run_reproduce is reproduction.run_reproduction
+    with pytest.warns(DeprecationWarning, match="reproduction.QUICK"):
+        assert reproduce.QUICK is reproduction.QUICK
 
 
 def test_commands_are_registered():
@@ -345,7 +383,7 @@ def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
     pytest.importorskip("pyvista")
     from dataclasses import replace
 
-    from albo.cli import reproduce
+    from albo.evaluation import reproduction
     from albo.evaluation.deformations import sampling
     from albo.io import save_mesh
 
@@ -358,7 +396,7 @@ def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
     save_mesh(data / "wolf0.off", small)
     save_mesh(data / "wolf1.off", small.with_vertices(small.vertices @ rotation.T))
     plan = replace(
-        reproduce.QUICK,
+        reproduction.PLANS["quick"],
         k=12,  # the least Fig. 1 (10 GPS dimensions) and Fig. 4 (φ10) need
         k_regions=12,
         synthetic_strengths=(2,),
@@ -367,7 +405,7 @@ def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
         horse="wolf0",
         curvature_shapes=("wolf0",),
     )
-    text = reproduce.run_reproduce(str(data), tmp_path / "out", plan).read_text()
+    text = reproduction.run_reproduction(str(data), tmp_path / "out", plan).read_text()
     assert "Fig. 7 left skipped: no ground-truth pair michael0 → michael1" in text
     assert "**NOT TESTED** (TOSCA michael poses)" in text
     assert re.search(r"\*\*(NOT )?REPRODUCED\*\* \(real shapes\)", text)

@@ -12,8 +12,8 @@ from tqdm.auto import tqdm
 
 from albo import __version__
 from albo.cli._common import write_figures_report
-from albo.cli.reproduce import render_figure
 from albo.evaluation import experiments as ex
+from albo.evaluation.reproduction import render_figure
 
 __all__ = [
     "DEMO_K",

@@ -2,7 +2,10 @@
 
 - :mod:`albo.evaluation.protocols`: region overlap (Eq. 18), repeatability, hit ratio;
 - :mod:`albo.evaluation.deformations`: deformation types missing as real data, generated
-  from a null shape with ground-truth labels (always flagged ``synthetic=True``).
+  from a null shape with ground-truth labels (always flagged ``synthetic=True``);
+- :mod:`albo.evaluation.experiments`: one runner per figure of the paper;
+- :mod:`albo.evaluation.reproduction`: the plan of a reproduction run, data selection and
+  orchestration (what ``albo reproduce`` calls).
 
 Farthest point sampling and descriptor ranking live in :mod:`albo.matching` and are
 re-exported here.

@@ -1,0 +1,460 @@
+"""Reproducing the paper's experiments: the plan of a run, data selection and orchestration.
+
+A :class:`Plan` says what one run computes (shapes, strengths, eigenpairs, limits on the
+real pairs); :data:`PLANS` holds the named plans (``"full"``, ``"quick"``) that ``albo
+reproduce`` offers. :func:`run_reproduction` runs every experiment of a plan on a data
+folder (:func:`albo.datasets.discover`), renders the figures and curves and writes
+``report.md`` (:func:`albo.report.write_report`).
+
+Extending: a new plan is one more :class:`Plan` value (``dataclasses.replace`` of an
+existing one) added to :data:`PLANS`; real pairs of a new dataset enter Fig. 7 middle/right
+as soon as :func:`albo.datasets.discover` returns them, and ``Plan.real_datasets`` limits
+a run to some datasets.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from functools import partial
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from albo import __version__
+from albo.evaluation import experiments as ex
+
+__all__ = [
+    "BUNDLED",
+    "COLORS",
+    "FULL",
+    "NOTES",
+    "PLANS",
+    "QUICK",
+    "Plan",
+    "find_shape",
+    "pose_pair",
+    "render_figure",
+    "run_reproduction",
+    "select_real",
+    "write_hit_ratio_outputs",
+    "write_repeatability_outputs",
+]
+
+
+COLORS = {"LB": "tab:blue", ex.ALB.label: "tab:green", ex.KIM.label: "tab:red"}
+"""Fig. 7 right colours of the paper: ALB green, Kim red, LB blue."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What one reproduction run computes.
+
+    Attributes
+    ----------
+    quick : bool
+        The reduced run (fewer shapes and strengths, fewer eigenpairs).
+    k : int
+        Eigenpairs for the figures and the HKS of Fig. 7 left.
+    k_regions : int
+        Eigenpairs for the MSER autodiffusivity (Fig. 6, Fig. 7 middle/right).
+    hks_alphas : tuple of float
+        α of the anisotropic HKS curves.
+    hit_samples : int
+        Farthest-point samples for the hit ratio.
+    synthetic_strengths : tuple of int
+        Strengths of the synthetic deformations.
+    synthetic_kinds : tuple of str or None
+        Synthetic deformation types (None = every type of
+        :data:`albo.evaluation.deformations.KINDS`).
+    synthetic_null : str
+        File stem of the null shape the synthetic deformations are generated from.
+    hit_poses : tuple of str
+        Stems of the null and deformed TOSCA poses of Fig. 7 left.
+    figure_poses : tuple of str
+        Stems of the two TOSCA poses of Figs. 1 and 4.
+    horse : str
+        Stem of the shape of Figs. 3 and 6.
+    curvature_shapes : tuple of str
+        Stems of the shapes of Fig. 2.
+    max_vertices : int
+        Real pairs with a larger shape are left out of Fig. 7 middle/right.
+    real_strengths : tuple of int or None
+        SHREC'10 / KIDS strengths used (None = all).
+    real_per_dataset : int or None
+        At most this many pairs per dataset and class (None = all).
+    seed : int
+        Seeds the hit-ratio sampling, the consensus runs and the synthetic deformations.
+    real_datasets : tuple of str or None
+        Datasets (``DatasetEntry.dataset``) whose pairs enter Fig. 7 middle/right (None =
+        every dataset found).
+    """
+
+    quick: bool
+    k: int
+    k_regions: int
+    hks_alphas: tuple[float, ...]
+    hit_samples: int
+    synthetic_strengths: tuple[int, ...]
+    synthetic_kinds: tuple[str, ...] | None
+    synthetic_null: str
+    hit_poses: tuple[str, str]
+    figure_poses: tuple[str, str]
+    horse: str
+    curvature_shapes: tuple[str, ...]
+    max_vertices: int
+    real_strengths: tuple[int, ...] | None
+    real_per_dataset: int | None
+    seed: int = 0
+    real_datasets: tuple[str, ...] | None = None
+
+
+FULL = Plan(
+    quick=False,
+    k=100,
+    k_regions=50,
+    hks_alphas=(1.0, 5.0, 10.0, 20.0),
+    hit_samples=1000,
+    synthetic_strengths=(1, 2, 3, 4, 5),
+    synthetic_kinds=None,
+    synthetic_null="wolf0",
+    hit_poses=("michael0", "michael1"),
+    figure_poses=("horse0", "horse5"),
+    horse="horse0",
+    curvature_shapes=("horse0", "michael0"),
+    max_vertices=60_000,
+    real_strengths=None,
+    real_per_dataset=None,
+)
+QUICK = Plan(
+    quick=True,
+    k=30,
+    k_regions=30,
+    hks_alphas=(10.0,),
+    hit_samples=300,
+    synthetic_strengths=(2, 4),
+    synthetic_kinds=None,
+    synthetic_null="wolf0",
+    hit_poses=("michael0", "michael1"),
+    figure_poses=("wolf0", "wolf1"),
+    horse="horse0",
+    curvature_shapes=("horse0", "wolf0"),
+    max_vertices=20_000,
+    real_strengths=(1,),
+    real_per_dataset=1,
+)
+
+
+PLANS: Mapping[str, Plan] = MappingProxyType({"full": FULL, "quick": QUICK})
+"""The named plans ``albo reproduce`` offers (``--quick`` chooses ``"quick"``)."""
+
+
+def render_figure(panels: ex.Panels, out: Path) -> Path:
+    """Render a :class:`~albo.evaluation.experiments.Panels` figure to ``out/<name>.png``."""
+    from albo import viz
+
+    return viz.render_panels(
+        panels.meshes,
+        panels.fields,
+        out / f"{panels.name}.png",
+        panels.titles,
+        kind=panels.kind,
+        cmap=panels.cmap,
+        clim=panels.clim,
+    )
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_")
+
+
+def write_hit_ratio_outputs(hit: dict[str, Any], out: Path) -> list[tuple[str, Path]]:
+    """Fig. 7 left: PNG plot and CSV of the hit-ratio curves (in %)."""
+    from albo import viz
+    from albo.report import write_curve_csv
+
+    curves = {name: 100 * curve for name, curve in hit["curves"].items()}
+    write_curve_csv(out / "fig7_hit_ratio.csv", "fraction", hit["fractions"], curves)
+    colors = {"isotropic HKS": "tab:red"}
+    anisotropic = [name for name in curves if name != "isotropic HKS"]
+    for position, name in enumerate(anisotropic):  # the paper's blue (α = 1) to green (α = 20)
+        share = position / max(len(anisotropic) - 1, 1)
+        colors[name] = (0.0, 0.6 * share, 1.0 - share)
+    png = viz.plot_curves(
+        hit["fractions"],
+        curves,
+        out / "fig7_hit_ratio.png",
+        "% of the deformed shape's points",
+        "hit ratio (%)",
+        f"Fig. 7 left: {hit['null']} → {hit['deformed']}",
+        colors=colors,
+        percent_x=True,
+    )
+    return [("Fig. 7 left: hit ratio, isotropic (red) vs anisotropic HKS", png)]
+
+
+def write_repeatability_outputs(rep: dict[str, Any], out: Path) -> list[tuple[str, Path]]:
+    """Fig. 7 middle (ALB per type) and right (average per operator): PNGs and CSVs."""
+    from albo import viz
+    from albo.report import write_curve_csv
+
+    thresholds = rep["thresholds"]
+    for name, row in rep["rows"].items():
+        write_curve_csv(
+            out / f"fig7_repeatability_{_slug(name)}.csv", "overlap", thresholds, row["curves"]
+        )
+    plots = []
+    alb_curves = {name: row["curves"][ex.ALB.label] for name, row in rep["rows"].items()}
+    write_curve_csv(out / "fig7_middle_alb_per_type.csv", "overlap", thresholds, alb_curves)
+    png = viz.plot_curves(
+        thresholds,
+        alb_curves,
+        out / "fig7_middle_alb_per_type.png",
+        "overlap",
+        "repeatability (%)",
+        f"Fig. 7 middle: MSER repeatability, {ex.ALB.label}, per deformation type",
+        dashed=[name for name, row in rep["rows"].items() if row["synthetic"]],
+    )
+    plots.append(("Fig. 7 middle: ALB α=10 repeatability per deformation type", png))
+    for group, curves in rep["average"].items():
+        stem = f"fig7_right_average_{group}"
+        write_curve_csv(out / f"{stem}.csv", "overlap", thresholds, curves)
+        label = "real shapes" if group == "real" else "SYNTHETIC deformations"
+        png = viz.plot_curves(
+            thresholds,
+            curves,
+            out / f"{stem}.png",
+            "overlap",
+            "repeatability (%)",
+            f"Fig. 7 right: average over {label}",
+            colors=COLORS,
+        )
+        plots.append((f"Fig. 7 right: repeatability averaged over {label}", png))
+    return plots
+
+
+def select_real(entries: Sequence[Any], plan: Plan) -> list[Any]:
+    """Real pairs of Fig. 7 middle/right under the plan's size and strength limits."""
+    from albo.datasets import off_vertex_count
+
+    chosen, per_class = [], {}
+    for entry in entries:
+        if max(off_vertex_count(entry.null_path), off_vertex_count(entry.deformed_path)) > (
+            plan.max_vertices
+        ):
+            continue
+        if plan.real_strengths is not None and entry.strength not in (0, *plan.real_strengths):
+            continue
+        if plan.real_datasets is not None and entry.dataset not in plan.real_datasets:
+            continue
+        key = (entry.dataset, entry.shape_class)
+        per_class[key] = per_class.get(key, 0) + 1
+        if plan.real_per_dataset is not None and per_class[key] > plan.real_per_dataset:
+            continue
+        chosen.append(entry)
+    return chosen
+
+
+BUNDLED = {"horse0": "horse", "wolf0": "wolf"}
+"""Shapes the package ships (identical to the TOSCA files), used when the data lack them."""
+
+
+def find_shape(entries: Sequence[Any], stem: str) -> Any:
+    """The mesh with file stem ``stem`` among the discovered pairs, else a bundled sample."""
+    from albo.datasets import sample
+    from albo.io import load_repaired
+
+    for entry in entries:
+        for path in (entry.null_path, entry.deformed_path):
+            if path.stem == stem:
+                return load_repaired(path).mesh
+    if stem in BUNDLED:
+        return sample(BUNDLED[stem])
+    raise FileNotFoundError(f"shape {stem!r} is not in the data folder")
+
+
+def pose_pair(entries: Sequence[Any], null_stem: str, deformed_stem: str) -> ex.DeformationPair:
+    """The ground-truth pair ``null_stem`` → ``deformed_stem`` among the discovered pairs."""
+    for entry in entries:
+        if entry.null_path.stem == null_stem and entry.deformed_path.stem == deformed_stem:
+            return ex.load_pair(entry)
+    raise FileNotFoundError(f"no ground-truth pair {null_stem} → {deformed_stem} in the data")
+
+
+class _Stages:
+    """The run's stages: a progress bar, and missing shapes recorded instead of fatal."""
+
+    def __init__(self, total: int) -> None:
+        from tqdm.auto import tqdm
+
+        self.bar = tqdm(total=total, desc="albo reproduce", unit="stage", file=sys.stderr)
+        self.skipped: list[str] = []
+
+    def __enter__(self) -> _Stages:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        # closed also when an error ends the run, so that its message gets a line of its own
+        self.bar.close()
+
+    def run(self, name: str, work: Callable[[], Any]) -> Any:
+        """Run one stage; None (and a note) when the data lack a shape it needs."""
+        self.bar.set_postfix_str(name)
+        try:
+            return work()
+        except FileNotFoundError as exc:
+            self.skipped.append(f"{name} skipped: {exc}.")
+            return None
+        finally:
+            self.bar.update()
+
+
+def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
+    """Run every experiment of ``plan`` on the data under ``data`` and write the outputs.
+
+    Experiments whose shapes are not in the data folder are skipped and named in the
+    report (horse0 and wolf0 fall back to the bundled copies).
+
+    Parameters
+    ----------
+    data : str or None
+        Data folder (see :func:`albo.datasets.data_root`).
+    out : Path
+        Output folder.
+    plan : Plan
+
+    Returns
+    -------
+    Path
+        The ``report.md`` written.
+    """
+    from albo.datasets import data_root, discover
+    from albo.evaluation.deformations import KINDS
+    from albo.report import write_report
+
+    start = time.perf_counter()
+    root = data_root(data)
+    entries = discover(root)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = ex.SpectrumCache(plan.k)
+    with _Stages(total=8) as stages:  # hit ratio, poses, five figures, repeatability
+
+        def hit_ratio() -> dict[str, Any]:
+            pair = pose_pair(entries, *plan.hit_poses)
+            return ex.fig7_hit_ratio(
+                pair.null,
+                pair.deformed,
+                pair.labels,
+                cache,
+                alphas=plan.hks_alphas,
+                n_samples=plan.hit_samples,
+                seed=plan.seed,
+                progress=True,
+            )
+
+        hit = stages.run("Fig. 7 left", hit_ratio)
+        horse = find_shape(entries, plan.horse)
+        poses = stages.run("loading poses", lambda: pose_pair(entries, *plan.figure_poses))
+        figure_work = [
+            (
+                "Fig. 2",
+                lambda: ex.fig2_curvature(
+                    [find_shape(entries, s) for s in plan.curvature_shapes], cache
+                ),
+            ),
+            ("Fig. 3", lambda: ex.fig3_heat(horse, cache)),
+            ("Fig. 6", lambda: ex.fig6_mser(horse, cache, k=plan.k_regions)),
+        ]
+        if poses is not None:
+            figure_work += [
+                (
+                    "Fig. 4",
+                    lambda: ex.fig4_eigenfunction(poses.null, poses.deformed, cache, poses.labels),
+                ),
+                (
+                    "Fig. 1",
+                    lambda: ex.fig1_consensus(
+                        poses.null, poses.deformed, poses.labels, cache, seed=plan.seed
+                    ),
+                ),
+            ]
+        stages.bar.total = stages.bar.n + len(figure_work) + 1
+        figures = []
+        for name, work in figure_work:
+            panels = stages.run(name, work)
+            if panels is not None:
+                figures.append((panels, render_figure(panels, out)))
+
+        real = select_real(entries, plan)
+        kinds = KINDS if plan.synthetic_kinds is None else plan.synthetic_kinds
+        synthetic_null = find_shape(entries, plan.synthetic_null)
+
+        def pairs():
+            for entry in real:
+                yield ex.load_pair(entry)
+            yield from ex.synthetic_pairs(
+                synthetic_null, plan.synthetic_kinds, plan.synthetic_strengths, plan.seed
+            )
+
+        rep = stages.run(
+            "Fig. 7 middle/right",
+            lambda: ex.fig7_repeatability(
+                pairs(),
+                cache,
+                progress=True,
+                total=len(real) + len(kinds) * len(plan.synthetic_strengths),
+                detector=partial(ex.detect_regions, k=plan.k_regions),
+            ),
+        )
+    plots = []
+    if hit is not None:
+        plots += write_hit_ratio_outputs(hit, out)
+    if rep is not None and rep["rows"]:
+        plots += write_repeatability_outputs(rep, out)
+    minutes = (time.perf_counter() - start) / 60
+    run_info = {
+        "mode": "QUICK (reduced run: fewer shapes and strengths)" if plan.quick else "full",
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "albo": __version__,
+        "data": str(root),
+        "eigenpairs": f"k = {plan.k} (figures, HKS), {plan.k_regions} (MSER)",
+        "real pairs in Fig. 7 middle/right": (
+            f"{len(real)} (shapes up to {plan.max_vertices} vertices)"
+        ),
+        "synthetic deformations": (
+            f"generated from {synthetic_null.name}, strengths "
+            f"{', '.join(map(str, plan.synthetic_strengths))}, seed {plan.seed}"
+        ),
+        "wall time": f"{minutes:.1f} min ({cache.eigen_count} eigendecompositions, "
+        f"{cache.eigen_seconds / 60:.1f} min)",
+    }
+    return write_report(
+        out / "report.md",
+        "albo reproduce: Andreux et al. (2014) on real shapes",
+        run_info,
+        figures=figures,
+        plots=plots,
+        repeatability=rep,
+        hit=hit,
+        notes=[*stages.skipped, *NOTES],
+    )
+
+
+NOTES = (
+    "Operators: LB = cotangent Laplacian with Voronoi mass; ALB = anisotropic Laplace-Beltrami "
+    "operator with ψ(κ) = 1/(1+α|κ|), curvature made dimensionless by the mean edge length, "
+    "'own' pairing unless stated; Kim = edge-reweighted Laplacian (Kim et al. 2013) with the "
+    "same tensor. Curvature: normal-cycle estimate.",
+    "MSER: vertex-weighted component tree of the autodiffusivity h_t(x, x) at the default time "
+    "of albo.regions.diffusion_mser, both polarities, default filters.",
+    "Repeatability per row pools the best overlaps (Eq. 18) of all regions of all shapes of "
+    "that row; the averages are means of the rows' curves.",
+    "Synthetic rows are SHREC'10-style deformations generated by albo.evaluation.deformations "
+    "from a null shape with exact ground truth; they are not the SHREC'10 data, whose "
+    "non-isometry shapes are not available here.",
+    "Fig. 3 time: the paper's t = 3·10⁻³ assumes unit area; the run uses t · area.",
+)

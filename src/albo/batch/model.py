@@ -200,7 +200,7 @@ class Summary:
 
 def pipeline(
     operator: str = "alb",
-    k: int = 100,
+    k: int | None = None,
     descriptors: Sequence[str] = ("hks",),
     regions: Sequence[str] = (),
     repair: bool = False,
@@ -212,8 +212,8 @@ def pipeline(
     ----------
     operator : {"alb", "lb", "kim"}
         Operator kind (see :data:`albo.operators.OPERATOR_KINDS`).
-    k : int
-        Number of eigenpairs.
+    k : int, optional
+        Number of eigenpairs; default :func:`albo.eigen`'s.
     descriptors : sequence of str
         Names among :data:`albo.batch.DESCRIPTOR_STEPS`, computed with default parameters.
     regions : sequence of str
@@ -232,7 +232,7 @@ def pipeline(
     return (
         Step("load", {"repair": repair}),
         Step("operator", {"kind": operator, **operator_params}),
-        Step("spectrum", {"k": k}),
+        Step("spectrum", {} if k is None else {"k": k}),
         *(Step(name) for name in descriptors),
         *(Step(name) for name in regions),
     )

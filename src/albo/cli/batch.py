@@ -6,6 +6,7 @@ import argparse
 import math
 
 from albo.cli import EXIT_FAILURE, EXIT_OK
+from albo.cli._common import given_options, library_default
 from albo.operators import MASS_TYPES
 from albo.tensor import PAIRINGS, PSI_FUNCTIONS
 
@@ -53,7 +54,8 @@ def _names(choices: tuple[str, ...]):
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``batch`` subcommand."""
     from albo.batch import DESCRIPTOR_STEPS, REGION_FUNCTIONS
-    from albo.operators import OPERATOR_KINDS
+    from albo.operators import OPERATOR_KINDS, anisotropic_laplacian
+    from albo.spectrum import eigen
 
     parser = subparsers.add_parser(
         "batch",
@@ -79,20 +81,36 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=_numbers,
         action="extend",
         metavar="A[,A...]",
-        help="anisotropy strength α, repeatable (default 10)",
+        help="anisotropy strength α, repeatable "
+        f"(default {library_default(anisotropic_laplacian, 'alpha'):g})",
     )
     operator.add_argument(
         "--angle",
         type=_numbers,
         action="extend",
         metavar="DEG[,DEG...]",
-        help="rotation of the principal frame in degrees, repeatable (default 0)",
+        help="rotation of the principal frame in degrees, repeatable "
+        f"(default {math.degrees(library_default(anisotropic_laplacian, 'angle')):g})",
     )
-    operator.add_argument("--psi", choices=list(PSI_FUNCTIONS), default="rational")
-    operator.add_argument("--pairing", choices=list(PAIRINGS), default="own")
-    operator.add_argument("--mass", choices=list(MASS_TYPES), default="voronoi")
+    for flag, choices in (
+        ("--psi", PSI_FUNCTIONS),
+        ("--pairing", PAIRINGS),
+        ("--mass", MASS_TYPES),
+    ):
+        name = flag[2:]
+        operator.add_argument(
+            flag,
+            choices=list(choices),
+            default=argparse.SUPPRESS,
+            help=f"(default {library_default(anisotropic_laplacian, name)})",
+        )
     outputs = parser.add_argument_group("outputs")
-    outputs.add_argument("-k", type=int, default=100, help="number of eigenpairs (default 100)")
+    outputs.add_argument(
+        "-k",
+        type=int,
+        default=argparse.SUPPRESS,
+        help=f"number of eigenpairs (default {library_default(eigen, 'k')})",
+    )
     outputs.add_argument(
         "--descriptors",
         type=_names(DESCRIPTOR_STEPS),
@@ -123,31 +141,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def parameter_sets(args: argparse.Namespace) -> list[tuple]:
-    """The pipelines chosen by the options: one per (α, angle), a single one for ``lb``."""
+    """The pipelines chosen by the options: one per (α, angle), a single one for ``lb``.
+
+    Options left out are not passed on (the library's defaults apply; the pipeline then
+    writes them into the records explicitly).
+    """
     from albo.batch import pipeline
 
     outputs = {
-        "k": args.k,
+        **given_options(args, ("k",)),
         "descriptors": args.descriptors,
         "regions": args.regions,
         "repair": args.repair,
     }
+    chosen = given_options(args, ("psi", "pairing", "mass"))
     if args.operator == "lb":
         if args.alpha or args.angle:
             raise ValueError("--alpha and --angle do not apply to --operator lb")
-        return [pipeline("lb", **outputs, mass=args.mass)]
+        return [pipeline("lb", **outputs, **given_options(args, ("mass",)))]
+    alphas = [{"alpha": alpha} for alpha in args.alpha] if args.alpha else [{}]
+    angles = [{"angle": math.radians(angle)} for angle in args.angle] if args.angle else [{}]
     return [
-        pipeline(
-            args.operator,
-            **outputs,
-            alpha=alpha,
-            angle=math.radians(angle),
-            psi=args.psi,
-            pairing=args.pairing,
-            mass=args.mass,
-        )
-        for alpha in args.alpha or [10.0]
-        for angle in args.angle or [0.0]
+        pipeline(args.operator, **outputs, **alpha, **angle, **chosen)
+        for alpha in alphas
+        for angle in angles
     ]
 
 

@@ -6,7 +6,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from albo.cli._common import add_mesh_argument, add_operator_arguments, build_operator, read_mesh
+from albo.cli._common import (
+    add_mesh_argument,
+    add_operator_arguments,
+    build_operator,
+    given_options,
+    library_default,
+    read_mesh,
+)
 from albo.cli.spectrum import add_eigen_arguments, eigenpairs
 from albo.regions.mser import STABILITIES
 
@@ -14,6 +21,18 @@ __all__ = [
     "register",
     "run",
 ]
+
+
+CONSENSUS_OPTIONS = (
+    ("--clusters", "n_clusters", "k-means clusters"),
+    ("--runs", "n_runs", "k-means runs"),
+    ("--dims", "dims", "GPS dimensions"),
+    ("--seed", "seed", "k-means seed"),
+)
+"""Consensus options: flag, keyword of :func:`albo.regions.consensus_segmentation`, help."""
+
+MSER_OPTIONS = ("t", "kind", "delta", "max_area", "stability")
+"""Keywords of :func:`albo.regions.diffusion_mser` forwarded when given."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -47,40 +66,73 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--ply", metavar="PLY", help="colored mesh output (default: the .npz path with .ply)"
     )
-    consensus = parser.add_argument_group("consensus")
-    consensus.add_argument("--clusters", type=int, default=10, help="k-means clusters (10)")
-    consensus.add_argument("--runs", type=int, default=20, help="k-means runs (20)")
-    consensus.add_argument("--dims", type=int, default=10, help="GPS dimensions (10)")
-    consensus.add_argument("--seed", type=int, default=0, help="k-means seed (0)")
-    mser = parser.add_argument_group("mser")
+    from albo.regions import consensus_segmentation, diffusion_mser
+
+    suppress = argparse.SUPPRESS
+
+    def default(function, name: str) -> str:
+        return f"(default {library_default(function, name)})"
+
+    consensus = parser.add_argument_group(
+        "consensus (defaults: albo.regions.consensus_segmentation)"
+    )
+    for flag, name, text in CONSENSUS_OPTIONS:
+        consensus.add_argument(
+            flag,
+            dest=name,
+            type=int,
+            metavar="N",
+            default=suppress,
+            help=f"{text} {default(consensus_segmentation, name)}",
+        )
+    mser = parser.add_argument_group("mser (defaults: albo.regions.diffusion_mser)")
     mser.add_argument(
-        "--time", type=float, default=None, help="diffusion time t (default: mid HKS scale)"
+        "--time",
+        dest="t",
+        type=float,
+        default=suppress,
+        help="diffusion time t (default: the middle of the HKS time scale)",
     )
     mser.add_argument(
         "--weighting",
         choices=["vertex", "edge"],
-        default="vertex",
-        help="vertex: level sets of a diffusion function; edge: edges sorted by a distance",
+        default=library_default(diffusion_mser, "weighting"),
+        help="vertex: level sets of a diffusion function; edge: edges sorted by a distance "
+        "(default %(default)s)",
     )
     mser.add_argument(
         "--kind",
         choices=["hks", "commute", "diffusion", "heat"],
-        default=None,
-        help="hks (vertex weighting); diffusion, commute or heat (edge weighting)",
+        default=suppress,
+        help="hks (vertex weighting, default there); diffusion (default for edge weighting), "
+        "commute or heat",
     )
-    mser.add_argument("--delta", type=float, default=0.02, help="level step, fraction of range")
-    mser.add_argument("--max-area", type=float, default=0.75, help="largest area fraction")
+    mser.add_argument(
+        "--delta",
+        type=float,
+        default=suppress,
+        help=f"level step, fraction of the range {default(diffusion_mser, 'delta')}",
+    )
+    mser.add_argument(
+        "--max-area",
+        type=float,
+        default=suppress,
+        help=f"largest area fraction {default(diffusion_mser, 'max_area')}",
+    )
     mser.add_argument(
         "--stability",
         choices=STABILITIES,
-        default="one-sided",
-        help="area change over +delta (VLFeat, default) or across ±delta (Matas et al.)",
+        default=suppress,
+        help="area change over +delta (VLFeat) or across ±delta (Matas et al.) "
+        f"{default(diffusion_mser, 'stability')}",
     )
     parser.add_argument(
         "--min-area",
         type=float,
-        default=None,
-        help="smallest area fraction (default 0.01 consensus, 0.005 mser)",
+        default=suppress,
+        help="smallest area fraction (default "
+        f"{library_default(consensus_segmentation, 'min_area')} consensus, "
+        f"{library_default(diffusion_mser, 'min_area')} mser)",
     )
     parser.set_defaults(func=run)
 
@@ -94,8 +146,8 @@ def run(args: argparse.Namespace) -> int:
     from albo.regions import consensus_segmentation, diffusion_mser
     from albo.regions.mser import resolve_kind
 
-    if args.method == "mser":
-        resolve_kind(args.weighting, args.kind)  # reject a bad pair before the long work
+    if args.method == "mser":  # reject a bad pair before the long work
+        resolve_kind(args.weighting, getattr(args, "kind", None))
     output = Path(args.output)
     ply = Path(args.ply) if args.ply else output.with_suffix(".ply")
     mesh = read_mesh(args)
@@ -104,29 +156,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"albo segment: computing {args.k} eigenpairs", file=sys.stderr)
     spectrum = eigenpairs(mesh, op, args)
     if args.method == "consensus":
-        result = consensus_segmentation(
-            spectrum,
-            mesh,
-            n_runs=args.runs,
-            n_clusters=args.clusters,
-            dims=args.dims,
-            seed=args.seed,
-            min_area=0.01 if args.min_area is None else args.min_area,
-            areas=op.mass,
-        )
+        options = given_options(args, tuple(name for _, name, _ in CONSENSUS_OPTIONS))
+        options.update(given_options(args, ("min_area",)))
+        result = consensus_segmentation(spectrum, mesh, areas=op.mass, **options)
     else:
-        result = diffusion_mser(
-            spectrum,
-            mesh,
-            t=args.time,
-            weighting=args.weighting,
-            kind=args.kind,
-            delta=args.delta,
-            min_area=0.005 if args.min_area is None else args.min_area,
-            max_area=args.max_area,
-            areas=op.mass,
-            stability=args.stability,
-        )
+        options = given_options(args, (*MSER_OPTIONS, "min_area"))
+        result = diffusion_mser(spectrum, mesh, weighting=args.weighting, areas=op.mass, **options)
     params = {"method": args.method, "operator": op.params, **result.params}
     result = replace(result, params=params)
     output.parent.mkdir(parents=True, exist_ok=True)

@@ -200,6 +200,7 @@ class Summary:
 
 def pipeline(
     operator: str = "alb",
+    *,
     k: int | None = None,
     descriptors: Sequence[str] = ("hks",),
     regions: Sequence[str] = (),

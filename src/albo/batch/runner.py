@@ -110,6 +110,7 @@ def run(
     inputs: str | os.PathLike | Iterable[str | os.PathLike],
     steps: Sequence[Step] | Sequence[Sequence[Step]],
     out: str | os.PathLike,
+    *,
     scheduler: str | None = None,
     workers: int | None = None,
     force: bool = False,

@@ -353,7 +353,7 @@ def consensus_from_labelings(
 
 
 def label_regions(
-    mesh: MeshLike, labels: np.ndarray, areas: np.ndarray, min_area: float
+    mesh: MeshLike, labels: np.ndarray, *, areas: np.ndarray, min_area: float
 ) -> list[np.ndarray]:
     """Connected components of every label on the mesh graph, small ones dropped.
 
@@ -472,7 +472,7 @@ def consensus_segmentation(
         label_matrix, vertex_weights, n_clusters=n_clusters, tol=tol, max_iter=max_iter
     )
     return RegionSet(
-        label_regions(mesh, result.labels, areas, min_area),
+        label_regions(mesh, result.labels, areas=areas, min_area=min_area),
         extras={"labels": result.labels, "objective": result.objective},
         detector="consensus",
         params={

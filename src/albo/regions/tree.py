@@ -300,7 +300,7 @@ def _merge_tree(
 
 
 @renamed_keywords(mass="areas")
-def component_tree(mesh: MeshLike, f: np.ndarray, areas: Any = None) -> ComponentTree:
+def component_tree(mesh: MeshLike, f: np.ndarray, *, areas: Any = None) -> ComponentTree:
     """Vertex-weighted component tree: components of the sublevel sets ``{v : f[v] <= level}``.
 
     Parameters
@@ -327,7 +327,7 @@ def component_tree(mesh: MeshLike, f: np.ndarray, areas: Any = None) -> Componen
 
 @renamed_keywords(mass="areas")
 def edge_component_tree(
-    mesh: MeshLike, edge_values: np.ndarray, areas: Any = None
+    mesh: MeshLike, edge_values: np.ndarray, *, areas: Any = None
 ) -> ComponentTree:
     """Edge-weighted component tree: components of the graphs ``{e : w[e] <= level}``.
 

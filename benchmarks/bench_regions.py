@@ -87,11 +87,11 @@ def main() -> int:
 
     detectors = {
         "consensus (defaults)": lambda: (
-            consensus_segmentation(spectrum, mesh, mass=op.mass).regions
+            consensus_segmentation(spectrum, mesh, areas=op.mass).regions
         ),
-        "MSER vertex/HKS (defaults)": lambda: diffusion_mser(spectrum, mesh, mass=op.mass).vertices,
+        "MSER vertex/HKS (defaults)": lambda: diffusion_mser(spectrum, mesh, areas=op.mass).regions,
         "MSER edge/diffusion distance": lambda: (
-            diffusion_mser(spectrum, mesh, weighting="edge", mass=op.mass).vertices
+            diffusion_mser(spectrum, mesh, weighting="edge", areas=op.mass).regions
         ),
     }
     status = 0
@@ -108,9 +108,9 @@ def main() -> int:
     f = hks(spectrum, times=[float(default_times(spectrum, 3)[1])])[:, 0]
     edge_values = np.abs(f[mesh.edges[:, 0]] - f[mesh.edges[:, 1]])
     trees = {
-        "MSER component tree, vertex (HKS)": lambda: component_tree(mesh, f, mass=areas),
+        "MSER component tree, vertex (HKS)": lambda: component_tree(mesh, f, areas=areas),
         "MSER component tree, edge (|HKS difference|)": lambda: edge_component_tree(
-            mesh, edge_values, mass=areas
+            mesh, edge_values, areas=areas
         ),
     }
     for name, run in trees.items():

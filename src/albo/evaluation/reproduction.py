@@ -18,7 +18,7 @@ import re
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from functools import partial
 from pathlib import Path
@@ -130,23 +130,22 @@ FULL = Plan(
     real_strengths=None,
     real_per_dataset=None,
 )
-QUICK = Plan(
+QUICK = replace(
+    FULL,
     quick=True,
     k=30,
     k_regions=30,
     hks_alphas=(10.0,),
     hit_samples=300,
     synthetic_strengths=(2, 4),
-    synthetic_kinds=None,
-    synthetic_null="wolf0",
-    hit_poses=("michael0", "michael1"),
     figure_poses=("wolf0", "wolf1"),
-    horse="horse0",
     curvature_shapes=("horse0", "wolf0"),
     max_vertices=20_000,
     real_strengths=(1,),
     real_per_dataset=1,
 )
+"""The reduced run of ``albo reproduce --quick``: :data:`FULL` with fewer shapes,
+strengths and eigenpairs."""
 
 
 PLANS: Mapping[str, Plan] = MappingProxyType({"full": FULL, "quick": QUICK})

@@ -65,6 +65,14 @@ def test_both_detectors_share_one_layout_and_round_trip_through_npz(tmp_path):
         assert set(back.values) == set(region_set.values)
 
 
+def test_arrays_without_params_and_detector_still_load():
+    _, _, _, mser, _ = wolf_results()
+    arrays = dict(mser.to_arrays("mser"))
+    del arrays["mser_params"], arrays["mser_detector"]
+    back = RegionSet.from_arrays(arrays, "mser")
+    assert back.params == {} and back.detector == "" and len(back) == len(mser)
+
+
 def test_to_labels_paints_the_smallest_region_on_top():
     region_set = RegionSet([np.arange(6), np.array([1, 2]), np.array([4])])
     np.testing.assert_array_equal(region_set.to_labels(8), [0, 1, 1, 0, 2, 0, -1, -1])

@@ -147,7 +147,8 @@ class RegionSet:
     def from_arrays(cls, arrays: Mapping[str, np.ndarray], prefix: str = "region") -> RegionSet:
         """Rebuild a region set from :meth:`to_arrays` output (or an npz file holding it).
 
-        Arrays of length r under the prefix become per-region values, the others extras.
+        Arrays of length r under the prefix become per-region values, the others extras
+        (``labels`` and ``objective`` are always extras).
         """
         start = f"{prefix}_"
         offsets = np.asarray(arrays[f"{start}offsets"])
@@ -162,12 +163,15 @@ class RegionSet:
                 (values if is_value and key[len(start) :] not in _EXTRAS else extras)[
                     key[len(start) :]
                 ] = array
+        # params and detector are absent from files written before they were stored
+        params = arrays.get(f"{start}params")
+        detector = arrays.get(f"{start}detector")
         return cls(
             regions,
             values,
             extras,
-            params=json.loads(str(arrays[f"{start}params"])),
-            detector=str(arrays[f"{start}detector"]),
+            params={} if params is None else json.loads(str(params)),
+            detector="" if detector is None else str(detector),
         )
 
     def save(self, path: str | os.PathLike, prefix: str = "region") -> None:

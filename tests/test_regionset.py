@@ -111,3 +111,16 @@ def test_old_names_warn_and_still_work():
         warnings.simplefilter("error")
         mser.regions, consensus.labels  # noqa: B018 (the new names do not warn)
     assert Regions is albo.regions.Regions and Segmentation is albo.regions.Segmentation
+
+
+def test_options_passed_by_position_still_work_with_a_warning():
+    mesh, op, spectrum, mser, consensus = wolf_results()
+    with pytest.warns(DeprecationWarning, match="by position"):
+        old = diffusion_mser(spectrum, mesh, None, "vertex", None, 0.02, 0.005, areas=op.mass)
+    assert all(np.array_equal(a, b) for a, b in zip(old.regions, mser.regions, strict=True))
+    with pytest.warns(DeprecationWarning, match="by position"):
+        albo.regions.mser(mesh, mesh.vertices[:, 0], 0.02)
+    with pytest.warns(DeprecationWarning, match="by position"):
+        albo.regions.component_tree(mesh, mesh.vertices[:, 0], op.mass)
+    with pytest.warns(DeprecationWarning, match="by position"):
+        albo.batch.pipeline("alb", 30)

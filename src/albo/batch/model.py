@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from albo.deprecation import keyword_only_after
+
 if TYPE_CHECKING:
     from albo.batch.steps import StepKind
 
@@ -198,6 +200,7 @@ class Summary:
         return "\n".join(lines)
 
 
+@keyword_only_after(1)
 def pipeline(
     operator: str = "alb",
     *,

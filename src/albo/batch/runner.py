@@ -24,6 +24,7 @@ from albo.batch.store import (
     write_result,
     write_summary_csv,
 )
+from albo.deprecation import keyword_only_after
 from albo.io import READ_FORMATS
 
 __all__ = ["expand_inputs", "plan", "run"]
@@ -106,6 +107,7 @@ def plan(
     return tasks
 
 
+@keyword_only_after(3)
 def run(
     inputs: str | os.PathLike | Iterable[str | os.PathLike],
     steps: Sequence[Step] | Sequence[Sequence[Step]],

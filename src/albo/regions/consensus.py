@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from albo.deprecation import renamed_keywords
+from albo.deprecation import keyword_only_after, renamed_keywords
 from albo.descriptors import gps
 from albo.mesh import MeshLike, as_mesh
 from albo.regions.inputs import vertex_areas
@@ -352,6 +352,7 @@ def consensus_from_labelings(
     )
 
 
+@keyword_only_after(2)
 def label_regions(
     mesh: MeshLike, labels: np.ndarray, *, areas: np.ndarray, min_area: float
 ) -> list[np.ndarray]:
@@ -389,6 +390,7 @@ def label_regions(
 
 
 @renamed_keywords(mass="areas")
+@keyword_only_after(2)
 def consensus_segmentation(
     spectrum: Spectrum,
     mesh: MeshLike,

@@ -32,7 +32,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from albo.deprecation import renamed_keywords
+from albo.deprecation import keyword_only_after, renamed_keywords
 from albo.descriptors import default_times, hks
 from albo.mesh import Mesh, MeshLike, as_mesh
 from albo.regions.inputs import function_values, vertex_areas
@@ -61,6 +61,7 @@ Stability = Literal["one-sided", "two-sided"]
 STABILITIES: tuple[str, ...] = get_args(Stability)
 
 
+@keyword_only_after(2)
 def select_stable(
     tree: ComponentTree,
     delta: float,
@@ -285,6 +286,7 @@ def _detect(
 
 
 @renamed_keywords(mass="areas")
+@keyword_only_after(2)
 def mser(
     mesh: MeshLike,
     f: np.ndarray,
@@ -417,6 +419,7 @@ def resolve_kind(weighting: str, kind: str | None) -> str:
 
 
 @renamed_keywords(mass="areas", n_eigen="k")
+@keyword_only_after(2)
 def diffusion_mser(
     op_or_spectrum: Any,
     mesh: MeshLike,

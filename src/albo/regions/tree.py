@@ -25,7 +25,7 @@ from scipy.sparse.csgraph import (
     minimum_spanning_tree,
 )
 
-from albo.deprecation import renamed_keywords
+from albo.deprecation import keyword_only_after, renamed_keywords
 from albo.mesh import MeshLike, as_mesh
 from albo.regions.inputs import function_values, vertex_areas
 
@@ -300,6 +300,7 @@ def _merge_tree(
 
 
 @renamed_keywords(mass="areas")
+@keyword_only_after(2)
 def component_tree(mesh: MeshLike, f: np.ndarray, *, areas: Any = None) -> ComponentTree:
     """Vertex-weighted component tree: components of the sublevel sets ``{v : f[v] <= level}``.
 
@@ -326,6 +327,7 @@ def component_tree(mesh: MeshLike, f: np.ndarray, *, areas: Any = None) -> Compo
 
 
 @renamed_keywords(mass="areas")
+@keyword_only_after(2)
 def edge_component_tree(
     mesh: MeshLike, edge_values: np.ndarray, *, areas: Any = None
 ) -> ComponentTree:

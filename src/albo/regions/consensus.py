@@ -4,8 +4,7 @@ Pipeline (the ALB paper, Sec. 3.1):
 
 1. ``n_runs`` k-means clusterings (scikit-learn, one initialisation each, distinct seeds
    derived from ``seed``) of the Global Point Signature embedding ``phi_i / sqrt(lambda_i)``,
-   ``i = 1..dims``, of the vertices (unweighted, as in the paper; area-weighted k-means
-   converges about three times slower on irregular meshes such as michael0).
+   ``i = 1..dims``, of the vertices (unweighted, as in the paper).
 2. Vertices with identical rows of run labels are merged into *super-vertices* with summed
    (normalised) area weights ``w``; the *co-association* ``C[i, j]`` is the fraction of runs
    in which super-vertices i and j share a cluster.

@@ -38,7 +38,7 @@ def vertex_areas(mesh: Mesh, areas: Any = None) -> np.ndarray:
         if np.any(default <= 0):
             raise ValueError(
                 f"{int(np.sum(default <= 0))} vertices have zero area (unreferenced or only in "
-                "degenerate faces); load the mesh with repair=True or pass areas="
+                "degenerate faces); load the mesh with albo.load_repaired(path) or pass areas="
             )
         return default
     values = np.asarray(areas.diagonal() if sp.issparse(areas) else areas, dtype=np.float64)

@@ -161,8 +161,8 @@ def main() -> int:
     for name in ARGS.pairs.split(","):
         source_file, target_file, truth_file = PAIRS[name]
         # repaired (SHREC'16 kid00 has a duplicate face); the truth follows the index maps
-        source, source_map = albo.load_mesh(os.path.join(data, source_file), repair=True)
-        target, target_map = albo.load_mesh(os.path.join(data, target_file), repair=True)
+        source, source_map = albo.load_repaired(os.path.join(data, source_file))
+        target, target_map = albo.load_repaired(os.path.join(data, target_file))
         truth_path = None
         if truth_file:
             truth_path = os.path.join(data, os.path.dirname(source_file), truth_file)

@@ -11,15 +11,123 @@ Mesh *checking* (what is wrong with a mesh and how badly) lives in
 
 from __future__ import annotations
 
-import weakref
+import dataclasses
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cached_property
-from typing import Any
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+
+__all__ = [
+    "as_mesh",
+    "cached",
+    "cached_derived",
+    "cross_rows",
+    "derived",
+    "EdgeTopology",
+    "Immutable",
+    "Mesh",
+    "MeshError",
+    "MeshLike",
+    "read_only",
+    "ReindexedMesh",
+    "row_norms",
+    "sort_with_order",
+]
+
+T = TypeVar("T")
+_CACHE = "_albo_cache"  # the instance attribute holding an object's cache of derived data
+
+
+def read_only(value: T) -> T:
+    """Mark ``value``'s arrays read-only in place and return ``value``.
+
+    ``value`` may be an ndarray, a SciPy sparse matrix (its ``data``, ``indices``,
+    ``indptr``), or a tuple, NamedTuple or dataclass holding them (frozen recursively);
+    anything else is returned as it is.
+
+    The rule (docs/design.md, Conventions): albo freezes arrays it has just computed and
+    owns; it never freezes an array it was given — constructors taking a caller's arrays
+    copy them first, so the caller's arrays stay writeable.
+    """
+    if isinstance(value, np.ndarray):
+        value.setflags(write=False)
+    elif sp.issparse(value):
+        for name in ("data", "indices", "indptr", "row", "col", "offsets"):
+            part = getattr(value, name, None)
+            if isinstance(part, np.ndarray):
+                part.setflags(write=False)
+    elif isinstance(value, tuple):
+        for item in value:
+            read_only(item)
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for item in dataclasses.fields(value):
+            read_only(getattr(value, item.name))
+    return value
+
+
+def cached(owner: Any, compute: Callable[..., T], *args: Any) -> T:
+    """``compute(owner, *args)``, computed once per ``owner``, cached on it and read-only.
+
+    The one cache of derived data (docs/design.md, Conventions): a :class:`Mesh` and a
+    :class:`~albo.curvature.Curvature` are immutable, so what is derived from them is
+    kept on them and dropped with them. The key is the function ``compute`` itself (a
+    module-level function or class, never a lambda) with the hashable ``args``, so
+    entries need no names. Two threads computing the same entry at once get the same
+    (first stored) value.
+    """
+    store = owner.__dict__.setdefault(_CACHE, {})
+    key = (compute, *args) if args else compute
+    try:
+        return store[key]
+    except KeyError:
+        pass
+    return store.setdefault(key, read_only(compute(owner, *args)))
+
+
+class Immutable:
+    """Base of albo's immutable value objects (Mesh, Curvature, Operator, Spectrum).
+
+    Their arrays stay read-only when they are pickled or copied (for another process,
+    say): pickle does not keep the flag, so it is set again on unpickling. The
+    :func:`cached` store is not part of the value and is left out; it is rebuilt there
+    on first use.
+    """
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state.pop(_CACHE, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for value in state.values():
+            read_only(value)
+        self.__dict__.update(state)
+
+
+def derived(compute: Callable[[Any], T]) -> property:
+    """Decorator: a property computed once through :func:`cached` (read-only result)."""
+
+    def get(self: Any) -> T:
+        return cached(self, compute)
+
+    return property(get, doc=compute.__doc__)
+
+
+def cached_derived(owner: Any, key: Any, compute: Callable[[], Any]) -> Any:
+    """Deprecated: use :func:`cached` (keyed by the computing function, not a string)."""
+    warnings.warn(
+        "albo.mesh.cached_derived is deprecated; use albo.mesh.cached(owner, function)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    store = owner.__dict__.setdefault(_CACHE, {})
+    if key not in store:
+        store[key] = read_only(compute())
+    return store[key]
 
 
 class MeshError(ValueError):
@@ -110,7 +218,7 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class Mesh:
+class Mesh(Immutable):
     """An immutable triangle mesh.
 
     Parameters
@@ -127,7 +235,8 @@ class Mesh:
     Construction checks only the array shapes and that every index is in range,
     so that every cached quantity is well defined. Use
     :func:`albo.validation.validate` for the full list of findings.
-    Arrays are stored read-only; derived quantities are computed on first use.
+    Arrays are stored read-only; derived quantities are computed on first use, cached
+    on the mesh (:func:`cached`) and read-only too.
 
     """
 
@@ -163,10 +272,8 @@ class Mesh:
                     f"{bad} face(s) use vertex indices outside [0, {n - 1}] "
                     f"(found {lo}..{hi}); the file is corrupt or 1-based"
                 )
-        vertices.setflags(write=False)
-        faces.setflags(write=False)
-        object.__setattr__(self, "vertices", vertices)
-        object.__setattr__(self, "faces", faces)
+        object.__setattr__(self, "vertices", read_only(vertices))
+        object.__setattr__(self, "faces", read_only(faces))
 
     # -- sizes ---------------------------------------------------------------
     @property
@@ -184,7 +291,7 @@ class Mesh:
         return f"Mesh({label}n_vertices={self.n_vertices}, n_faces={self.n_faces})"
 
     # -- face geometry -------------------------------------------------------
-    @cached_property
+    @derived
     def face_edges(self) -> np.ndarray:
         """Edge vectors per face, shape (m, 3, 3): row a is x_{a+2} − x_{a+1}, opposite corner a.
 
@@ -197,10 +304,9 @@ class Mesh:
         np.subtract(x2, x1, out=vectors[:, 0])
         np.subtract(x0, x2, out=vectors[:, 1])
         np.subtract(x1, x0, out=vectors[:, 2])
-        vectors.setflags(write=False)
         return vectors
 
-    @cached_property
+    @derived
     def face_cross(self) -> np.ndarray:
         """Cross product (v1 − v0) × (v2 − v0) per face, shape (m, 3): 2·area·normal.
 
@@ -209,14 +315,12 @@ class Mesh:
         """
         return cross_rows(self.face_edges[:, 1], self.face_edges[:, 2])
 
-    @cached_property
+    @derived
     def face_edge_squared_lengths(self) -> np.ndarray:
         """|e_a|² of the :attr:`face_edges`, shape (m, 3). Read-only."""
-        squared = np.einsum("fak,fak->fa", self.face_edges, self.face_edges)
-        squared.setflags(write=False)
-        return squared
+        return np.einsum("fak,fak->fa", self.face_edges, self.face_edges)
 
-    @cached_property
+    @derived
     def face_areas(self) -> np.ndarray:
         """Triangle areas, shape (m,), in squared length units."""
         cross = self.face_cross
@@ -225,7 +329,7 @@ class Mesh:
         squared += cross[:, 2] * cross[:, 2]
         return 0.5 * np.sqrt(squared)
 
-    @cached_property
+    @derived
     def face_normals(self) -> np.ndarray:
         """Unit face normals (right-hand rule on the face order), shape (m, 3).
 
@@ -235,7 +339,7 @@ class Mesh:
         out = np.zeros_like(self.face_cross)
         return np.divide(self.face_cross, twice, out=out, where=twice > 0)
 
-    @cached_property
+    @derived
     def vertex_normals(self) -> np.ndarray:
         """Area-weighted unit vertex normals, shape (n, 3); zero where undefined."""
         corners = self.faces.ravel()
@@ -247,7 +351,7 @@ class Mesh:
         norm = np.sqrt(squared)[:, None]
         return np.divide(acc, norm, out=np.zeros_like(acc), where=norm > 0)
 
-    @cached_property
+    @derived
     def vertex_areas(self) -> np.ndarray:
         """Barycentric vertex areas (one third of each incident face), shape (n,)."""
         return np.bincount(
@@ -262,7 +366,7 @@ class Mesh:
         return float(self.face_areas.sum())
 
     # -- connectivity --------------------------------------------------------
-    @cached_property
+    @derived
     def halfedges(self) -> np.ndarray:
         """Directed edges (i → j) of every face corner, shape (3m, 2).
 
@@ -278,7 +382,7 @@ class Mesh:
         heads[:, 2] = self.faces[:, 0]
         return self.faces.ravel(), heads.ravel()
 
-    @cached_property
+    @derived
     def edge_topology(self) -> EdgeTopology:
         """Unique edges, the half-edges on them and the interior edges (one integer sort)."""
         n = self.n_vertices
@@ -314,7 +418,7 @@ class Mesh:
             b_same_direction=tails[he_b] == tails[he_a],
         )
 
-    @cached_property
+    @derived
     def edges(self) -> np.ndarray:
         """Unique undirected edges (i < j), shape (e, 2), lexicographically sorted."""
         return np.column_stack([self.edge_topology.low, self.edge_topology.high])
@@ -329,18 +433,31 @@ class Mesh:
         """Number of faces incident to each edge, shape (e,)."""
         return self.edge_topology.face_count
 
-    @cached_property
+    @derived
     def edge_lengths(self) -> np.ndarray:
         """Length of every edge in :attr:`edges`, shape (e,)."""
         e = self.edges
         return np.linalg.norm(self.vertices[e[:, 1]] - self.vertices[e[:, 0]], axis=1)
 
-    @cached_property
+    @derived
     def boundary_edges(self) -> np.ndarray:
         """Edges with exactly one incident face, shape (b, 2)."""
         return self.edges[self.edge_face_count == 1]
 
-    @cached_property
+    @derived
+    def n_boundary_loops(self) -> int:
+        """Components of the boundary-edge graph (loops that touch at a vertex count once)."""
+        boundary = self.boundary_edges
+        if len(boundary) == 0:
+            return 0
+        ends, local = np.unique(boundary, return_inverse=True)
+        local = local.reshape(-1, 2)
+        graph = sp.coo_matrix(
+            (np.ones(len(local)), (local[:, 0], local[:, 1])), shape=(len(ends), len(ends))
+        )
+        return int(connected_components(graph, directed=False)[0])
+
+    @derived
     def adjacency(self) -> sp.csr_matrix:
         """Symmetric vertex adjacency matrix of the edge graph, shape (n, n), 0/1 entries."""
         e = self.edges
@@ -350,7 +467,7 @@ class Mesh:
         cols = np.concatenate([e[:, 1], e[:, 0]])
         return sp.csr_matrix((data, (rows, cols)), shape=(n, n))
 
-    @cached_property
+    @derived
     def component_labels(self) -> np.ndarray:
         """Connected-component label of every vertex, shape (n,), int.
 
@@ -373,6 +490,49 @@ class Mesh:
     def with_vertices(self, vertices: np.ndarray) -> Mesh:
         """Return a mesh with the same faces and new vertex positions, shape (n, 3)."""
         return Mesh(vertices, self.faces, name=self.name)
+
+    def submesh(self, face_mask: np.ndarray | None = None) -> ReindexedMesh:
+        """The mesh on the selected faces, without the vertices none of them uses.
+
+        Parameters
+        ----------
+        face_mask : ndarray of bool, shape (m,), optional
+            Faces to keep; all of them by default (then only unreferenced vertices go).
+
+        Returns
+        -------
+        ReindexedMesh
+            The new mesh (kept vertices in their original relative order, same name) and
+            the map from every vertex of this mesh to its new index (−1 if dropped).
+        """
+        faces = self.faces if face_mask is None else self.faces[np.asarray(face_mask, dtype=bool)]
+        used = np.zeros(self.n_vertices, dtype=bool)
+        used[faces.ravel()] = True
+        index_map = np.full(self.n_vertices, -1, dtype=np.int64)
+        index_map[used] = np.arange(np.count_nonzero(used))
+        index_map.setflags(write=False)
+        return ReindexedMesh(Mesh(self.vertices[used], index_map[faces], name=self.name), index_map)
+
+
+class ReindexedMesh(NamedTuple):
+    """A mesh derived from another by dropping vertices, and where each vertex went.
+
+    Attributes
+    ----------
+    mesh : Mesh
+        The derived mesh.
+    index_map : ndarray of int64, shape (n_original,)
+        New index of every original vertex, −1 where it was dropped, so that
+        correspondences given as vertex indices can be carried over. Read-only.
+    """
+
+    mesh: Mesh
+    index_map: np.ndarray
+
+    @property
+    def kept(self) -> np.ndarray:
+        """Original indices of the vertices of :attr:`mesh`, ascending, shape (n,)."""
+        return np.flatnonzero(self.index_map >= 0)
 
 
 MeshLike = Any
@@ -403,19 +563,3 @@ def as_mesh(obj: MeshLike) -> Mesh:
         f"cannot make a Mesh from {type(obj).__name__}; "
         "pass an albo.Mesh, a (vertices, faces) pair or a trimesh.Trimesh"
     )
-
-
-_DERIVED: weakref.WeakKeyDictionary[Any, dict[Any, Any]] = weakref.WeakKeyDictionary()
-
-
-def cached_derived(owner: Any, key: Any, compute: Callable[[], Any]) -> Any:
-    """Return ``compute()``, cached on the immutable object ``owner`` under ``key``.
-
-    The entry lives as long as ``owner`` does (a :class:`~albo.Mesh` or
-    :class:`~albo.curvature.Curvature`, whose arrays are read-only), so building several
-    operators on one mesh derives its edges and face geometry once.
-    """
-    store = _DERIVED.setdefault(owner, {})
-    if key not in store:
-        store[key] = compute()
-    return store[key]

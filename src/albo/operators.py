@@ -1,4 +1,4 @@
-"""Finite-element Laplace-Beltrami operators: stiffness S and mass M (SPEC §5).
+"""Finite-element Laplace-Beltrami operators: stiffness S and mass M (paper §2.3).
 
 Linear hat functions, tensor D_f constant per face. With e_a the edge vector
 opposite corner a (e_0 = x_2 − x_1, e_1 = x_0 − x_2, e_2 = x_1 − x_0) and
@@ -17,23 +17,33 @@ The operator is L = −M⁻¹S; eigenpairs solve S φ = λ M φ.
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from functools import cached_property
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
-from albo._threads import run_both
 from albo.curvature import (
     Curvature,
     principal_curvature,
     vertex_frames,
 )
-from albo.mesh import Mesh, MeshLike, as_mesh, cached_derived, sort_with_order
+from albo.deprecation import keyword_only_after
+from albo.mesh import (
+    Immutable,
+    Mesh,
+    MeshLike,
+    as_mesh,
+    cached,
+    derived,
+    read_only,
+    sort_with_order,
+)
 from albo.tensor import (
     FaceTensors,
     PsiLike,
@@ -41,6 +51,22 @@ from albo.tensor import (
     face_tensors,
     resolve_curvature_scale,
 )
+from albo.threads import run_both
+
+__all__ = [
+    "MASS_TYPES",
+    "OPERATOR_KINDS",
+    "anisotropic_laplacian",
+    "as_operator",
+    "build",
+    "kim_laplacian",
+    "laplacian",
+    "load_operator",
+    "mass_matrix",
+    "Operator",
+    "OperatorLike",
+    "stiffness_matrix",
+]
 
 MASS_TYPES = ("voronoi", "barycentric", "fem")
 # corner pairs (a, b) of the three off-diagonal entries, and the third corner c
@@ -50,15 +76,17 @@ _PAIR_C = np.array([2, 0, 1])
 
 
 @dataclass(frozen=True, eq=False)
-class Operator:
+class Operator(Immutable):
     """A discrete Laplace-Beltrami operator L = −M⁻¹S.
 
     Attributes
     ----------
     stiffness : scipy.sparse.csr_matrix, shape (n, n)
-        S: symmetric positive semi-definite, S·1 = 0.
+        S: symmetric positive semi-definite, S·1 = 0. Read-only (``data``, ``indices``,
+        ``indptr``), canonical CSR; a copy of the matrix given.
     mass : scipy.sparse.csr_matrix, shape (n, n)
-        M: symmetric positive (semi-)definite; diagonal for lumped types.
+        M: symmetric positive (semi-)definite; diagonal for lumped types. Read-only,
+        canonical CSR, like ``stiffness``.
     params : dict
         JSON-serializable description: ``kind`` ("alb" | "lb" | "kim"),
         ``alpha``, ``psi``, ``pairing``, ``angle`` (radians), ``mass``,
@@ -71,6 +99,15 @@ class Operator:
     mass: sp.csr_matrix
     params: dict[str, Any] = field(default_factory=dict)
     curvature: Curvature | None = None
+
+    def __post_init__(self) -> None:
+        # read-only canonical CSR copies (sorted indices, no duplicates), so that nothing
+        # alters an operator after it is built and the caller's matrices stay as they were
+        for name in ("stiffness", "mass"):
+            matrix = sp.csr_matrix(getattr(self, name), dtype=np.float64, copy=True)
+            matrix.sum_duplicates()
+            object.__setattr__(self, name, read_only(matrix))
+        object.__setattr__(self, "params", dict(self.params))
 
     @property
     def n(self) -> int:
@@ -144,9 +181,9 @@ class _FaceGeometry:
     @classmethod
     def of(cls, mesh: Mesh) -> _FaceGeometry:
         """The geometry of ``mesh``, cached on it."""
-        return cached_derived(mesh, "fem_geometry", lambda: cls(mesh))
+        return cached(mesh, cls)
 
-    @cached_property
+    @derived
     def basis_coordinates(self) -> tuple[np.ndarray, np.ndarray]:
         """Coordinates (x_a, y_a) of the edges e_a in :func:`albo.tensor.face_basis`, (k, 3) each.
 
@@ -164,17 +201,15 @@ class _FaceGeometry:
         np.negative(y[:, 0], out=y[:, 1])
         return x, y
 
-    @cached_property
+    @derived
     def identity_stiffness(self) -> np.ndarray:
         """Local stiffness K_f[a, b] = r_a · r_b / 4A_f of D_f = I − n nᵀ, pairs (k, 3).
 
         r_a · r_b = e_a · e_b, so these are the cotangent weights −cot θ_c / 2.
         """
-        weights = self.pair_dots / (4.0 * self.areas[:, None])
-        weights.setflags(write=False)  # cached and shared by every stiffness of the mesh
-        return weights
+        return self.pair_dots / (4.0 * self.areas[:, None])
 
-    @cached_property
+    @derived
     def deviator_stiffness(self) -> tuple[np.ndarray, np.ndarray]:
         """Local stiffness of the two unit deviators b1b1ᵀ − b2b2ᵀ and b1b2ᵀ + b2b1ᵀ, (k, 3) each.
 
@@ -190,11 +225,9 @@ class _FaceGeometry:
         sin_part = y * xb
         sin_part += x * yb
         sin_part /= -quarter_area
-        for part in (cos_part, sin_part):
-            part.setflags(write=False)  # cached and shared, like identity_stiffness
         return cos_part, sin_part
 
-    @cached_property
+    @derived
     def voronoi_corner_areas(self) -> np.ndarray:
         """Meyer et al. (2003) mixed Voronoi area of each face corner, shape (k, 3)."""
         areas = self.areas[:, None]
@@ -255,7 +288,7 @@ class _SymmetricPattern:
     @classmethod
     def of(cls, mesh: Mesh) -> _SymmetricPattern:
         """The pattern of ``mesh``, cached on it."""
-        return cached_derived(mesh, "symmetric_pattern", lambda: cls(mesh))
+        return cached(mesh, cls)
 
 
 def _pair_matrix(
@@ -419,25 +452,45 @@ def _require_surface(mesh: Mesh) -> None:
         raise ValueError("the mesh has no face of positive area; an operator needs surface")
 
 
-def _geometry_and_mass(
-    mesh: Mesh, kind: str, warm: Callable[[], Any] = lambda: None
-) -> tuple[_FaceGeometry, sp.csr_matrix]:
-    """The first phase of a build: face geometry and mass beside the matrix pattern.
+def _prefetch(mesh: Mesh, *, kind: str, mass: str, estimate: tuple[str, int, int] | None) -> None:
+    """Fill the caches a build reads, two independent steps at a time on two cores.
 
-    The pattern is built on a second core while this thread runs ``warm`` (caches the
-    next phase needs), the face geometry and a lumped mass; the FEM mass is assembled on
-    the pattern, so it waits for it instead of building it a second time.
+    The one place where the build is scheduled (see :mod:`albo.threads`); every step
+    only fills a cache of the mesh, so the build after it reads the same values, bit
+    for bit, as it would compute them alone. First the matrix pattern (integer work on
+    the edges) beside the face geometry, the lumped-mass areas and the vertex normals
+    and areas the curvature needs; then, for "alb" and "kim", the curvature
+    (``estimate`` = method, rings, smoothing; None when it is given) beside its
+    curvature-free companions: the vertex frames, the face bases and the local
+    stiffness parts of the deviators ("alb") or the face-basis edge coordinates ("kim").
     """
 
-    def geometry_and_lumped_mass() -> tuple[_FaceGeometry, sp.csr_matrix | None]:
-        warm()
-        geometry = _FaceGeometry.of(mesh)
-        return geometry, None if kind == "fem" else _mass(mesh, geometry, kind)
+    def geometry() -> None:
+        if estimate is not None:
+            _ = mesh.vertex_normals, mesh.vertex_areas
+        face_geometry = _FaceGeometry.of(mesh)
+        if mass == "voronoi":
+            _ = face_geometry.voronoi_corner_areas
+        elif mass == "barycentric":
+            _ = mesh.vertex_areas
 
-    _, (geometry, mass_matrix) = run_both(
-        lambda: _SymmetricPattern.of(mesh), geometry_and_lumped_mass
-    )
-    return geometry, _mass(mesh, geometry, kind) if mass_matrix is None else mass_matrix
+    run_both(lambda: _SymmetricPattern.of(mesh), geometry)
+    if kind == "lb" or not mesh.area > 0:  # no surface: the build refuses the mesh next
+        return
+
+    def curvature_free_parts() -> None:
+        if estimate is not None:
+            vertex_frames(mesh)
+        face_basis(mesh)
+        face_geometry = _FaceGeometry.of(mesh)
+        _ = face_geometry.deviator_stiffness if kind == "alb" else face_geometry.basis_coordinates
+
+    def estimated_curvature() -> None:
+        if estimate is not None:
+            method, rings, smoothing = estimate
+            principal_curvature(mesh, method=method, rings=rings, smoothing=smoothing)
+
+    run_both(curvature_free_parts, estimated_curvature)
 
 
 def _curvature_for(
@@ -463,7 +516,8 @@ def _mesh_params(mesh: Mesh) -> dict[str, Any]:
     }
 
 
-def laplacian(mesh: MeshLike, mass: str = "voronoi", normalize_area: bool = False) -> Operator:
+@keyword_only_after(2)
+def laplacian(mesh: MeshLike, mass: str = "voronoi", *, normalize_area: bool = False) -> Operator:
     """The isotropic cotangent Laplace-Beltrami operator (α = 0).
 
     Parameters
@@ -481,9 +535,9 @@ def laplacian(mesh: MeshLike, mass: str = "voronoi", normalize_area: bool = Fals
     """
     _check_mass(mass)
     mesh, _ = _prepare(mesh, normalize_area)
-    # the integer work on the faces alone (edges, matrix pattern) on a second core
-    geometry, mass_matrix = _geometry_and_mass(mesh, mass)
+    _prefetch(mesh, kind="lb", mass=mass, estimate=None)
     _require_surface(mesh)
+    geometry = _FaceGeometry.of(mesh)
     params = {
         "kind": "lb",
         "alpha": 0.0,
@@ -491,7 +545,7 @@ def laplacian(mesh: MeshLike, mass: str = "voronoi", normalize_area: bool = Fals
         "normalize_area": bool(normalize_area),
         **_mesh_params(mesh),
     }
-    return Operator(_stiffness(mesh, geometry, None), mass_matrix, params)
+    return Operator(_stiffness(mesh, geometry, None), _mass(mesh, geometry, mass), params)
 
 
 def _kim_off_diagonal(geometry: _FaceGeometry, tensors: FaceTensors) -> np.ndarray:
@@ -514,6 +568,7 @@ def _kim_off_diagonal(geometry: _FaceGeometry, tensors: FaceTensors) -> np.ndarr
 def _curvature_operator(
     kind: str,
     mesh: MeshLike,
+    *,
     alpha: float,
     psi: PsiLike,
     pairing: str,
@@ -530,38 +585,28 @@ def _curvature_operator(
     """Shared body of :func:`anisotropic_laplacian` ("alb") and :func:`kim_laplacian` ("kim")."""
     _check_mass(mass)
     mesh, factor = _prepare(mesh, normalize_area)
-    # two steps at a time on two cores: first the edges and the matrix pattern beside
-    # the vertex and face geometry and the mass, then the curvature-free parts of the
-    # curvature, the tensors and the stiffness beside the curvature
-
-    estimating = curvature is None
-
-    def warm_for_curvature() -> None:
-        if estimating:
-            _ = mesh.vertex_normals, mesh.vertex_areas  # cached for principal_curvature
-
-    geometry, mass_matrix = _geometry_and_mass(mesh, mass, warm_for_curvature)
+    estimate = None if curvature is not None else (curvature_method, int(rings), int(smoothing))
+    _prefetch(mesh, kind=kind, mass=mass, estimate=estimate)
     _require_surface(mesh)
-
-    def curvature_free_parts() -> None:
-        if estimating:  # the vertex frames are only needed to estimate the curvature
-            vertex_frames(mesh)
-        face_basis(mesh)
-        _ = geometry.deviator_stiffness if kind == "alb" else geometry.basis_coordinates
-
-    _, curvature = run_both(
-        curvature_free_parts,
-        lambda: _curvature_for(mesh, curvature, curvature_method, rings, smoothing, factor),
-    )
+    geometry = _FaceGeometry.of(mesh)
+    mass_matrix = _mass(mesh, geometry, mass)
+    curvature = _curvature_for(mesh, curvature, curvature_method, rings, smoothing, factor)
     tensors = face_tensors(
-        mesh, curvature, alpha, psi, pairing, angle, normalize_tensor, curvature_scale
+        mesh,
+        curvature,
+        alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
     )
-    resolved_scale = resolve_curvature_scale(curvature, curvature_scale)
     if kind == "alb":
         stiffness = _stiffness(mesh, geometry, tensors)
     else:
         off = _kim_off_diagonal(geometry, _kept(geometry, tensors, mesh.n_faces))
         stiffness = _pair_matrix(mesh, geometry, off)
+    resolved_scale = resolve_curvature_scale(curvature, curvature_scale)
     params = {
         "kind": kind,
         "alpha": float(alpha),
@@ -582,9 +627,11 @@ def _curvature_operator(
     return Operator(stiffness, mass_matrix, params, curvature)
 
 
+@keyword_only_after(2)
 def anisotropic_laplacian(
     mesh: MeshLike,
     alpha: float = 10.0,
+    *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
@@ -633,15 +680,14 @@ def anisotropic_laplacian(
         ``stiffness`` (n, n) symmetric PSD with S·1 = 0, ``mass`` (n, n),
         ``params["kind"] == "alb"``, and the curvature used.
     """
-    return _curvature_operator(
-        "alb", mesh, alpha, psi, pairing, angle, curvature, curvature_method, mass,
-        normalize_area, normalize_tensor, curvature_scale, rings, smoothing,
-    )  # fmt: skip
+    return _curvature_operator("alb", **locals())  # every parameter, by keyword
 
 
+@keyword_only_after(2)
 def kim_laplacian(
     mesh: MeshLike,
     alpha: float = 10.0,
+    *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
@@ -674,7 +720,82 @@ def kim_laplacian(
     Operator
         ``params["kind"] == "kim"``; α = 0 gives the cotangent Laplacian.
     """
-    return _curvature_operator(
-        "kim", mesh, alpha, psi, pairing, angle, curvature, curvature_method, mass,
-        normalize_area, normalize_tensor, curvature_scale, rings, smoothing,
-    )  # fmt: skip
+    return _curvature_operator("kim", **locals())  # every parameter, by keyword
+
+
+OPERATOR_KINDS: Mapping[str, Callable[..., Operator]] = MappingProxyType(
+    {"alb": anisotropic_laplacian, "lb": laplacian, "kim": kim_laplacian}
+)
+"""The operator kinds (``Operator.params["kind"]``) and the function that builds each."""
+
+
+def build(kind: str, mesh: MeshLike, /, **options: Any) -> Operator:
+    """Build the operator of the given kind: the one registry every caller goes through.
+
+    Parameters
+    ----------
+    kind : {"alb", "lb", "kim"}
+        :func:`anisotropic_laplacian`, :func:`laplacian` or :func:`kim_laplacian`.
+    mesh : Mesh, (V, F) tuple or trimesh.Trimesh
+        Mesh with n vertices.
+    **options
+        Keyword options of that function (``alpha``, ``mass``, ...); omitted ones take
+        the function's defaults.
+
+    Returns
+    -------
+    Operator
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind, or an option the kind does not take.
+    """
+    if kind not in OPERATOR_KINDS:
+        raise ValueError(f"unknown operator kind {kind!r}; choose one of {tuple(OPERATOR_KINDS)}")
+    builder = OPERATOR_KINDS[kind]
+    accepted = list(inspect.signature(builder).parameters)[1:]
+    unknown = sorted(set(options) - set(accepted))
+    if unknown:
+        raise ValueError(
+            f"operator kind {kind!r} takes no option {', '.join(map(repr, unknown))}; "
+            f"its options are {', '.join(accepted)}"
+        )
+    return builder(mesh, **options)
+
+
+OperatorLike = Any
+"""Anything :func:`as_operator` accepts: an Operator or a ``(stiffness, mass)`` pair."""
+
+
+def as_operator(obj: OperatorLike) -> Operator:
+    """The one conversion of operator-like input, used by :func:`albo.eigen` and diffusion.
+
+    Parameters
+    ----------
+    obj : Operator, tuple of (sparse (n, n), sparse (n, n)), or an object with ``stiffness``
+        and ``mass`` (and optionally ``params`` and ``curvature``) attributes
+        The operator; a pair is read as (S, M) with empty params.
+
+    Returns
+    -------
+    Operator
+        ``obj`` itself when it is one. Shapes and values are checked by the consumers
+        (:func:`albo.eigen` refuses NaN and a non-positive mass diagonal).
+
+    Raises
+    ------
+    TypeError
+        For anything else.
+    """
+    if isinstance(obj, Operator):
+        return obj
+    if isinstance(obj, tuple) and len(obj) == 2:
+        return Operator(obj[0], obj[1])
+    if hasattr(obj, "stiffness") and hasattr(obj, "mass"):
+        params = dict(getattr(obj, "params", None) or {})
+        return Operator(obj.stiffness, obj.mass, params, getattr(obj, "curvature", None))
+    raise TypeError(
+        f"cannot use {type(obj).__name__} as an operator; pass an albo Operator or a "
+        "(stiffness, mass) pair of sparse matrices"
+    )

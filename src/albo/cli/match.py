@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from albo.cli._common import add_operator_arguments, build_operator, mesh_path
+from albo.cli._common import add_operator_arguments, build_operator, given_options, mesh_path
 from albo.cli.spectrum import Stages, add_eigen_arguments, eigenpairs
 
 __all__ = ["read_truth", "register", "run"]
@@ -76,6 +76,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--error-samples",
         type=int,
         metavar="N",
+        dest="samples",
+        default=argparse.SUPPRESS,
         help="with --truth: farthest-point samples of SOURCE for the geodesic error (1000)",
     )
     outputs = parser.add_argument_group("outputs")
@@ -128,28 +130,20 @@ def read_truth(spec: str, n_target: int, n_source: int) -> np.ndarray:
     return labels
 
 
-def _given(args: argparse.Namespace, names: dict[str, str]) -> dict:
-    """The library keywords of the options given on the command line (None = not given)."""
-    return {
-        key: getattr(args, name) for name, key in names.items() if getattr(args, name) is not None
-    }
-
-
-NEAREST_OPTIONS = {"kind": "kind", "samples": "n_samples"}
+NEAREST_OPTIONS = {"kind": "--kind", "n_samples": "--samples"}
 FMAP_OPTIONS = {
-    "size": "k_x",
-    "refine": "refine",
-    "steps": "steps",
-    "orientation_weight": "orientation_weight",
+    "k_x": "--size",
+    "refine": "--refine",
+    "steps": "--steps",
+    "orientation_weight": "--orientation-weight",
 }
 
 
 def _check_options(args: argparse.Namespace) -> None:
     other = FMAP_OPTIONS if args.method == "nearest" else NEAREST_OPTIONS
-    given = [name for name in other if getattr(args, name) is not None]
+    given = [flag for name, flag in other.items() if hasattr(args, name)]
     if given:
-        flags = ", ".join("--" + name.replace("_", "-") for name in given)
-        raise ValueError(f"{flags} do(es) not apply to --method {args.method}")
+        raise ValueError(f"{', '.join(given)} do(es) not apply to --method {args.method}")
     if args.method == "nearest" and args.fmap is not None:
         raise ValueError("--fmap needs --method fmap")
 
@@ -158,12 +152,12 @@ def _correspondence(args: argparse.Namespace, meshes: list, spectra: list, opera
     from albo.matching import SpectralShape, match_fmap, match_nearest
 
     if args.method == "nearest":
-        return match_nearest(*spectra, **_given(args, NEAREST_OPTIONS))
+        return match_nearest(*spectra, **given_options(args, tuple(NEAREST_OPTIONS)))
     shapes = [
         SpectralShape(mesh, spectrum, op.mass)
         for mesh, spectrum, op in zip(meshes, spectra, operators, strict=True)
     ]
-    return match_fmap(*shapes, **_given(args, FMAP_OPTIONS))
+    return match_fmap(*shapes, **given_options(args, tuple(FMAP_OPTIONS)))
 
 
 def _sibling(path: str, suffix: str) -> Path:
@@ -174,7 +168,7 @@ def _sibling(path: str, suffix: str) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Compute both spectra, match, write the outputs, report."""
     from albo.datasets import remap_labels
-    from albo.io import load_mesh
+    from albo.io import load_mesh, load_repaired
 
     _check_options(args)
     stages = Stages(
@@ -184,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with stages.stage("loading meshes"):
             (source, source_map), (target, target_map) = (
-                load_mesh(mesh_path(spec), repair=True)
+                load_repaired(mesh_path(spec))
                 if args.repair
                 else (load_mesh(mesh_path(spec)), None)
                 for spec in (args.source, args.target)
@@ -207,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
             if truth is not None:
                 from albo.evaluation.geodesic import correspondence_summary
 
-                samples = _given(args, {"error_samples": "samples"})
+                samples = given_options(args, ("samples",))
                 summary, curve = correspondence_summary(source, correspondence, truth, **samples)
         with stages.stage("saving"):
             written = _save(args, source, target, correspondence, curve)
@@ -217,7 +211,7 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"{target.name or args.target} → {source.name or args.source}: "
         f"{target.n_vertices} vertices matched by {args.method} "
-        f"({args.eigenpairs} eigenpairs, {operator})"
+        f"({args.k} eigenpairs, {operator})"
     )
     if summary is not None:
         print(json.dumps(summary, indent=2))

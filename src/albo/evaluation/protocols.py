@@ -8,8 +8,8 @@ Regions may be given as any of:
 
 - a sequence of regions, each an array of vertex indices or a boolean mask over the vertices;
 - a 2-D boolean / 0-1 array or a scipy sparse matrix of shape (r, n), one row per region;
-- an object with a ``regions`` attribute (:class:`albo.regions.consensus.Segmentation`) or
-  a ``vertices`` attribute (:class:`albo.regions.mser.Regions`) holding one of the above.
+- an object with a ``regions`` attribute (:class:`albo.regions.RegionSet`, what both
+  detectors return) or a ``vertices`` attribute holding one of the above.
 """
 
 from __future__ import annotations
@@ -22,6 +22,21 @@ import scipy.sparse as sp
 
 from albo.matching import check_labels, correspondence_ranks
 from albo.mesh import Mesh
+
+__all__ = [
+    "DEFAULT_FRACTIONS",
+    "DEFAULT_THRESHOLDS",
+    "best_overlaps",
+    "hit_ratio",
+    "overlap",
+    "overlap_matrix",
+    "rank_cutoffs",
+    "region_indicator",
+    "repeatability",
+    "repeatability_curve",
+    "vertex_weights",
+]
+
 
 DEFAULT_THRESHOLDS = np.linspace(0.0, 1.0, 101)
 """Overlap levels ν at which repeatability is reported by default."""
@@ -120,7 +135,7 @@ def _unwrap(regions: Any) -> Any:
     """The region list held by a segmentation / MSER result, or the argument itself."""
     if isinstance(regions, Mesh):
         raise TypeError("pass regions, not a Mesh")
-    for attribute in ("regions", "vertices"):
+    for attribute in ("regions", "vertices"):  # regions first: RegionSet.vertices warns
         if not isinstance(regions, np.ndarray | Sequence) and hasattr(regions, attribute):
             return getattr(regions, attribute)
     return regions
@@ -283,7 +298,7 @@ def repeatability(
     mass_deformed: Any,
     thresholds: np.ndarray = DEFAULT_THRESHOLDS,
 ) -> np.ndarray:
-    """Repeatability curve of regions detected on a deformed shape (paper §3.1, SPEC §8).
+    """Repeatability curve of regions detected on a deformed shape (paper §3.1, Fig. 7).
 
     Repeatability(ν) is the percentage of the deformed shape's regions whose best overlap
     (Eq. 18, :func:`overlap_matrix`) with a null region is strictly greater than ν. At ν = 0

@@ -58,18 +58,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "file, or 'identity' for shapes with one vertex order (TOSCA poses, KIDS)",
     )
     nearest = parser.add_argument_group("--method nearest")
-    nearest.add_argument("--kind", choices=["hks", "wks"], help="descriptor (default hks)")
-    nearest.add_argument("--samples", type=int, metavar="N", help="HKS times / WKS energies (100)")
-    fmap = parser.add_argument_group("--method fmap")
-    fmap.add_argument("--size", type=int, metavar="K", help="functional map size k (35)")
-    fmap.add_argument("--refine", choices=["zoomout", "none"], help="refinement (default zoomout)")
-    fmap.add_argument("--steps", type=int, metavar="N", help="ZoomOut iterations (15)")
-    fmap.add_argument(
-        "--orientation-weight",
-        type=float,
-        metavar="W",
-        help="weight of the orientation term (1; 0 lets symmetric shapes flip)",
+    unset = argparse.SUPPRESS  # only the options given are passed on: the library's defaults
+    nearest.add_argument(
+        "--kind", choices=["hks", "wks"], default=unset, help="descriptor (default hks)"
     )
+    nearest.add_argument(
+        "--samples", type=int, metavar="N", dest="n_samples", default=unset,
+        help="HKS times / WKS energies (100)",
+    )  # fmt: skip
+    fmap = parser.add_argument_group("--method fmap")
+    fmap.add_argument(
+        "--size", type=int, metavar="K", dest="k_x", default=unset,
+        help="functional map size k (35)",
+    )  # fmt: skip
+    fmap.add_argument(
+        "--refine", choices=["zoomout", "none"], default=unset,
+        help="refinement (default zoomout)",
+    )  # fmt: skip
+    fmap.add_argument(
+        "--steps", type=int, metavar="N", default=unset, help="ZoomOut iterations (15)"
+    )
+    fmap.add_argument(
+        "--orientation-weight", type=float, metavar="W", default=unset,
+        help="weight of the orientation term (1; 0 lets symmetric shapes flip)",
+    )  # fmt: skip
     add_operator_arguments(parser)
     add_eigen_arguments(parser)
     parser.add_argument(

@@ -70,6 +70,7 @@ from albo.matching import (  # noqa: E402
     spectral_shape,
     zoomout,
 )
+from albo.operators import build  # noqa: E402
 
 PAIRS = {
     "wolf01": ("tosca/wolf0.off", "tosca/wolf1.off", None),
@@ -109,8 +110,7 @@ def run_albo(source, target, orientation):
     maps, times = {}, {}
     start = time.perf_counter()
     lb = [
-        spectral_shape(m, albo.laplacian(m, mass="barycentric"), EIGENPAIRS)
-        for m in (source, target)
+        spectral_shape(m, build("lb", m, mass="barycentric"), EIGENPAIRS) for m in (source, target)
     ]
     lb_descriptors = [pyfm_wks(s.spectrum) for s in lb]
     base = time.perf_counter() - start
@@ -121,7 +121,7 @@ def run_albo(source, target, orientation):
     times["albo LB, no orientation"] = base + seconds
 
     start = time.perf_counter()
-    alb = [spectral_shape(m, albo.anisotropic_laplacian(m), EIGENPAIRS) for m in (source, target)]
+    alb = [spectral_shape(m, build("alb", m), EIGENPAIRS) for m in (source, target)]
     alb_descriptors = [pyfm_wks(s.spectrum) for s in alb]
     alb_base = time.perf_counter() - start
     before, after, seconds = fmap_stage(*alb, *alb_descriptors, orientation)

@@ -168,12 +168,20 @@ def test_discovery_on_shared_data(shared_data: Path):
         assert pair.dataset == "tosca" and pair.correspondence == "identity"
         assert pair.null_path.name == name.rstrip("0123456789") + "0.off"
     shrec10 = [p for p in pairs if p.dataset == "shrec10"]
-    assert sorted((p.kind, p.strength) for p in shrec10) == [("isometry", s) for s in range(1, 6)]
+    assert sorted((p.kind, p.strength) for p in shrec10) == [
+        *(("isometry", s) for s in range(1, 6)),
+        ("sampling", 3),
+    ]
     for pair in shrec10:
+        assert pair.null_path.name == "0003.null.0.off"
         labels = pair.labels()
-        assert labels.shape == (19248,)
         assert labels.min() >= 0 and labels.max() < 19248
-        assert len(np.unique(labels)) == 19248  # a permutation of the null vertices
+        if pair.kind == "isometry":
+            assert labels.shape == (19248,)
+            assert len(np.unique(labels)) == 19248  # a permutation of the null vertices
+    # SOURCE.md: re-sampled, 8181 vertices, each mapped to some null vertex (not onto)
+    sampling = by_name["0003.sampling.3"].labels()
+    assert sampling.shape == (8181,) and len(np.unique(sampling)) < 8181
     kids = by_name["0001.isometry.1"]
     assert kids.dataset == "kids" and kids.labels().shape == (59727,)
     # SOURCE.md: all KIDS shapes share one connectivity, so the two kids correspond
@@ -218,3 +226,29 @@ def test_load_carries_labels_through_repair(layout: Path):
     null, deformed, labels = pair.load()
     assert deformed.n_vertices == 4
     np.testing.assert_array_equal(labels, [0, 2, 2, 5])
+
+
+def test_shrec10_sampling_labels_map_to_the_isometry_1_pose(shared_data: Path):
+    """SOURCE.md: 0003.sampling.3 is a standard 0-based OFF of 0003.isometry.1, re-sampled
+    and uniformly scaled by about 0.00376 (no rotation); its labels index 0003.null.0."""
+    pairs = {p.name: p for p in discover(shared_data)}
+    null, sampling, labels = pairs["0003.sampling.3"].load()
+    assert sampling.n_vertices == 8181 and sampling.n_faces == 16358
+    assert sampling.faces.min() == 0  # the 0-based faces were read as such, not shifted
+    _, isometry, isometry_labels = pairs["0003.isometry.1"].load()
+    pose_of_null = np.empty_like(isometry.vertices)
+    pose_of_null[isometry_labels] = isometry.vertices  # a permutation: invert it
+    source = pose_of_null[labels] - pose_of_null[labels].mean(axis=0)
+    target = sampling.vertices - sampling.vertices.mean(axis=0)
+    u, s, vt = np.linalg.svd(target.T @ source)
+    rotation = u @ vt
+    scale = s.sum() / (source**2).sum()  # least-squares similarity (Umeyama)
+    np.testing.assert_allclose(rotation, np.eye(3), atol=1e-3)
+    assert scale == pytest.approx(0.00376, rel=0.01)
+    residual = np.linalg.norm(target - scale * source @ rotation.T, axis=1)
+    diagonal = np.linalg.norm(np.ptp(sampling.vertices, axis=0))
+    assert residual.mean() < 0.002 * diagonal  # SOURCE.md measured 0.11 %
+    # a shuffled map is far off: the check can fail
+    shuffled = np.random.default_rng(0).permutation(labels)
+    wrong = pose_of_null[shuffled] - pose_of_null[shuffled].mean(axis=0)
+    assert np.linalg.norm(target - scale * wrong @ rotation.T, axis=1).mean() > 0.05 * diagonal

@@ -273,7 +273,11 @@ def discover(root: str | Path | None = None) -> list[ShapePair]:
     Recognised layouts, per folder:
 
     - SHREC'10: ``NNNN.<type>.<strength>.off`` with ``NNNN.<type>.<strength>.labels``, null
-      ``NNNN.null.0.off``;
+      ``NNNN.null.0.off``. The files of one folder need not share an OFF variant (the
+      benchmark's 1-based ``i j k`` faces, or standard 0-based ``3 i j k`` ones as in the
+      re-written ``0003.sampling.3``): :func:`albo.io.load_mesh` detects it per file. A
+      re-sampled shape has its own vertex count, and its labels map many-to-one into the
+      null; its coordinates may be uniformly rescaled (scale-invariant protocols only);
     - KIDS: the same names without ``.labels`` files; identity correspondence (same vertex
       order), used only when the vertex counts agree. All KIDS shapes share one template
       mesh, so the null shapes of two kids (classes without ``.labels`` files) whose face

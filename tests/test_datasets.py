@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from albo.datasets import ShapePair, data_root, discover, off_vertex_count
-from albo.io import load_mesh
+from albo.io import load_mesh, parse_mesh
+from albo.mesh import MeshError
 
 # tiny test fans and TOSCA horse5 have boundaries: the validation warning is expected
 pytestmark = pytest.mark.filterwarnings("ignore::albo.validation.MeshWarning")
@@ -194,6 +195,14 @@ def test_discovery_on_shared_data(shared_data: Path):
     assert cross_kid.null_path.name == "0001.null.0.off"
     np.testing.assert_array_equal(cross_kid.labels(), np.arange(59727))
     assert [p.name for p in pairs if p.dataset == "kids"] == ["0001.isometry.1", "0002.null.0"]
+    partial = [p for p in pairs if p.correspondence == "barycentric"]
+    assert sorted((p.kind, p.name) for p in partial) == sorted(
+        [("holes", f"holes_horse_shape_{k}") for k in range(1, 11)]
+        + [("cuts", f"cuts_horse_shape_{k}") for k in range(1, 16)]
+    )
+    assert {(p.dataset, p.shape_class, p.null_path.name) for p in partial} == {
+        ("shrec16", "horse", "horse.off")
+    }
     for name, n_vertices in (("kid01", 8608), ("kid02", 10227), ("kid03", 9204)):
         pair = by_name[name]
         assert pair.dataset == "shrec16" and pair.null_path.name == "kid00.off"
@@ -252,3 +261,153 @@ def test_shrec10_sampling_labels_map_to_the_isometry_1_pose(shared_data: Path):
     shuffled = np.random.default_rng(0).permutation(labels)
     wrong = pose_of_null[shuffled] - pose_of_null[shuffled].mean(axis=0)
     assert np.linalg.norm(target - scale * wrong @ rotation.T, axis=1).mean() > 0.05 * diagonal
+
+
+# -- SHREC'16 partial: .baryc_gt ground truth -------------------------------------------
+
+
+def _surface_grid(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """An n × n vertex grid on the unit square lifted to a bumpy surface, 2 (n−1)² faces."""
+    u, v = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="xy")
+    vertices = np.column_stack([u.ravel(), v.ravel(), 0.3 * np.sin(3 * u.ravel()) * v.ravel()])
+    corner = (np.arange(n - 1)[None, :] + n * np.arange(n - 1)[:, None]).ravel()
+    lower = np.column_stack([corner, corner + 1, corner + n + 1])
+    upper = np.column_stack([corner, corner + n + 1, corner + n])
+    return vertices, np.concatenate([lower, upper])
+
+
+def _write_mesh(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
+    lines = [f"OFF\n{len(vertices)} {len(faces)} 0"]
+    lines += [" ".join(f"{x:.17g}" for x in row) for row in vertices]
+    lines += [f"3 {a} {b} {c}" for a, b, c in faces]
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.fixture
+def partial_layout(tmp_path: Path) -> dict:
+    """A null surface and a 'partial shape' whose vertices are barycentric points on it.
+
+    The points are built from (triangle, weights) chosen here; the null's faces are
+    shuffled and rotated within each face so that the file order matters, and the null
+    file starts with a vertex no face uses (removed by repair, shifting every index).
+    """
+    rng = np.random.default_rng(7)
+    grid, faces = _surface_grid(5)
+    faces = faces[rng.permutation(len(faces))]
+    shift = rng.integers(0, 3, len(faces))[:, None]  # rotate each face: same orientation
+    faces = np.take_along_axis(faces, (np.arange(3) + shift) % 3, axis=1)
+    # the partial shape: a 4 × 4 grid of points, each in a chosen null triangle
+    triangles = rng.choice(len(faces), size=16, replace=False)
+    triangles[0] = 0  # a point in the file's first face: t = 1, a 0-based file shows t = 0
+    weights = rng.dirichlet([2.0, 2.0, 2.0], size=16)
+    points = np.einsum("ij,ijk->ik", weights, grid[faces[triangles]])
+    _, partial_faces = _surface_grid(4)
+    null_file = np.vstack([[[5.0, 5.0, 5.0]], grid])  # vertex 0 is unreferenced
+    (tmp_path / "null").mkdir()
+    (tmp_path / "holes").mkdir()
+    _write_mesh(tmp_path / "null" / "blob.off", null_file, faces + 1)
+    _write_mesh(tmp_path / "holes" / "holes_blob_shape_1.off", points, partial_faces)
+    truth = tmp_path / "holes" / "holes_blob_shape_1.baryc_gt"
+    truth.write_text(
+        "".join(
+            f"{t + 1} {w[0]:.17g} {w[1]:.17g} {w[2]:.17g}\n"
+            for t, w in zip(triangles, weights, strict=True)
+        )
+    )
+    return {
+        "root": tmp_path,
+        "truth": truth,
+        "points": points,
+        "corners": faces[triangles] + 1,  # in null file vertices
+        "weights": weights,
+        "triangles": triangles,
+        "n_faces": len(faces),
+    }
+
+
+def test_baryc_gt_reader_reproduces_the_constructed_points(partial_layout: dict):
+    (pair,) = discover(partial_layout["root"])
+    assert (pair.dataset, pair.shape_class, pair.kind, pair.strength) == (
+        "shrec16",
+        "blob",
+        "holes",
+        0,
+    )
+    assert pair.name == "holes_blob_shape_1" and pair.null_path.name == "blob.off"
+    assert pair.correspondence == "barycentric"
+    barycentric = pair.barycentric()  # file indices
+    np.testing.assert_array_equal(barycentric.corners, partial_layout["corners"])
+    null_file = parse_mesh(pair.null_path)
+    np.testing.assert_allclose(
+        barycentric.points(null_file.vertices), partial_layout["points"], atol=1e-12
+    )
+    strongest = np.argmax(partial_layout["weights"], axis=1)
+    expected = partial_layout["corners"][np.arange(16), strongest]
+    np.testing.assert_array_equal(pair.labels(), expected)
+    # through the repair: the unreferenced null vertex 0 goes, every label moves down by 1
+    null, deformed, labels = pair.load()
+    assert null.n_vertices == null_file.n_vertices - 1
+    np.testing.assert_array_equal(labels, expected - 1)
+    null, deformed, repaired = pair.load_barycentric()
+    np.testing.assert_allclose(repaired.points(null.vertices), deformed.vertices, atol=1e-12)
+
+
+def test_baryc_gt_zero_based_or_out_of_range_triangles_are_refused(partial_layout: dict):
+    truth, triangles, n_faces = (partial_layout[k] for k in ("truth", "triangles", "n_faces"))
+    rows = truth.read_text().splitlines()
+    (pair,) = discover(partial_layout["root"])
+    zero_based = [f"{t} {row.split(' ', 1)[1]}" for t, row in zip(triangles, rows, strict=True)]
+    truth.write_text("\n".join(zero_based) + "\n")
+    with pytest.raises(MeshError, match="triangle index 0 found, but t is 1-based"):
+        pair.labels()
+    truth.write_text("\n".join([f"{n_faces + 1} 1 0 0", *rows[1:]]) + "\n")
+    with pytest.raises(MeshError, match=f"exceeds the null shape's {n_faces} faces"):
+        pair.labels()
+    truth.write_text("\n".join(rows[:-1]) + "\n")
+    with pytest.raises(ValueError, match="15 rows but holes_blob_shape_1.off has 16 vertices"):
+        pair.labels()
+    truth.write_text("\n".join(["1 0.5 0.2 0.2", *rows[1:]]) + "\n")
+    with pytest.raises(MeshError, match="line 1 has weights .* not barycentric"):
+        pair.barycentric()
+    truth.write_text("\n".join(["1.5 1 0 0", *rows[1:]]) + "\n")
+    with pytest.raises(MeshError, match="non-integer"):
+        pair.labels()
+
+
+def test_baryc_gt_needs_the_null_faces(partial_layout: dict):
+    from albo.datasets import read_correspondence
+
+    with pytest.raises(ValueError, match="pass the null shape's faces"):
+        read_correspondence(partial_layout["truth"], 16, 26)
+
+
+@pytest.mark.parametrize(
+    "name", ["holes_horse_shape_1", "cuts_horse_shape_1", "cuts_horse_shape_2"]
+)
+def test_shrec16_partial_labels_in_the_null_pose(shared_data: Path, name: str):
+    """SOURCE.md: these partial shapes are in the null pose, so a right map puts each
+    vertex's null vertex next to it: 99 % within 1 % of the partial shape's bbox diagonal."""
+    pair = {p.name: p for p in discover(shared_data)}[name]
+    null, partial, labels = pair.load()
+    assert labels.min() >= 0
+    diagonal = np.linalg.norm(np.ptp(partial.vertices, axis=0))
+    distance = np.linalg.norm(null.vertices[labels] - partial.vertices, axis=1)
+    assert np.quantile(distance, 0.99) < 0.01 * diagonal
+    # the check can fail: the same file read with a 0/1-based slip (F_null[t] for
+    # F_null[t-1]) maps most vertices far away
+    table = np.loadtxt(pair.correspondence_path)
+    faces = parse_mesh(pair.null_path).faces
+    slipped = faces[table[:, 0].astype(int) % len(faces), np.argmax(table[:, 1:], axis=1)]
+    distance = np.linalg.norm(null.vertices[slipped] - partial.vertices, axis=1)
+    assert np.mean(distance < 0.01 * diagonal) < 0.5
+
+
+def test_shrec16_partial_repair_flips_faces_and_keeps_the_labels(shared_data: Path):
+    """SOURCE.md: holes 7 has faces oriented against their neighbours; the repair flips
+    them, removes no vertex, and the labels stay those of the file."""
+    pair = {p.name: p for p in discover(shared_data)}["holes_horse_shape_7"]
+    with pytest.raises(MeshError, match="orient"):
+        load_mesh(pair.deformed_path)
+    null, partial, labels = pair.load()
+    assert partial.n_vertices == 6887
+    np.testing.assert_array_equal(labels, pair.labels())

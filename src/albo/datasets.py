@@ -57,6 +57,83 @@ DATA_ENV = "ALBO_DATA"
 
 _SHREC_NAME = re.compile(r"^(?P<cls>\d+)\.(?P<kind>[a-z]+)\.(?P<strength>\d+)\.off$")
 _POSE_NAME = re.compile(r"^(?P<cls>[A-Za-z]+)(?P<pose>\d+)\.off$")
+_PARTIAL_NAME = re.compile(r"^(?P<kind>[a-z]+)_(?P<cls>[a-z]+)_shape_(?P<number>\d+)\.off$")
+
+BARYCENTRIC_SUFFIX = ".baryc_gt"
+"""Suffix of SHREC'16 partial ground truths (``t w1 w2 w3`` per vertex, ``t`` 1-based)."""
+WEIGHT_TOLERANCE = 1e-4
+"""Largest accepted |w1 + w2 + w3 − 1| and negative weight in a ``.baryc_gt`` file (the
+benchmark's files are within 1e-8)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Barycentric:
+    """A point on the null surface for every deformed vertex, in barycentric coordinates.
+
+    Attributes
+    ----------
+    corners : ndarray of int64, shape (n_deformed, 3)
+        Null vertices of the triangle each point lies in (−1 where the null's repair
+        removed the vertex).
+    weights : ndarray of float64, shape (n_deformed, 3)
+        Barycentric weights of the three corners (non-negative, sum 1).
+    """
+
+    corners: np.ndarray
+    weights: np.ndarray
+
+    def labels(self) -> np.ndarray:
+        """Vertex-to-vertex ground truth: the corner of largest weight.
+
+        Returns
+        -------
+        ndarray of int64, shape (n_deformed,)
+            0-based null vertex of every deformed vertex (−1 = removed by repair).
+        """
+        return self.corners[np.arange(len(self.corners)), np.argmax(self.weights, axis=1)]
+
+    def points(self, null_vertices: np.ndarray) -> np.ndarray:
+        """The points on the null surface, ``sum_i w_i V_null[corner_i]``.
+
+        Parameters
+        ----------
+        null_vertices : ndarray, shape (n_null, 3)
+            Vertex positions of the null shape the corners index.
+
+        Returns
+        -------
+        ndarray of float64, shape (n_deformed, 3)
+            In the null shape's units.
+
+        Raises
+        ------
+        ValueError
+            When a corner was removed by the null's repair (its point is undefined).
+        """
+        if self.corners.size and self.corners.min() < 0:
+            missing = int(np.count_nonzero(np.any(self.corners < 0, axis=1)))
+            raise ValueError(
+                f"{missing} barycentric point(s) lie on null triangles whose vertices the "
+                "repair removed; load without repair or drop them with labels() >= 0"
+            )
+        null_vertices = np.asarray(null_vertices, dtype=np.float64)
+        return np.einsum("ij,ijk->ik", self.weights, null_vertices[self.corners])
+
+    def remap(self, null_map: np.ndarray, deformed_map: np.ndarray) -> Barycentric:
+        """Carry the points through the index maps of ``load_mesh(repair=True)``.
+
+        Parameters
+        ----------
+        null_map, deformed_map : ndarray of int64, shapes (n_null_file,), (n_deformed_file,)
+            Index of each file vertex in the repaired mesh (−1 = removed).
+
+        Returns
+        -------
+        Barycentric
+            Rows of the kept deformed vertices, corners in repaired null indices.
+        """
+        kept = deformed_map >= 0
+        return Barycentric(null_map[self.corners[kept]], self.weights[kept])
 
 
 @dataclass(frozen=True)
@@ -66,25 +143,29 @@ class ShapePair:
     Attributes
     ----------
     dataset : str
-        Layout it was found in: ``"tosca"``, ``"shrec10"``, ``"kids"`` or ``"shrec16"``.
+        Layout it was found in: ``"tosca"``, ``"shrec10"``, ``"kids"`` or ``"shrec16"``
+        (SHREC'16 topology and SHREC'16 partial matching).
     shape_class : str
-        Class within the dataset (``"michael"``, ``"0003"``, ``"kid"``; ``"0001-0002"`` for
-        a KIDS cross-kid pair).
+        Class within the dataset (``"michael"``, ``"0003"``, ``"kid"``, ``"horse"``;
+        ``"0001-0002"`` for a KIDS cross-kid pair).
     name : str
-        File stem of the deformed shape (``"michael1"``, ``"0003.isometry.2"``).
+        File stem of the deformed shape (``"michael1"``, ``"0003.isometry.2"``,
+        ``"cuts_horse_shape_4"``).
     null_path, deformed_path : Path
         The two mesh files.
     kind : str
-        Deformation type: ``"pose"`` (TOSCA), ``"topology"`` (SHREC'16), ``"nonisometric"``
-        (KIDS: one kid's null shape to another's), or the SHREC'10 / KIDS file type
-        (``"isometry"``, ``"holes"``, ``"microholes"``, ``"scale"``, ``"localscale"``,
-        ``"sampling"``, ``"noise"``, ``"shotnoise"``, ``"topology"``).
+        Deformation type: ``"pose"`` (TOSCA), ``"topology"`` (SHREC'16 topology),
+        ``"holes"`` or ``"cuts"`` (SHREC'16 partial), ``"nonisometric"`` (KIDS: one kid's
+        null shape to another's), or the SHREC'10 / KIDS file type (``"isometry"``,
+        ``"holes"``, ``"microholes"``, ``"scale"``, ``"localscale"``, ``"sampling"``,
+        ``"noise"``, ``"shotnoise"``, ``"topology"``).
     strength : int
         SHREC'10 / KIDS strength level from the file name; 0 where the dataset has none
         (TOSCA poses, SHREC'16, KIDS cross-kid pairs).
     correspondence_path : Path or None
-        ``.labels`` (SHREC'10) or ``_ref.txt`` (SHREC'16) file; None for the identity
-        correspondence (TOSCA, KIDS: same vertex order).
+        ``.labels`` (SHREC'10), ``_ref.txt`` (SHREC'16 topology) or ``.baryc_gt``
+        (SHREC'16 partial) file; None for the identity correspondence (TOSCA, KIDS: same
+        vertex order).
     synthetic : bool
         Always False: these are real shapes read from disk.
 
@@ -102,9 +183,11 @@ class ShapePair:
 
     @property
     def correspondence(self) -> str:
-        """How the ground truth is given: ``"identity"``, ``"labels"`` or ``"ref"``."""
+        """How the ground truth is given: identity, labels, ref or barycentric."""
         if self.correspondence_path is None:
             return "identity"
+        if self.correspondence_path.suffix == BARYCENTRIC_SUFFIX:
+            return "barycentric"
         return "labels" if self.correspondence_path.suffix == ".labels" else "ref"
 
     def labels(self) -> np.ndarray:
@@ -114,14 +197,46 @@ class ShapePair:
         -------
         ndarray of int64, shape (n_Y,)
             ``labels[i]`` is the 0-based null vertex of deformed vertex i (−1 where a
-            ``_ref.txt`` file gives no match).
+            ``_ref.txt`` file gives no match); for a ``.baryc_gt`` file the corner of
+            largest weight of the null triangle the vertex lies in.
 
         """
+        from albo.io import parse_mesh
+
+        barycentric = self.correspondence == "barycentric"
         return read_correspondence(
             self.correspondence_path,
             off_vertex_count(self.deformed_path),
             off_vertex_count(self.null_path),
             self.deformed_path.name,
+            null_faces=parse_mesh(self.null_path).faces if barycentric else None,
+        )
+
+    def barycentric(self) -> Barycentric:
+        """The ``.baryc_gt`` ground truth as points on the null surface (file indices).
+
+        Returns
+        -------
+        Barycentric
+            Corners index the vertices of the null file as it is (no repair).
+
+        Raises
+        ------
+        ValueError
+            When the pair's ground truth is not a ``.baryc_gt`` file.
+        """
+        from albo.io import parse_mesh
+
+        if self.correspondence != "barycentric":
+            raise ValueError(
+                f"{self.name}: the ground truth is {self.correspondence!r}, not barycentric "
+                f"({BARYCENTRIC_SUFFIX}); use labels()"
+            )
+        return read_barycentric(
+            self.correspondence_path,
+            parse_mesh(self.null_path).faces,
+            off_vertex_count(self.deformed_path),
+            deformed_name=self.deformed_path.name,
         )
 
     def load(self, repair: bool = True) -> tuple[Mesh, Mesh, np.ndarray]:
@@ -151,21 +266,55 @@ class ShapePair:
         deformed, deformed_map = load_mesh(self.deformed_path, repair=True)
         return null, deformed, remap_labels(labels, null_map, deformed_map)
 
+    def load_barycentric(self, repair: bool = True) -> tuple[Mesh, Mesh, Barycentric]:
+        """Load both meshes and the ``.baryc_gt`` points, consistent with each other.
+
+        Parameters
+        ----------
+        repair : bool, default True
+            As in :meth:`load`; the points follow the index maps (five SHREC'16 partial
+            horse shapes have faces oriented against their neighbours).
+
+        Returns
+        -------
+        null : Mesh
+        deformed : Mesh
+        barycentric : Barycentric
+            One row per vertex of ``deformed``, corners indexing ``null``'s vertices.
+        """
+        from albo.io import load_mesh
+
+        points = self.barycentric()
+        if not repair:
+            return load_mesh(self.null_path), load_mesh(self.deformed_path), points
+        null, null_map = load_mesh(self.null_path, repair=True)
+        deformed, deformed_map = load_mesh(self.deformed_path, repair=True)
+        return null, deformed, points.remap(null_map, deformed_map)
+
 
 def read_correspondence(
-    path: Path | None, n_deformed: int, n_null: int, deformed_name: str = "the deformed mesh"
+    path: Path | None,
+    n_deformed: int,
+    n_null: int,
+    deformed_name: str = "the deformed mesh",
+    *,
+    null_faces: np.ndarray | None = None,
 ) -> np.ndarray:
     """Ground-truth correspondence deformed → null from a ``.labels`` or ``_ref.txt`` file.
 
     Parameters
     ----------
     path : Path or None
-        KIDS/SHREC'16 ``*_ref.txt`` file, or any other name: SHREC'10 ``.labels`` (1-based
-        null vertex per line); None for one shared vertex order (the identity).
+        KIDS/SHREC'16 ``*_ref.txt`` file, SHREC'16 partial ``.baryc_gt`` file (needs
+        ``null_faces``; see :func:`read_barycentric`), or any other name: SHREC'10
+        ``.labels`` (1-based null vertex per line); None for one shared vertex order (the
+        identity).
     n_deformed, n_null : int
         Vertex counts of the two files the correspondence refers to.
     deformed_name : str
         How an error message names the deformed mesh.
+    null_faces : ndarray of int, shape (m, 3), optional
+        Faces of the null file in file order, which a ``.baryc_gt`` file indexes.
 
     Returns
     -------
@@ -178,7 +327,17 @@ def read_correspondence(
     if path is None:
         return np.arange(n_deformed, dtype=np.int64)
     path = Path(path)
-    if not path.name.endswith("_ref.txt"):
+    if path.suffix == BARYCENTRIC_SUFFIX:
+        if null_faces is None:
+            raise ValueError(
+                f"{path.name} gives null triangles, not vertices: pass the null shape's "
+                "faces (null_faces=...) to read it"
+            )
+        labels = read_barycentric(path, null_faces, n_deformed, deformed_name=deformed_name)
+        labels = labels.labels()
+        if labels.max(initial=-1) >= n_null:
+            raise ValueError(f"{path.name}: null_faces index beyond the null's {n_null} vertices")
+    elif not path.name.endswith("_ref.txt"):
         labels = load_labels(path, n_null=n_null)
     else:
         labels = load_ref(path, n_null=n_null)
@@ -189,6 +348,96 @@ def read_correspondence(
             f"{path.name} has {len(labels)} entries but {deformed_name} has {n_deformed} vertices"
         )
     return labels
+
+
+def read_barycentric(
+    path: str | Path,
+    null_faces: np.ndarray,
+    n_deformed: int | None = None,
+    *,
+    deformed_name: str = "the deformed mesh",
+) -> Barycentric:
+    """Read a SHREC'16 partial ``.baryc_gt`` ground truth.
+
+    Each row ``t w1 w2 w3`` belongs to one deformed vertex (in file order): ``t`` is the
+    **1-based** index of a null face, ``w`` the barycentric weights of its three vertices
+    in the face's order. The point is ``sum_i w_i V_null[F_null[t-1, i]]``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.baryc_gt`` file.
+    null_faces : ndarray of int, shape (m, 3)
+        Faces of the null file in file order (``albo.io.parse_mesh(null).faces``; not a
+        repaired mesh, whose faces may be dropped or flipped).
+    n_deformed : int, optional
+        Vertex count of the deformed file, to check the row count.
+    deformed_name : str
+        How an error message names the deformed mesh.
+
+    Returns
+    -------
+    Barycentric
+        Corners in 0-based null file vertices.
+
+    Raises
+    ------
+    FileNotFoundError
+        When the file does not exist.
+    MeshError
+        When it is not four numeric columns, a ``t`` is not an integer in 1..m (a ``t``
+        of 0, the mark of a 0-based file, is named as such), or weights are negative or
+        do not sum to 1.
+    ValueError
+        When the row count differs from ``n_deformed``.
+    """
+    from albo.mesh import MeshError
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such correspondence file: {path}")
+    try:
+        table = np.loadtxt(path, dtype=np.float64, ndmin=2)
+    except ValueError as exc:
+        raise MeshError(
+            f"{path.name}: a {BARYCENTRIC_SUFFIX} file must hold four numbers 't w1 w2 w3' "
+            f"per line ({exc})"
+        ) from None
+    if table.shape[1] != 4 or not np.all(np.isfinite(table)):
+        raise MeshError(
+            f"{path.name}: expected four finite columns 't w1 w2 w3' per line, got "
+            f"{table.shape[1]} columns"
+        )
+    if n_deformed is not None and len(table) != n_deformed:
+        raise ValueError(
+            f"{path.name} has {len(table)} rows but {deformed_name} has {n_deformed} vertices"
+        )
+    null_faces = np.asarray(null_faces, dtype=np.int64)
+    n_faces = len(null_faces)
+    triangles = table[:, 0]
+    if np.any(triangles != np.round(triangles)):
+        raise MeshError(f"{path.name}: the triangle column t holds non-integer values")
+    if triangles.min() < 1:
+        raise MeshError(
+            f"{path.name}: triangle index {int(triangles.min())} found, but t is 1-based "
+            f"(1..{n_faces}); is the file 0-based? Add 1 to the first column"
+        )
+    if triangles.max() > n_faces:
+        raise MeshError(
+            f"{path.name}: triangle index {int(triangles.max())} exceeds the null shape's "
+            f"{n_faces} faces; is this the right null shape?"
+        )
+    weights = table[:, 1:]
+    deviation = np.abs(weights.sum(axis=1) - 1)
+    if weights.min() < -WEIGHT_TOLERANCE or deviation.max() > WEIGHT_TOLERANCE:
+        row = int(
+            np.argmax((weights.min(axis=1) < -WEIGHT_TOLERANCE) | (deviation > WEIGHT_TOLERANCE))
+        )
+        raise MeshError(
+            f"{path.name}: line {row + 1} has weights {weights[row].tolist()}, not barycentric "
+            f"(non-negative, sum 1 within {WEIGHT_TOLERANCE:g})"
+        )
+    return Barycentric(null_faces[triangles.astype(np.int64) - 1], weights)
 
 
 def remap_labels(labels: np.ndarray, null_map: np.ndarray, deformed_map: np.ndarray) -> np.ndarray:
@@ -283,8 +532,10 @@ def discover(root: str | Path | None = None) -> list[ShapePair]:
       mesh, so the null shapes of two kids (classes without ``.labels`` files) whose face
       lists are identical also form a pair, kind ``"nonisometric"``, from the lower class
       number to the higher, with identity correspondence;
-    - SHREC'16: ``kidNN.off`` with ``kidNN_ref.txt``; the null is the class member without a
-      ref file numbered 0 (``kid00.off``);
+    - SHREC'16 topology: ``kidNN.off`` with ``kidNN_ref.txt``; the null is the class
+      member without a ref file numbered 0 (``kid00.off``);
+    - SHREC'16 partial: ``<kind>_<class>_shape_<K>.off`` with ``<kind>_<class>_shape_<K>``
+      ``.baryc_gt`` in a folder next to ``null/<class>.off`` (kinds ``holes``, ``cuts``);
     - TOSCA: ``<class><pose>.off``; the null is pose 0 (or the lowest pose present), identity
       correspondence within a class whose vertex counts agree.
 
@@ -308,12 +559,13 @@ def discover(root: str | Path | None = None) -> list[ShapePair]:
     pairs: list[ShapePair] = []
     for directory in sorted({p.parent for p in folder.rglob("*.off")}):
         files = sorted(p for p in directory.glob("*.off") if p.is_file())
-        pairs += _shrec_pairs(files) + _pose_pairs(files)
+        pairs += _shrec_pairs(files) + _pose_pairs(files) + _partial_pairs(files)
     if not pairs:
         raise FileNotFoundError(
             f"no shape pairs found under {folder}: expected TOSCA (<class><pose>.off), "
-            "SHREC'10 / KIDS (NNNN.<type>.<strength>.off), or SHREC'16 (kidNN.off + "
-            "kidNN_ref.txt) files"
+            "SHREC'10 / KIDS (NNNN.<type>.<strength>.off), SHREC'16 (kidNN.off + "
+            "kidNN_ref.txt) or SHREC'16 partial (<kind>_<class>_shape_<K>.off + .baryc_gt, "
+            "null/<class>.off) files"
         )
     return sorted(pairs, key=lambda p: (p.dataset, p.shape_class, p.kind, p.strength, p.name))
 
@@ -437,4 +689,20 @@ def _pose_pairs(files: list[Path]) -> list[ShapePair]:
             for _, path in members[1:]
             if off_vertex_count(path) == n_null
         ]
+    return pairs
+
+
+def _partial_pairs(files: list[Path]) -> list[ShapePair]:
+    """Pairs of the SHREC'16 partial-matching layout among the files of one folder."""
+    pairs = []
+    for path in files:
+        match = _PARTIAL_NAME.match(path.name)
+        truth = path.with_suffix(BARYCENTRIC_SUFFIX)
+        if match is None or not truth.is_file():
+            continue
+        null = path.parent.parent / "null" / f"{match['cls']}.off"
+        if null.is_file():
+            pairs.append(
+                ShapePair("shrec16", match["cls"], path.stem, null, path, match["kind"], 0, truth)
+            )
     return pairs

@@ -1,0 +1,137 @@
+"""Paired statistics and the three-way verdict (albo.evaluation.statistics)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from albo.evaluation.statistics import (
+    MIN_PAIRS,
+    all_of,
+    bootstrap_mean_ci,
+    compare,
+    decide,
+    paired_differences,
+    paired_test,
+)
+
+MARGIN = 10.0  # percentage points, the repeatability margin of the report
+OVERLAPS = np.linspace(0, 1, 21)
+
+
+def _lb_curves(n_pairs: int, seed: int = 1) -> np.ndarray:
+    """Decreasing repeatability curves (%) over the overlap levels, one per pair."""
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(70, 85, n_pairs)[:, None]
+    return start * (1 - OVERLAPS[None, :] ** rng.uniform(1.5, 3, n_pairs)[:, None])
+
+
+def _at_half(curves: np.ndarray) -> np.ndarray:
+    return np.array([np.interp(0.5, OVERLAPS, curve) for curve in curves])
+
+
+def test_known_answers_reproduced_inconclusive_contradicted():
+    """Must-hold 2: anisotropic curves built above LB by more than the margin give
+    "reproduced", identical curves "inconclusive", the reversed margin "contradicted"."""
+    lb = _lb_curves(12)
+    gap = MARGIN + np.random.default_rng(2).uniform(0.5, 3.0, 12)[:, None]  # > margin
+    above = compare(_at_half(lb + gap), _at_half(lb), MARGIN)
+    assert above.verdict == "reproduced"
+    assert above.interval[0] > MARGIN and above.test.name == "wilcoxon"
+    assert above.test.p_value < 0.01
+
+    same = compare(_at_half(lb), _at_half(lb), MARGIN)
+    assert same.verdict == "inconclusive"
+    assert same.interval == (0.0, 0.0) and same.test.p_value == 1.0
+    assert same.margin_excluded  # no effect as large as the paper's
+
+    reversed_ = compare(_at_half(lb), _at_half(lb + gap), MARGIN)
+    assert reversed_.verdict == "contradicted"
+    assert reversed_.interval[1] < -MARGIN
+
+
+def test_exactly_the_margin_or_a_noisy_gain_does_not_clear_it():
+    lb = _at_half(_lb_curves(12))
+    assert compare(lb + MARGIN, lb, MARGIN).verdict == "inconclusive"  # must clear, not touch
+    noise = np.random.default_rng(3).normal(0, 15, 12)
+    noisy = compare(lb + MARGIN + 2 + noise, lb, MARGIN)
+    low, high = noisy.interval
+    assert low < MARGIN < high and noisy.verdict == "inconclusive"
+
+
+def test_few_pairs_are_inconclusive_however_large_the_gain():
+    lb = _at_half(_lb_curves(MIN_PAIRS))
+    few = compare(lb[:-1] + 40, lb[:-1], MARGIN)
+    assert few.test.name == "sign" and few.verdict == "inconclusive"
+    assert few.test.p_value == pytest.approx(2 * 0.5**5)  # cannot reach 0.05
+    enough = compare(lb + 40, lb, MARGIN)
+    assert enough.test.p_value == pytest.approx(2 * 0.5**6) and enough.verdict == "reproduced"
+
+
+def test_equivalence_claims():
+    """Hit ratio: "the advantage is only minimal" holds when the interval is inside ±m."""
+    rng = np.random.default_rng(4)
+    control = rng.uniform(30, 60, 15)
+    close = compare(control + rng.normal(0.5, 1.0, 15), control, 5.0, kind="equivalence")
+    assert close.verdict == "reproduced" and close.margin_excluded
+    far = compare(control + rng.normal(9.0, 1.0, 15), control, 5.0, kind="equivalence")
+    assert far.verdict == "contradicted"
+    spread = compare(control + rng.normal(3.0, 8.0, 15), control, 5.0, kind="equivalence")
+    assert spread.verdict == "inconclusive"
+
+
+def test_bootstrap_interval_agrees_with_scipy_and_is_seeded():
+    values = np.random.default_rng(5).gamma(2.0, 3.0, 25)
+    ours = bootstrap_mean_ci(values, seed=11)
+    assert ours == bootstrap_mean_ci(values, seed=11)
+    reference = stats.bootstrap(
+        (values,), np.mean, method="percentile", n_resamples=10_000, random_state=12
+    ).confidence_interval
+    standard_error = values.std(ddof=1) / np.sqrt(values.size)
+    assert ours[0] == pytest.approx(reference.low, abs=0.1 * standard_error)
+    assert ours[1] == pytest.approx(reference.high, abs=0.1 * standard_error)
+
+
+def test_bootstrap_interval_covers_the_true_mean_about_95_percent():
+    rng = np.random.default_rng(6)
+    hits = [
+        low <= 1.0 <= high
+        for low, high in (
+            bootstrap_mean_ci(rng.normal(1.0, 2.0, 30), n_resamples=2000, seed=s)
+            for s in range(300)
+        )
+    ]
+    assert 0.89 <= np.mean(hits) <= 0.99
+
+
+def test_paired_test_switches_from_sign_to_wilcoxon():
+    small = np.array([3.0, 1.0, -0.5, 2.0, 4.0, 0.0, 2.5])
+    result = paired_test(small)
+    assert (result.name, result.statistic, result.n_nonzero) == ("sign", 5.0, 6)
+    assert result.p_value == pytest.approx(stats.binomtest(5, 6).pvalue)
+    large = np.random.default_rng(7).normal(1.0, 2.0, 14)
+    result = paired_test(large)
+    assert result.name == "wilcoxon"
+    assert result.p_value == pytest.approx(stats.wilcoxon(large).pvalue)
+
+
+def test_all_of():
+    assert all_of(["reproduced", "reproduced"]) == "reproduced"
+    assert all_of(["reproduced", "inconclusive"]) == "inconclusive"
+    assert all_of(["inconclusive", "contradicted"]) == "contradicted"
+    with pytest.raises(ValueError, match="all_of needs verdicts"):
+        all_of(["maybe"])
+
+
+def test_bad_input_is_refused():
+    with pytest.raises(ValueError, match="one value per pair"):
+        paired_differences([1.0, 2.0], [1.0])
+    with pytest.raises(ValueError, match="finite"):
+        paired_differences([1.0, np.nan], [1.0, 2.0])
+    with pytest.raises(ValueError, match="no pairs"):
+        paired_differences([], [])
+    with pytest.raises(ValueError, match="margin must be"):
+        decide((0.0, 1.0), -1.0, p_value=0.01, n_pairs=10)
+    with pytest.raises(ValueError, match="unknown claim kind"):
+        decide((0.0, 1.0), 1.0, kind="better", p_value=0.01, n_pairs=10)

@@ -81,6 +81,20 @@ def test_equivalence_claims():
     assert spread.verdict == "inconclusive"
 
 
+def test_at_most_claims():
+    """ "The advantage is only minimal": a clearly worse treatment agrees with it."""
+    rng = np.random.default_rng(8)
+    control = rng.uniform(30, 60, 12)
+    worse = compare(control - 20 + rng.normal(0, 1, 12), control, 5.0, kind="at-most")
+    assert worse.verdict == "reproduced"
+    much_better = compare(control + 12 + rng.normal(0, 1, 12), control, 5.0, kind="at-most")
+    assert much_better.verdict == "contradicted"
+    around = compare(control + 5 + rng.normal(0, 3, 12), control, 5.0, kind="at-most")
+    assert around.verdict == "inconclusive"
+    few = compare(control[:5] - 20, control[:5], 5.0, kind="at-most")
+    assert few.verdict == "inconclusive" and few.margin_excluded
+
+
 def test_bootstrap_interval_agrees_with_scipy_and_is_seeded():
     values = np.random.default_rng(5).gamma(2.0, 3.0, 25)
     ours = bootstrap_mean_ci(values, seed=11)

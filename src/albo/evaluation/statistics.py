@@ -24,6 +24,9 @@ The three-way verdict against the paper's margin m ≥ 0 (in the units of d) is:
 ``"equivalence"`` claims ("the treatment differs from the control by at most m"):
     **reproduced** when the whole interval lies inside (−m, +m); **contradicted** when it
     lies entirely outside (above +m or below −m); **inconclusive** otherwise.
+``"at-most"`` claims ("the treatment's advantage is at most m", a worse treatment
+    agreeing with the claim): **reproduced** when the whole interval lies below +m;
+    **contradicted** when it lies above +m and the test rejects; **inconclusive** otherwise.
 
 With fewer than :data:`MIN_PAIRS` pairs every verdict is inconclusive: below six pairs no
 two-sided sign test can reach p < 0.05 and a bootstrap over so few values is far too
@@ -58,8 +61,8 @@ __all__ = [
     "paired_test",
 ]
 
-Kind = Literal["superiority", "equivalence"]
-KINDS: tuple[str, ...] = ("superiority", "equivalence")
+Kind = Literal["superiority", "equivalence", "at-most"]
+KINDS: tuple[str, ...] = ("superiority", "equivalence", "at-most")
 VERDICTS: tuple[str, ...] = ("reproduced", "contradicted", "inconclusive")
 CONFIDENCE = 0.95
 """Coverage of the bootstrap confidence interval."""
@@ -70,7 +73,7 @@ SEED = 0
 SIGN_TEST_BELOW = 10
 """Below this many pairs the paired test is the exact sign test, else Wilcoxon's."""
 TEST_LEVEL = 0.05
-"""Level at which the paired test must reject "no difference" for a superiority verdict."""
+"""Level at which the paired test must reject "no difference" where the rule needs it."""
 MIN_PAIRS = 6
 """Fewest pairs for a verdict other than inconclusive (the two-sided sign test's minimum)."""
 
@@ -212,11 +215,11 @@ def decide(
         Confidence interval of the mean difference treatment − control.
     margin : float
         The paper's margin m ≥ 0, in the units of the differences.
-    kind : {"superiority", "equivalence"}
-        Whether the claim is "better by at least m" or "within m".
+    kind : {"superiority", "equivalence", "at-most"}
+        Whether the claim is "better by at least m", "within m" or "better by at most m".
     p_value : float
-        Two-sided p-value of the paired test (superiority claims need it below
-        :data:`TEST_LEVEL`).
+        Two-sided p-value of the paired test (below :data:`TEST_LEVEL` for the verdicts
+        that need it, see the module notes).
     n_pairs : int
         Number of pairs (fewer than :data:`MIN_PAIRS` give "inconclusive").
 
@@ -235,6 +238,12 @@ def decide(
         if -margin < low and high < margin:
             return "reproduced"
         if low > margin or high < -margin:
+            return "contradicted"
+        return "inconclusive"
+    if kind == "at-most":
+        if high < margin:
+            return "reproduced"
+        if low > margin and p_value < TEST_LEVEL:
             return "contradicted"
         return "inconclusive"
     if p_value >= TEST_LEVEL:
@@ -261,7 +270,7 @@ class Comparison:
     test : PairedTest
     margin : float
         The paper's margin the verdict is decided against.
-    kind : {"superiority", "equivalence"}
+    kind : {"superiority", "equivalence", "at-most"}
     verdict : {"reproduced", "contradicted", "inconclusive"}
     """
 
@@ -282,7 +291,8 @@ class Comparison:
     def margin_excluded(self) -> bool:
         """Superiority: the interval lies below +m (no effect as large as the paper's).
 
-        Equivalence: the interval lies inside (−m, m) (same as "reproduced" there).
+        Equivalence: the interval lies inside (−m, m); at-most: it lies below +m (the
+        same as "reproduced" there, without the few-pairs rule).
         """
         low, high = self.interval
         if self.kind == "equivalence":
@@ -316,7 +326,7 @@ def compare(
         One value per pair (same order), e.g. repeatability at overlap 0.5 in %.
     margin : float
         The paper's margin m ≥ 0 in the same units.
-    kind : {"superiority", "equivalence"}
+    kind : {"superiority", "equivalence", "at-most"}
         See the module notes.
     confidence, n_resamples, seed
         Of :func:`bootstrap_mean_ci`.

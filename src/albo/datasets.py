@@ -13,6 +13,23 @@ import numpy as np
 
 from albo.mesh import Mesh
 
+__all__ = [
+    "BARYCENTRIC_SUFFIX",
+    "DATA_ENV",
+    "SAMPLES",
+    "WEIGHT_TOLERANCE",
+    "Barycentric",
+    "ShapePair",
+    "data_root",
+    "discover",
+    "off_vertex_count",
+    "read_barycentric",
+    "read_correspondence",
+    "remap_labels",
+    "sample",
+    "sample_path",
+]
+
 SAMPLES = {"horse": "horse0.off", "wolf": "wolf0.off"}
 """Bundled TOSCA shapes (see ``albo/data/SOURCE.md`` for origin and citation)."""
 

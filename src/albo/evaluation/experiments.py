@@ -59,6 +59,9 @@ HIT_FRACTIONS_REPORTED = (0.0025, 0.005, 0.01)
 OVERLAPS_REPORTED = (0.5, 0.75)
 """Overlap levels ν at which repeatability is stated in the report."""
 
+CLAIM_OVERLAP = 0.5
+"""Overlap level ν of the per-pair repeatability scores the §3.1 claim is decided on."""
+
 POSE_AGREEMENT = "area share with the same segment on both poses"
 """Fig. 1 measurement, recorded in ``Panels.numbers`` as ``"<operator>: <this>"``."""
 
@@ -352,10 +355,32 @@ def fig3_heat(
     )
 
 
-def _pull_back(values_null: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A null-shape function on the deformed shape's vertices (where ``labels`` ≥ 0)."""
-    valid = labels >= 0
-    return values_null[labels[valid]], valid
+def eigenfunction_correlation(
+    phi_a: np.ndarray, phi_b: np.ndarray, labels_b: np.ndarray, mass_b: Any
+) -> float:
+    """Area-weighted correlation of an eigenfunction of shape A with one of shape B.
+
+    Parameters
+    ----------
+    phi_a : ndarray, shape (n_a,)
+    phi_b : ndarray, shape (n_b,)
+    labels_b : ndarray of int, shape (n_b,)
+        Ground truth B → A (−1 = none); φ_a is pulled back to B through it.
+    mass_b : sparse (n_b, n_b) or ndarray (n_b,)
+        Vertex areas of B.
+
+    Returns
+    -------
+    float
+        ⟨φ_a∘g, φ_b⟩ / (‖φ_a∘g‖ ‖φ_b‖) over the matched vertices of B, in [−1, 1] (its sign
+        says whether φ_b must be flipped to agree with φ_a).
+    """
+    labels_b = np.asarray(labels_b)
+    valid = labels_b >= 0
+    pulled, own = np.asarray(phi_a)[labels_b[valid]], np.asarray(phi_b)[valid]
+    weights = vertex_weights(mass_b, len(labels_b))[valid]
+    norms = np.sqrt(np.sum(weights * pulled**2) * np.sum(weights * own**2))
+    return float(np.sum(weights * pulled * own) / norms) if norms > 0 else 0.0
 
 
 def fig4_eigenfunction(
@@ -396,11 +421,8 @@ def fig4_eigenfunction(
         phi_a = cache.spectrum(mesh_a, spec).vectors[:, index]
         phi_b = cache.spectrum(mesh_b, spec).vectors[:, index].copy()
         if labels_b is not None:
-            pulled, valid = _pull_back(phi_a, np.asarray(labels_b))
-            weights = vertex_weights(cache.operator(mesh_b, spec).mass, mesh_b.n_vertices)[valid]
-            inner = np.sum(weights * pulled * phi_b[valid])
-            norms = np.sqrt(np.sum(weights * pulled**2) * np.sum(weights * phi_b[valid] ** 2))
-            correlation = float(inner / norms)
+            mass_b = cache.operator(mesh_b, spec).mass
+            correlation = eigenfunction_correlation(phi_a, phi_b, labels_b, mass_b)
             if correlation < 0:
                 phi_b = -phi_b
             numbers[f"{spec.label}: {POSE_CORRELATION}"] = abs(correlation)
@@ -541,6 +563,88 @@ def match_labels(
     return out.astype(np.int64)
 
 
+def segment_agreement(
+    labels_a: np.ndarray, labels_b: np.ndarray, correspondence_b: np.ndarray, areas_b: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """How much of shape B lands in the same segment as its correspondent on shape A.
+
+    Parameters are those of :func:`match_labels`.
+
+    Returns
+    -------
+    relabelled_b : ndarray of int64, shape (n_b,)
+        B's segmentation relabelled to agree with A's (:func:`match_labels`).
+    share : float
+        Area share of B's matched vertices whose segment equals their correspondent's, in
+        [0, 1] (1 = both poses produce the same regions).
+    """
+    correspondence_b = np.asarray(correspondence_b)
+    relabelled = match_labels(labels_a, labels_b, correspondence_b, areas_b)
+    valid = correspondence_b >= 0
+    agree = valid.copy()
+    agree[valid] = np.asarray(labels_a)[correspondence_b[valid]] == relabelled[valid]
+    return relabelled, float(areas_b[agree].sum() / areas_b[valid].sum())
+
+
+def pose_scores(
+    pair: DeformationPair,
+    cache: SpectrumCache,
+    *,
+    k: int | None = None,
+    alpha: float = 10.0,
+    index: int = 10,
+    consensus: bool = True,
+    seed: int = 0,
+) -> dict[str, dict[str, float]]:
+    """The measurements of Figs. 1 and 4 on one pair, for LB and ALB.
+
+    Parameters
+    ----------
+    pair : DeformationPair
+        Two poses with their ground truth.
+    cache : SpectrumCache
+    k : int, optional
+        Eigenpairs used (default ``cache.k``; a cached larger spectrum is truncated).
+    alpha : float
+        α of the ALB operator.
+    index : int
+        The eigenfunction of Fig. 4.
+    consensus : bool
+        Also run the consensus segmentation of Fig. 1 (the costly part).
+    seed : int
+        Seed of the consensus k-means runs.
+
+    Returns
+    -------
+    dict
+        ``{"fig4": {label: |correlation| of φ_index}, "fig1": {label: agreement share}}``
+        (``"fig1"`` only with ``consensus``).
+    """
+    from albo.regions import consensus_segmentation
+
+    scores: dict[str, dict[str, float]] = {"fig4": {}}
+    if consensus:
+        scores["fig1"] = {}
+    for spec in (LB, OperatorSpec("alb", alpha)):
+        spectra = [cache.spectrum(m, spec, k) for m in (pair.null, pair.deformed)]
+        mass_b = cache.operator(pair.deformed, spec).mass
+        scores["fig4"][spec.label] = abs(
+            eigenfunction_correlation(
+                spectra[0].vectors[:, index], spectra[1].vectors[:, index], pair.labels, mass_b
+            )
+        )
+        if consensus:
+            seg_a, seg_b = (
+                consensus_segmentation(
+                    spectrum, m, seed=seed, mass=cache.operator(m, spec).mass
+                ).labels
+                for spectrum, m in zip(spectra, (pair.null, pair.deformed), strict=True)
+            )
+            areas_b = pair.deformed.vertex_areas
+            scores["fig1"][spec.label] = segment_agreement(seg_a, seg_b, pair.labels, areas_b)[1]
+    return scores
+
+
 def fig1_consensus(
     mesh_a: Mesh,
     mesh_b: Mesh,
@@ -582,14 +686,8 @@ def fig1_consensus(
             ).labels
             for m in (mesh_a, mesh_b)
         )
-        areas_b = mesh_b.vertex_areas
-        seg_b = match_labels(seg_a, seg_b, labels_b, areas_b)
-        valid = labels_b >= 0
-        agree = valid.copy()
-        agree[valid] = seg_a[labels_b[valid]] == seg_b[valid]
-        numbers[f"{spec.label}: {POSE_AGREEMENT}"] = float(
-            areas_b[agree].sum() / areas_b[valid].sum()
-        )
+        seg_b, share = segment_agreement(seg_a, seg_b, labels_b, mesh_b.vertex_areas)
+        numbers[f"{spec.label}: {POSE_AGREEMENT}"] = share
         fields += [seg_a, seg_b]
         titles += [f"{spec.label}, {mesh_a.name}", f"{spec.label}, {mesh_b.name}"]
     return Panels(
@@ -632,7 +730,8 @@ def fig7_hit_ratio(
     alphas : sequence of float
         α of the anisotropic HKS curves.
     n_samples : int
-        Farthest-point samples on the null shape.
+        Farthest-point samples on the null vertices that have a correspondent
+        (:func:`covered_samples`).
     fractions : ndarray, shape (P,)
         Fractions p of the deformed shape's points (0 to 1 %).
     seed : int
@@ -643,14 +742,15 @@ def fig7_hit_ratio(
     Returns
     -------
     dict
-        ``fractions`` (P,), ``curves`` {label: (P,) hit ratio in [0, 1]}, ``n_samples``,
+        ``fractions`` (P,), ``curves`` {label: (P,) hit ratio in [0, 1]}, ``scores``
+        {label: mean hit ratio in % at :data:`HIT_FRACTIONS_REPORTED`}, ``n_samples``,
         ``null`` and ``deformed`` names.
     """
     from albo.descriptors import default_times, hks
 
     null, deformed = as_mesh(null), as_mesh(deformed)
 
-    samples = farthest_point_sampling(null, min(n_samples, null.n_vertices), seed=seed)
+    samples = covered_samples(null, labels, n_samples, seed=seed)
     specs = [LB] + [OperatorSpec("alb", float(a)) for a in alphas]
     curves = {}
     for spec in tqdm(specs, desc="Fig. 7 hit ratio", disable=not progress, leave=False):
@@ -662,13 +762,54 @@ def fig7_hit_ratio(
         curves[label] = hit_ratio(
             desc_null, desc_deformed, samples, labels, fractions, metric="log-l2"
         )
+    fractions = np.asarray(fractions, dtype=np.float64)
     return {
-        "fractions": np.asarray(fractions, dtype=np.float64),
+        "fractions": fractions,
         "curves": curves,
+        "scores": {
+            label: 100
+            * float(np.mean([value_at(fractions, curve, p) for p in HIT_FRACTIONS_REPORTED]))
+            for label, curve in curves.items()
+        },
         "n_samples": len(samples),
         "null": null.name,
         "deformed": deformed.name,
     }
+
+
+def covered_samples(null: Mesh, labels: np.ndarray, n_samples: int, seed: int = 0) -> np.ndarray:
+    """Farthest-point samples among the null vertices that some deformed vertex maps to.
+
+    On a partial deformed shape (SHREC'16 holes and cuts) the rest of the null shape has
+    no correspondent, so a sample there could never be hit; on a complete shape every
+    vertex is covered and this is plain farthest point sampling of the null shape.
+
+    Parameters
+    ----------
+    null : Mesh
+    labels : ndarray of int, shape (n_deformed,)
+        Ground truth deformed → null (−1 = none).
+    n_samples : int
+        At most this many samples (fewer when fewer vertices are covered).
+    seed : int
+        Seed of :func:`albo.matching.farthest_point_sampling`.
+
+    Returns
+    -------
+    ndarray of int64, shape (s,)
+        Null vertices.
+    """
+    labels = np.asarray(labels)
+    covered = np.zeros(null.n_vertices, dtype=bool)
+    covered[labels[labels >= 0]] = True
+    if covered.all():
+        return farthest_point_sampling(null, min(n_samples, null.n_vertices), seed=seed)
+    faces = null.faces[covered[null.faces].all(axis=1)]  # FPS takes the vertices of faces
+    if len(faces) == 0:
+        raise ValueError("the ground truth covers no face of the null shape: nothing to sample")
+    inside = Mesh(null.vertices, faces, name=null.name)
+    n_inside = len(np.unique(faces))
+    return farthest_point_sampling(inside, min(n_samples, n_inside), seed=seed)
 
 
 @dataclass
@@ -714,6 +855,7 @@ def fig7_repeatability(
     progress: bool = False,
     total: int | None = None,
     detector: Callable[[Mesh, SpectrumCache, OperatorSpec], Any] = detect_regions,
+    on_pair: Callable[[DeformationPair], None] | None = None,
 ) -> dict[str, Any]:
     """Fig. 7 middle/right: MSER repeatability per deformation type, real and synthetic apart.
 
@@ -736,6 +878,9 @@ def fig7_repeatability(
         Number of pairs, for the progress bar when ``pairs`` is a generator.
     detector : callable, optional
         ``detector(mesh, cache, spec) -> Regions``; default :func:`detect_regions`.
+    on_pair : callable, optional
+        Called with each pair after its regions, before the deformed shape's spectra are
+        dropped from the cache (to measure more on the same spectra).
 
     Returns
     -------
@@ -743,12 +888,18 @@ def fig7_repeatability(
         ``thresholds`` (T,); ``rows`` {row: {"synthetic": bool, "kind": str, "pairs": int,
         "curves": {spec label: (T,) %}, "regions": {spec label: mean regions per deformed
         shape}}}; ``average`` {"real"|"synthetic": {spec label: (T,) mean of the rows'
-        curves}}; ``operators`` [spec labels].
+        curves}}; ``operators`` [spec labels]; ``pairs`` [PairScores: each pair's own
+        repeatability in % at :data:`CLAIM_OVERLAP` per spec label, for the paired
+        statistics of :mod:`albo.evaluation.claims`].
     """
+    from albo.evaluation.claims import PairScores
+
     thresholds = np.asarray(thresholds, dtype=np.float64)
     pooled: dict[str, dict[str, list[np.ndarray]]] = defaultdict(lambda: defaultdict(list))
     info: dict[str, dict[str, Any]] = {}
     null_regions: dict[tuple[str, OperatorSpec], Any] = {}
+    scores: list[PairScores] = []
+    level = np.array([CLAIM_OVERLAP])
     for pair in tqdm(pairs, desc="Fig. 7 repeatability", total=total, disable=not progress):
         row = info.setdefault(
             pair.row, {"synthetic": pair.synthetic, "kind": pair.kind, "pairs": 0}
@@ -764,6 +915,13 @@ def fig7_repeatability(
             pooled[pair.row][spec.label].append(
                 best_overlaps(null_regions[key], regions_deformed, pair.labels, mass)
             )
+        own = {
+            spec.label: float(repeatability_curve(pooled[pair.row][spec.label][-1], level)[0])
+            for spec in specs
+        }
+        scores.append(PairScores(pair.deformed.name, pair.row, pair.kind, pair.synthetic, own))
+        if on_pair is not None:
+            on_pair(pair)
         cache.forget(pair.deformed)
     rows = {}
     for name, row in info.items():
@@ -788,6 +946,7 @@ def fig7_repeatability(
         "rows": rows,
         "average": average,
         "operators": [s.label for s in specs],
+        "pairs": scores,
     }
 
 

@@ -1,0 +1,98 @@
+"""Per-pair scores of the experiments, the input of the paired statistics of the claims."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import albo
+from albo.evaluation import experiments as ex
+from albo.matching import farthest_point_sampling
+
+K = 20
+
+
+@pytest.fixture(scope="module")
+def cache() -> ex.SpectrumCache:
+    return ex.SpectrumCache(K)
+
+
+def _shifted_detector(shifts: dict[str, int]):
+    """Two fixed index blocks, shifted per mesh name (0 for names not listed)."""
+
+    def detect(mesh, cache, spec):
+        shift = shifts.get(mesh.name, 0)
+        blocks = [np.arange(0, 400) + shift, np.arange(1000, 1600) + shift]
+        return SimpleNamespace(regions=blocks, vertices=blocks)
+
+    return detect
+
+
+def test_repeatability_keeps_each_pairs_own_score(wolf, cache):
+    same = albo.Mesh(wolf.vertices, wolf.faces, name="same")
+    moved = albo.Mesh(wolf.vertices, wolf.faces, name="moved")
+    identity = np.arange(wolf.n_vertices)
+    pairs = [
+        ex.DeformationPair(wolf, same, identity, "holes", 0, False, "SHREC'16"),
+        ex.DeformationPair(wolf, moved, identity, "holes", 0, False, "SHREC'16"),
+    ]
+    seen = []
+    result = ex.fig7_repeatability(
+        pairs,
+        cache,
+        specs=(ex.LB,),
+        detector=_shifted_detector({"moved": 300}),  # overlaps 100/700 and 300/900 < 0.5
+        on_pair=seen.append,
+    )
+    assert seen == pairs
+    scores = result["pairs"]
+    assert [s.name for s in scores] == ["same", "moved"]
+    assert [s.scores["LB"] for s in scores] == [100.0, 0.0]
+    assert {s.row for s in scores} == {"holes (SHREC'16)"} and not scores[0].synthetic
+    pooled = result["rows"]["holes (SHREC'16)"]["curves"]["LB"]
+    assert ex.value_at(result["thresholds"], pooled, ex.CLAIM_OVERLAP) == 50.0
+
+
+def test_covered_samples_stay_where_the_ground_truth_reaches(wolf):
+    labels = np.flatnonzero(wolf.vertices[:, 0] < np.median(wolf.vertices[:, 0]))
+    samples = ex.covered_samples(wolf, labels, 200, seed=1)
+    assert len(samples) == 200 and np.isin(samples, labels).all()
+    full = ex.covered_samples(wolf, np.arange(wolf.n_vertices), 200, seed=1)
+    np.testing.assert_array_equal(full, farthest_point_sampling(wolf, 200, seed=1))
+    with pytest.raises(ValueError, match="covers no face"):
+        ex.covered_samples(wolf, np.array([0, -1]), 10)
+
+
+def test_pose_scores_on_copies_are_perfect(wolf, cache):
+    twin = albo.Mesh(wolf.vertices, wolf.faces, name="twin")
+    identity = np.arange(wolf.n_vertices)
+    scores = ex.pose_scores(
+        ex.DeformationPair(wolf, twin, identity, "pose", 0, False, "TOSCA"), cache
+    )
+    assert set(scores) == {"fig1", "fig4"}
+    for measure in scores.values():
+        assert set(measure) == {"LB", "ALB α=10"}
+        for value in measure.values():
+            assert value == pytest.approx(1.0, abs=1e-9)
+    # the eigenfunction survives a vertex permutation (the k-means runs of Fig. 1 do not:
+    # they depend on the vertex order, so only Fig. 4 is checked here)
+    order = np.random.default_rng(4).permutation(wolf.n_vertices)
+    permuted = albo.Mesh(wolf.vertices[order], np.argsort(order)[wolf.faces], name="permuted")
+    pair = ex.DeformationPair(wolf, permuted, order, "pose", 0, False, "TOSCA")
+    scores = ex.pose_scores(pair, cache, consensus=False)
+    assert set(scores) == {"fig4"}
+    assert min(scores["fig4"].values()) == pytest.approx(1.0, abs=1e-6)
+    # a wrong correspondence (reversed order) decorrelates φ10
+    wrong = ex.DeformationPair(wolf, permuted, order[::-1], "pose", 0, False, "TOSCA")
+    assert max(ex.pose_scores(wrong, cache, consensus=False)["fig4"].values()) < 0.5
+
+
+def test_hit_ratio_scores_average_the_reported_fractions(wolf, cache):
+    pytest.importorskip("albo.descriptors")
+    twin = albo.Mesh(wolf.vertices, wolf.faces, name="twin")
+    hit = ex.fig7_hit_ratio(
+        wolf, twin, np.arange(wolf.n_vertices), cache, alphas=(5.0,), n_samples=40
+    )
+    assert hit["scores"] == {"isotropic HKS": 100.0, "anisotropic HKS α=5": 100.0}

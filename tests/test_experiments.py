@@ -247,32 +247,7 @@ def _fake_hit(gain: float) -> dict:
     }
 
 
-def test_repeatability_rule():
-    real, synthetic = report.repeatability_verdicts(_fake_repeatability(12.0, 10.0))
-    assert real.reproduced and synthetic.reproduced and real.scope == "real shapes"
-    assert "+12.0 points" in real.measured and "LB 50.0 %" in real.measured
-    real, _ = report.repeatability_verdicts(_fake_repeatability(30.0, 9.0))
-    assert real.reproduced is False  # Kim does not beat LB by 10 points
-
-
-def test_repeatability_rule_names_a_ceiling():
-    result = _fake_repeatability(2.0, 3.0)
-    result["average"]["real"] = {
-        k: np.minimum(v + 45.0, 100.0) for k, v in result["average"]["real"].items()
-    }
-    real, synthetic = report.repeatability_verdicts(result)
-    assert real.reproduced is False and "LB is within 10 points of 100 %" in real.measured
-    assert "within 10 points" not in synthetic.measured
-
-
-def test_hit_ratio_rule():
-    assert report.hit_ratio_verdict(_fake_hit(4.0)).reproduced
-    assert report.hit_ratio_verdict(_fake_hit(-4.0)).reproduced
-    assert not report.hit_ratio_verdict(_fake_hit(8.0)).reproduced
-    assert report.hit_ratio_verdict(None).reproduced is None
-
-
-def test_report_states_claims_with_numbers(tmp_path):
+def test_report_states_the_numbers(tmp_path):
     path = report.write_report(
         tmp_path / "report.md",
         "test run",
@@ -281,9 +256,6 @@ def test_report_states_claims_with_numbers(tmp_path):
         hit=_fake_hit(2.0),
     )
     text = path.read_text()
-    assert text.count("**REPRODUCED**") == 3
-    assert "large margin" in text and "only minimal" in text
-    assert re.search(r"Measured: LB 50\.0 %; ALB α=10 65\.0 % \(\+15\.0 points\)", text)
     assert "SYNTHETIC deformations" in text
     assert "| holes (synthetic, from 0003.null.0) | 5 |" in text
     # repeatability at overlaps 0.5 and 0.75 for the three operators
@@ -324,25 +296,6 @@ def test_commands_are_registered():
     assert parser.parse_args(["demo"]).out == "out"
 
 
-def _panels_with(name: str, measurement: str, lb: float, alb: float) -> ex.Panels:
-    numbers = {f"LB: {measurement}": lb, f"ALB α=10: {measurement}": alb}
-    return ex.Panels(name, "", [], [], [], numbers=numbers)
-
-
-def test_figure_claims_follow_the_two_pose_measurements(tmp_path):
-    fig1 = _panels_with("fig1", ex.POSE_AGREEMENT, 0.78, 0.93)
-    fig4 = _panels_with("fig4", ex.POSE_CORRELATION, 0.88, 0.89)
-    verdict1, verdict4 = report.figure_verdicts([(fig1, tmp_path), (fig4, tmp_path)])
-    assert verdict1.reproduced and verdict1.measured == "LB 0.780; ALB α=10 0.930"
-    assert verdict4.reproduced is False  # ALB's eigenfunction correlates better here
-    no_ground_truth = ex.Panels("fig4", "", [], [], [])
-    assert report.figure_verdicts([(no_ground_truth, tmp_path)]) == []
-    text = report.write_report(tmp_path / "r.md", "t", {}, figures=[(fig1, tmp_path / "f.png")])
-    assert (
-        "**REPRODUCED** (fig1, area share with the same segment on both poses)" in text.read_text()
-    )
-
-
 def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
     pytest.importorskip("pyvista")
     from dataclasses import replace
@@ -371,9 +324,10 @@ def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
     )
     text = reproduce.run_reproduce(str(data), tmp_path / "out", plan).read_text()
     assert "Fig. 7 left skipped: no ground-truth pair michael0 → michael1" in text
-    assert "**NOT TESTED** (TOSCA michael poses)" in text
-    assert re.search(r"\*\*(NOT )?REPRODUCED\*\* \(real shapes\)", text)
-    assert re.search(r"\*\*(NOT )?REPRODUCED\*\* \(synthetic deformations\)", text)
+    # one real pair: inconclusive by rule, however the operators compare
+    assert "- **INCONCLUSIVE** (real shapes, all pairs; 1 pairs)" in text
+    assert "- **INCONCLUSIVE** (SYNTHETIC deformations, all pairs; 1 pairs)" in text
+    assert "fewer than 6 pairs: inconclusive by rule" in text
     assert "| pose (TOSCA) | 1 |" in text and "| noise (synthetic, from wolf0) | 1 |" in text
     # a rigid motion changes nothing intrinsic: LB's φ10 correlates perfectly across the poses
     assert re.search(r"- LB: \|correlation\| of the eigenfunction across poses: 1(\.0*)?\n", text)

@@ -61,6 +61,12 @@ class Plan:
     real_per_dataset : int or None
         At most this many pairs per dataset and class (None = all).
     seed : int
+    hit_kinds : tuple of str
+        Real pairs of Fig. 7 middle/right of these deformation types (SHREC'16 partial
+        shapes) also get the hit ratio of Fig. 7 left, beside ``hit_poses``.
+    consensus_max_vertices : int
+        Near-isometric real pairs get the Fig. 4 measure; those up to this size also the
+        (costly) consensus segmentation of Fig. 1.
     """
 
     quick: bool
@@ -79,6 +85,8 @@ class Plan:
     real_strengths: tuple[int, ...] | None
     real_per_dataset: int | None
     seed: int = 0
+    hit_kinds: tuple[str, ...] = ("holes", "cuts")
+    consensus_max_vertices: int = 30_000
 
 
 FULL = Plan(
@@ -276,6 +284,65 @@ def _pose_pair(entries: Sequence[Any], null_stem: str, deformed_stem: str) -> ex
     raise FileNotFoundError(f"no ground-truth pair {null_stem} → {deformed_stem} in the data")
 
 
+def _hit_scores(hit: dict[str, Any], row: str, kind: str) -> Any:
+    """The per-pair scores of one :func:`~albo.evaluation.experiments.fig7_hit_ratio` run."""
+    from albo.evaluation.claims import PairScores
+
+    return PairScores(hit["deformed"], row, kind, False, hit["scores"])
+
+
+def _partial_hit_scores(real: Sequence[Any], cache: ex.SpectrumCache, plan: Plan) -> list[Any]:
+    """Fig. 7 left's hit ratio on the real pairs of the plan's ``hit_kinds``."""
+    chosen = [entry for entry in real if entry.kind in plan.hit_kinds]
+    scores = []
+    for entry in tqdm(chosen, desc="Fig. 7 left, partial shapes", file=sys.stderr, leave=False):
+        pair = ex.load_pair(entry)
+        hit = ex.fig7_hit_ratio(
+            pair.null,
+            pair.deformed,
+            pair.labels,
+            cache,
+            alphas=plan.hks_alphas,
+            n_samples=plan.hit_samples,
+            seed=plan.seed,
+        )
+        scores.append(_hit_scores(hit, pair.row, pair.kind))
+        cache.forget(pair.deformed)
+    return scores
+
+
+class PoseScores:
+    """Collects the Fig. 1 / Fig. 4 measures of the near-isometric real pairs of a run.
+
+    Called by :func:`~albo.evaluation.experiments.fig7_repeatability` on every pair, while
+    the pair's spectra are still cached.
+    """
+
+    def __init__(self, cache: ex.SpectrumCache, plan: Plan) -> None:
+        self.cache, self.plan = cache, plan
+        self.fig1: list[Any] = []
+        self.fig4: list[Any] = []
+
+    def __call__(self, pair: ex.DeformationPair) -> None:
+        """Measure Figs. 1 and 4 on ``pair`` if it is a near-isometric real pair."""
+        from albo.evaluation.claims import ISOMETRIC_KINDS, PairScores
+
+        if pair.synthetic or pair.kind not in ISOMETRIC_KINDS:
+            return
+        size = max(pair.null.n_vertices, pair.deformed.n_vertices)
+        scores = ex.pose_scores(
+            pair,
+            self.cache,
+            k=self.plan.k_regions,
+            consensus=size <= self.plan.consensus_max_vertices,
+            seed=self.plan.seed,
+        )
+        name = pair.deformed.name
+        self.fig4.append(PairScores(name, pair.row, pair.kind, False, scores["fig4"]))
+        if "fig1" in scores:
+            self.fig1.append(PairScores(name, pair.row, pair.kind, False, scores["fig1"]))
+
+
 class _Stages:
     """The run's stages: a progress bar, and missing shapes recorded instead of fatal."""
 
@@ -322,6 +389,7 @@ def run_reproduce(data: str | None, out: Path, plan: Plan) -> Path:
         The ``report.md`` written.
     """
     from albo.datasets import data_root, discover
+    from albo.evaluation.claims import hit_ratio_decisions, pose_decisions, repeatability_decisions
     from albo.evaluation.deformations import KINDS
     from albo.report import write_report
 
@@ -346,6 +414,9 @@ def run_reproduce(data: str | None, out: Path, plan: Plan) -> Path:
             )
 
         hit = stages.run("Fig. 7 left", hit_ratio)
+        real = _select_real(entries, plan)
+        hit_pairs = [] if hit is None else [_hit_scores(hit, "pose (TOSCA)", "pose")]
+        hit_pairs += _partial_hit_scores(real, cache, plan)
         horse = _find(entries, plan.horse)
         poses = stages.run("loading poses", lambda: _pose_pair(entries, *plan.figure_poses))
         figure_work = [
@@ -378,7 +449,6 @@ def run_reproduce(data: str | None, out: Path, plan: Plan) -> Path:
             if panels is not None:
                 figures.append((panels, render_figure(panels, out)))
 
-        real = _select_real(entries, plan)
         kinds = KINDS if plan.synthetic_kinds is None else plan.synthetic_kinds
         synthetic_null = _find(entries, plan.synthetic_null)
 
@@ -389,6 +459,7 @@ def run_reproduce(data: str | None, out: Path, plan: Plan) -> Path:
                 synthetic_null, plan.synthetic_kinds, plan.synthetic_strengths, plan.seed
             )
 
+        poses_measured = PoseScores(cache, plan)
         rep = stages.run(
             "Fig. 7 middle/right",
             lambda: ex.fig7_repeatability(
@@ -397,8 +468,14 @@ def run_reproduce(data: str | None, out: Path, plan: Plan) -> Path:
                 progress=True,
                 total=len(real) + len(kinds) * len(plan.synthetic_strengths),
                 detector=partial(ex.detect_regions, k=plan.k_regions),
+                on_pair=poses_measured,
             ),
         )
+    claims = []
+    if rep is not None:
+        claims += repeatability_decisions(rep["pairs"])
+    claims += hit_ratio_decisions(hit_pairs) if hit_pairs else []
+    claims += pose_decisions(poses_measured.fig1, poses_measured.fig4)
     plots = []
     if hit is not None:
         plots += write_hit_ratio_outputs(hit, out)
@@ -430,6 +507,8 @@ def run_reproduce(data: str | None, out: Path, plan: Plan) -> Path:
         repeatability=rep,
         hit=hit,
         notes=[*stages.skipped, *NOTES],
+        claims=claims,
+        hit_pairs=hit_pairs,
     )
 
 

@@ -115,12 +115,24 @@ class ClaimDecision:
         The decision rule in words.
     comparisons : dict of str to Comparison
         ``"<treatment> − <control>"`` → the comparison; the claim needs all of them.
+    control : str
+        The method every treatment is compared with.
+    control_mean : float
+        Its mean score over the pairs (a ceiling or floor can decide a claim).
+    percent : bool
+        The scores are percentages (repeatability, hit ratio).
+    aggregate : bool
+        Decided over a group of rows (False: the pairs of one table row).
     """
 
     claim: str
     scope: str
     rule: str
     comparisons: dict[str, Comparison]
+    control: str = ""
+    control_mean: float = float("nan")
+    percent: bool = True
+    aggregate: bool = True
 
     @property
     def verdict(self) -> str:
@@ -142,7 +154,8 @@ def decide_claim(
     margin: float,
     *,
     kind: str = "superiority",
-    unit: str = "points",
+    percent: bool = True,
+    aggregate: bool = True,
 ) -> ClaimDecision | None:
     """Compare every treatment with the control over ``pairs``.
 
@@ -156,8 +169,10 @@ def decide_claim(
     margin : float
         The paper's margin (≥ 0) in the scores' units.
     kind : {"superiority", "equivalence", "at-most"}
-    unit : str
-        Unit of the scores, for the rule's text.
+    percent : bool
+        The scores are percentages (the margin is then in points).
+    aggregate : bool
+        Whether the scope groups several table rows.
 
     Returns
     -------
@@ -177,11 +192,10 @@ def decide_claim(
         comparisons[f"{treatment} − {control}"] = compare(
             scores[:, 0], scores[:, 1], margin, kind=kind
         )
-    rule = (
-        f"each of {', '.join(treatments)} {rules[kind].format(c=control, m=f'{margin:g} {unit}')}"
-        " (95 % bootstrap interval of the mean paired difference over pairs, paired test)"
-    )
-    return ClaimDecision(claim, scope, rule, comparisons)
+    unit = " points" if percent else ""
+    rule = f"each of {', '.join(treatments)} {rules[kind].format(c=control, m=f'{margin:g}{unit}')}"
+    control_mean = float(np.mean([p.scores[control] for p in pairs]))
+    return ClaimDecision(claim, scope, rule, comparisons, control, control_mean, percent, aggregate)
 
 
 Scope = tuple[str, Callable[[PairScores], bool], bool]
@@ -236,7 +250,13 @@ def repeatability_decisions(
         treatments = [label for label in chosen[0].scores if label != control]
         decisions.append(
             decide_claim(
-                REPEATABILITY_CLAIM, scope, chosen, control, treatments, REPEATABILITY_MARGIN
+                REPEATABILITY_CLAIM,
+                scope,
+                chosen,
+                control,
+                treatments,
+                REPEATABILITY_MARGIN,
+                aggregate=aggregate,
             )
         )
         if len(treatments) == 2 and aggregate:
@@ -271,10 +291,10 @@ def hit_ratio_decisions(
     list of ClaimDecision
     """
     rows = list(dict.fromkeys(p.row for p in pairs))
-    scopes = [("all pairs", list(pairs))] if len(rows) > 1 else []
-    scopes += [(row, [p for p in pairs if p.row == row]) for row in rows]
+    scopes = [("all pairs", list(pairs), True)] if len(rows) > 1 else []
+    scopes += [(row, [p for p in pairs if p.row == row], len(rows) == 1) for row in rows]
     decisions = []
-    for scope, chosen in scopes:
+    for scope, chosen, aggregate in scopes:
         treatments = [label for label in chosen[0].scores if label != control]
         decisions.append(
             decide_claim(
@@ -285,6 +305,7 @@ def hit_ratio_decisions(
                 treatments,
                 HIT_RATIO_MARGIN,
                 kind="at-most",
+                aggregate=aggregate,
             )
         )
     return [d for d in decisions if d is not None]
@@ -313,8 +334,10 @@ def pose_decisions(
     list of ClaimDecision
     """
     decisions = [
-        decide_claim(FIG1_CLAIM, _pose_scope(agreement), agreement, lb, [alb], 0.0, unit=""),
-        decide_claim(FIG4_CLAIM, _pose_scope(correlation), correlation, alb, [lb], 0.0, unit=""),
+        decide_claim(FIG1_CLAIM, _pose_scope(agreement), agreement, lb, [alb], 0.0, percent=False),
+        decide_claim(
+            FIG4_CLAIM, _pose_scope(correlation), correlation, alb, [lb], 0.0, percent=False
+        ),
     ]
     return [d for d in decisions if d is not None]
 

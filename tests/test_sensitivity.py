@@ -73,3 +73,36 @@ def test_grid_refuses_a_cache_with_too_few_eigenpairs(wolf, cache):
     pair = _pair(wolf, wolf, np.arange(wolf.n_vertices), "pose")
     with pytest.raises(ValueError, match="needs up to 50"):
         repeatability_grid([pair], cache, [MserSetting(None, "vertex", 50)])
+
+
+def test_reproduce_sensitivity_end_to_end(wolf, tmp_path):
+    from albo.cli import build_parser
+    from albo.cli.reproduce import run_sensitivity
+    from albo.evaluation.deformations import sampling
+    from albo.io import save_mesh
+
+    small = sampling(wolf, strength=5).mesh  # under 1000 vertices
+    data = tmp_path / "data"
+    noisy = small.with_vertices(
+        small.vertices + np.random.default_rng(0).normal(0, 1e-3, small.vertices.shape)
+    )
+    save_mesh(data / "0007.null.0.off", small)
+    save_mesh(data / "0007.noise.1.off", noisy)
+    (data / "0007.noise.1.labels").write_text(
+        "".join(f"{i + 1}\n" for i in range(small.n_vertices))
+    )
+    save_mesh(data / "0007.isometry.1.off", small)  # near-isometric: not in the grid
+    (data / "0007.isometry.1.labels").write_text(
+        "".join(f"{i + 1}\n" for i in range(small.n_vertices))
+    )
+    settings = [MserSetting(None, "vertex", 12), MserSetting(30.0, "edge", 12)]
+    path = run_sensitivity(str(data), tmp_path / "out", settings=settings, alphas=(10.0,))
+    text = path.read_text()
+    assert "1 real non-isometric pairs up to 20000 vertices (noise (SHREC'10))" in text
+    assert "| t default, vertex, k=12 |" in text and "| t = 30/λ_k, edge, k=12 |" in text
+    assert "#### all these pairs (1 pairs)" in text and "incon" in text
+    lines = (tmp_path / "out" / "sensitivity.csv").read_text().splitlines()
+    assert lines[0] == "setting,operator,row,pair,repeatability@0.5"
+    assert len(lines) == 1 + 2 * 3  # 2 settings × (LB, ALB, Kim) × 1 pair
+    args = build_parser().parse_args(["reproduce", "--sensitivity"])
+    assert args.sensitivity

@@ -331,3 +331,78 @@ def write_report(
         lines += ["## Notes", ""] + [f"- {note}" for note in notes] + [""]
     path.write_text("\n".join(lines), encoding="utf-8")
     return path
+
+
+def sensitivity_section(
+    grid: Mapping[str, Any], scopes: Mapping[str, Sequence[str] | None], margin: float
+) -> list[str]:
+    """Markdown tables of the MSER-settings grid, one per scope of pairs.
+
+    Parameters
+    ----------
+    grid : dict
+        :func:`albo.evaluation.sensitivity.repeatability_grid` output.
+    scopes : mapping
+        Scope name → the table rows whose pairs it takes (None = every pair).
+    margin : float
+        The paper's margin in points.
+
+    Returns
+    -------
+    list of str
+    """
+    from albo.evaluation.sensitivity import grid_comparisons
+
+    labels = [label for label in grid["operators"] if label != "LB"]
+    lines = []
+    for scope, rows in scopes.items():
+        members = np.array([rows is None or row in rows for row in grid["rows"]])
+        comparisons = grid_comparisons(grid, margin, rows=rows)
+        table = []
+        for setting in grid["settings"]:
+            cells = [
+                f"{c.mean:+.1f} [{c.interval[0]:+.1f}, {c.interval[1]:+.1f}] {c.verdict[:5]}"
+                for c in (comparisons[setting, label] for label in labels)
+            ]
+            control = grid["values"][setting, "LB"][members]
+            table.append([setting.label, f"{control.mean():.1f}", *cells])
+        lines += [
+            f"#### {scope} ({int(members.sum())} pairs)",
+            "",
+            *_table(["setting", "LB mean", *(f"{label} − LB" for label in labels)], table),
+            "",
+        ]
+    return [
+        f"Repeatability at overlap {grid['overlap']:g} in %: LB's mean over the pairs, and each "
+        "anisotropic operator's mean paired difference with LB in points [95 % bootstrap "
+        f"interval] and verdict against the margin of {margin:g} points (repro = reproduced, "
+        "contr = contradicted, incon = inconclusive; the rule of the report).",
+        "",
+        *lines,
+    ]
+
+
+def write_sensitivity_csv(path: str | Path, grid: Mapping[str, Any]) -> Path:
+    """Every per-pair value of the grid: one line per pair, setting and operator.
+
+    Parameters
+    ----------
+    path : str or Path
+    grid : dict
+        :func:`albo.evaluation.sensitivity.repeatability_grid` output.
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="", encoding="utf-8") as out:
+        writer = csv.writer(out)
+        writer.writerow(
+            ["setting", "operator", "row", "pair", f"repeatability@{grid['overlap']:g}"]
+        )
+        for (setting, label), values in grid["values"].items():
+            for row, name, value in zip(grid["rows"], grid["names"], values, strict=True):
+                writer.writerow([setting.label, label, row, name, f"{value:.4f}"])
+    return path

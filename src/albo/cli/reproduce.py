@@ -152,6 +152,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="reduced run: one pair per dataset, strengths 2 and 4, α = 10 only, k = 30",
     )
+    parser.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help=(
+            "instead of the figures, rerun the repeatability comparison (LB vs ALB and Kim, "
+            "α = 5, 10, 20) on the real non-isometric pairs up to 20000 vertices over a grid "
+            "of MSER settings (t default or c/λ_k for c = 10, 30, 100; vertex and edge "
+            "weighting; k = 50 and 100) and write sensitivity.md and sensitivity.csv; takes "
+            "longer than the full run (about 10 minutes on 2 free cores)"
+        ),
+    )
     parser.set_defaults(func=run)
 
 
@@ -528,8 +539,95 @@ NOTES = (
 )
 
 
+SENSITIVITY_MAX_VERTICES = 20_000
+"""Largest shape of the pairs of ``albo reproduce --sensitivity``."""
+
+
+def run_sensitivity(
+    data: str | None,
+    out: Path,
+    *,
+    settings: Sequence[Any] | None = None,
+    alphas: Sequence[float] | None = None,
+) -> Path:
+    """The MSER-settings grid of :mod:`albo.evaluation.sensitivity` on the real pairs.
+
+    Pairs: every real non-isometric pair (deformation type not in
+    :data:`albo.evaluation.claims.ISOMETRIC_KINDS`) with shapes up to
+    :data:`SENSITIVITY_MAX_VERTICES` vertices.
+
+    Parameters
+    ----------
+    data : str or None
+        Data folder (see :func:`albo.datasets.data_root`).
+    out : Path
+        Output folder (``sensitivity.md``, ``sensitivity.csv``).
+    settings : sequence of MserSetting, optional
+        Default :func:`albo.evaluation.sensitivity.grid_settings` ().
+    alphas : sequence of float, optional
+        Default :data:`albo.evaluation.sensitivity.ALPHAS`.
+
+    Returns
+    -------
+    Path
+        The ``sensitivity.md`` written.
+    """
+    from albo.datasets import data_root, discover, off_vertex_count
+    from albo.evaluation import sensitivity
+    from albo.evaluation.claims import ISOMETRIC_KINDS, REPEATABILITY_MARGIN
+    from albo.report import sensitivity_section, write_sensitivity_csv
+
+    start = time.perf_counter()
+    root = data_root(data)
+    entries = [
+        entry
+        for entry in discover(root)
+        if entry.kind not in ISOMETRIC_KINDS
+        and max(off_vertex_count(entry.null_path), off_vertex_count(entry.deformed_path))
+        <= SENSITIVITY_MAX_VERTICES
+    ]
+    if not entries:
+        raise FileNotFoundError(
+            f"no real non-isometric pair up to {SENSITIVITY_MAX_VERTICES} vertices under {root}"
+        )
+    settings = sensitivity.grid_settings() if settings is None else settings
+    cache = ex.SpectrumCache(max(s.k for s in settings))
+    grid = sensitivity.repeatability_grid(
+        (ex.load_pair(entry) for entry in entries),
+        cache,
+        settings,
+        alphas=sensitivity.ALPHAS if alphas is None else alphas,
+        progress=True,
+        total=len(entries),
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    write_sensitivity_csv(out / "sensitivity.csv", grid)
+    rows = list(dict.fromkeys(grid["rows"]))
+    scopes = {"all these pairs": None} | {row: [row] for row in rows}
+    minutes = (time.perf_counter() - start) / 60
+    lines = [
+        "# albo reproduce --sensitivity: the repeatability comparison over MSER settings",
+        "",
+        f"- **date**: {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}",
+        f"- **albo**: {__version__}",
+        f"- **data**: {root}",
+        f"- **pairs**: {len(entries)} real non-isometric pairs up to "
+        f"{SENSITIVITY_MAX_VERTICES} vertices ({', '.join(rows)})",
+        f"- **wall time**: {minutes:.1f} min ({cache.eigen_count} eigendecompositions)",
+        "",
+        *sensitivity_section(grid, scopes, REPEATABILITY_MARGIN),
+    ]
+    path = out / "sensitivity.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path
+
+
 def run(args: argparse.Namespace) -> int:
     """Entry point of ``albo reproduce``."""
+    if args.sensitivity:
+        return write_figures_report(
+            args.command, lambda: run_sensitivity(args.data, Path(args.out))
+        )
     plan = QUICK if args.quick else FULL
     return write_figures_report(
         args.command, lambda: run_reproduce(args.data, Path(args.out), plan)

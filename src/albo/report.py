@@ -109,11 +109,11 @@ def _notes(decision: ClaimDecision) -> list[str]:
                 f"{decision.control} is within {first.margin:g} points of 100 %: no method can "
                 "beat it by the margin on these pairs"
             )
-    if decision.percent and first.kind == "at-most" and decision.control_mean < first.margin:
+    if decision.percent and first.kind == "at-most" and decision.control_median < first.margin:
         notes.append(
-            f"{decision.control} averages less than the margin itself (near the floor): the "
-            "claim holds because no descriptor matches well, which says little about "
-            "what anisotropy brings"
+            f"on most of these pairs {decision.control} scores less than the margin itself "
+            f"(median {decision.control_median:.1f} %, near the floor): the claim holds there "
+            "because no descriptor matches well, which says little about what anisotropy brings"
         )
     return notes
 
@@ -129,14 +129,17 @@ def claims_section(decisions: Sequence[ClaimDecision]) -> list[str]:
             f"  - Rule: {decision.rule}.",
             f"  - {decision.control} averages {decision.control_mean:.3g}{unit} over these pairs.",
         ]
-        lines += [f"  - {name}: {c.summary()}" for name, c in decision.comparisons.items()]
+        digits = 1 if decision.percent else 3
+        lines += [
+            f"  - {name}: {c.summary(digits=digits)}" for name, c in decision.comparisons.items()
+        ]
         lines += [f"  - Note: {note}." for note in _notes(decision)]
     lines.append("")
     per_row = [d for d in decisions if not d.aggregate]
     for claim in dict.fromkeys(d.claim for d in per_row):
         members = [d for d in per_row if d.claim == claim]
         names = list(members[0].comparisons)
-        header = ["pairs of", "pairs", f"{members[0].control} mean", *names, "verdict"]
+        header = ["pairs of", "pairs", f"{members[0].control} mean", *names, "verdict", "note"]
         rows = [
             [
                 d.scope,
@@ -148,6 +151,7 @@ def claims_section(decisions: Sequence[ClaimDecision]) -> list[str]:
                     for c in d.comparisons.values()
                 ),
                 d.verdict,
+                "; ".join(_notes(d)),
             ]
             for d in members
         ]

@@ -117,8 +117,8 @@ class ClaimDecision:
         ``"<treatment> − <control>"`` → the comparison; the claim needs all of them.
     control : str
         The method every treatment is compared with.
-    control_mean : float
-        Its mean score over the pairs (a ceiling or floor can decide a claim).
+    control_mean, control_median : float
+        Its mean and median score over the pairs (a ceiling or floor can decide a claim).
     percent : bool
         The scores are percentages (repeatability, hit ratio).
     aggregate : bool
@@ -131,6 +131,7 @@ class ClaimDecision:
     comparisons: dict[str, Comparison]
     control: str = ""
     control_mean: float = float("nan")
+    control_median: float = float("nan")
     percent: bool = True
     aggregate: bool = True
 
@@ -194,8 +195,18 @@ def decide_claim(
         )
     unit = " points" if percent else ""
     rule = f"each of {', '.join(treatments)} {rules[kind].format(c=control, m=f'{margin:g}{unit}')}"
-    control_mean = float(np.mean([p.scores[control] for p in pairs]))
-    return ClaimDecision(claim, scope, rule, comparisons, control, control_mean, percent, aggregate)
+    control_scores = np.array([p.scores[control] for p in pairs], dtype=np.float64)
+    return ClaimDecision(
+        claim,
+        scope,
+        rule,
+        comparisons,
+        control,
+        float(control_scores.mean()),
+        float(np.median(control_scores)),
+        percent,
+        aggregate,
+    )
 
 
 Scope = tuple[str, Callable[[PairScores], bool], bool]

@@ -299,12 +299,13 @@ class Comparison:
             return -self.margin < low and high < self.margin
         return high < self.margin
 
-    def summary(self, unit: str = "") -> str:
+    def summary(self, unit: str = "", digits: int = 1) -> str:
         """One line: mean, interval, test and verdict, e.g. for a report."""
         low, high = self.interval
         return (
-            f"mean Δ {self.mean:+.1f}{unit} [{low:+.1f}, {high:+.1f}] over {self.n_pairs} "
-            f"pairs, {self.test.name} p = {self.test.p_value:.3g}: {self.verdict}"
+            f"mean Δ {self.mean:+.{digits}f}{unit} [{low:+.{digits}f}, {high:+.{digits}f}] "
+            f"over {self.n_pairs} pairs, {self.test.name} p = {self.test.p_value:.3g}: "
+            f"{self.verdict}"
         )
 
 

@@ -38,8 +38,8 @@ def test_time_factor_sets_t_from_the_largest_eigenvalue(wolf, cache):
     setting = MserSetting(30.0, "vertex", 15)
     spectrum = cache.spectrum(wolf, ex.LB, 15)
     expected = diffusion_mser(
-        spectrum, wolf, t=30.0 / spectrum.values[-1], mass=cache.operator(wolf, ex.LB).mass
-    ).vertices
+        spectrum, wolf, t=30.0 / spectrum.values[-1], areas=cache.operator(wolf, ex.LB).mass
+    ).regions
     got = setting.detect(wolf, cache, ex.LB)
     assert len(got) == len(expected) > 0
     for a, b in zip(got, expected, strict=True):
@@ -77,7 +77,7 @@ def test_grid_refuses_a_cache_with_too_few_eigenpairs(wolf, cache):
 
 def test_reproduce_sensitivity_end_to_end(wolf, tmp_path):
     from albo.cli import build_parser
-    from albo.cli.reproduce import run_sensitivity
+    from albo.evaluation.reproduction import run_sensitivity
     from albo.evaluation.deformations import sampling
     from albo.io import save_mesh
 

@@ -137,7 +137,7 @@ class Barycentric:
         return np.einsum("ij,ijk->ik", self.weights, null_vertices[self.corners])
 
     def remap(self, null_map: np.ndarray, deformed_map: np.ndarray) -> Barycentric:
-        """Carry the points through the index maps of ``load_mesh(repair=True)``.
+        """Carry the points through the index maps of :func:`albo.io.load_repaired`.
 
         Parameters
         ----------
@@ -262,7 +262,7 @@ class ShapePair:
         Parameters
         ----------
         repair : bool, default True
-            Load with ``albo.io.load_mesh(..., repair=True)`` (real benchmark files have
+            Load with :func:`albo.io.load_repaired` (real benchmark files have
             flipped or duplicate faces, e.g. SHREC'10 ``0003.isometry.2``); the labels are
             carried through the index maps, a removed null vertex becoming −1.
 
@@ -274,13 +274,13 @@ class ShapePair:
             0-based null vertex of every deformed vertex (−1 = no correspondent).
 
         """
-        from albo.io import load_mesh
+        from albo.io import load_mesh, load_repaired
 
         labels = self.labels()
         if not repair:
             return load_mesh(self.null_path), load_mesh(self.deformed_path), labels
-        null, null_map = load_mesh(self.null_path, repair=True)
-        deformed, deformed_map = load_mesh(self.deformed_path, repair=True)
+        null, null_map = load_repaired(self.null_path)
+        deformed, deformed_map = load_repaired(self.deformed_path)
         return null, deformed, remap_labels(labels, null_map, deformed_map)
 
     def load_barycentric(self, repair: bool = True) -> tuple[Mesh, Mesh, Barycentric]:
@@ -299,13 +299,13 @@ class ShapePair:
         barycentric : Barycentric
             One row per vertex of ``deformed``, corners indexing ``null``'s vertices.
         """
-        from albo.io import load_mesh
+        from albo.io import load_mesh, load_repaired
 
         points = self.barycentric()
         if not repair:
             return load_mesh(self.null_path), load_mesh(self.deformed_path), points
-        null, null_map = load_mesh(self.null_path, repair=True)
-        deformed, deformed_map = load_mesh(self.deformed_path, repair=True)
+        null, null_map = load_repaired(self.null_path)
+        deformed, deformed_map = load_repaired(self.deformed_path)
         return null, deformed, points.remap(null_map, deformed_map)
 
 
@@ -458,7 +458,7 @@ def read_barycentric(
 
 
 def remap_labels(labels: np.ndarray, null_map: np.ndarray, deformed_map: np.ndarray) -> np.ndarray:
-    """Carry labels between file vertices through the index maps of ``load_mesh(repair=True)``.
+    """Carry labels between file vertices through the index maps of :func:`~albo.io.load_repaired`.
 
     ``labels`` (n_deformed_file,) gives the null file vertex of every deformed file vertex;
     the maps give each file vertex's index in the repaired mesh (−1 if removed). Returns

@@ -29,6 +29,18 @@ from albo.evaluation.experiments import (
 if TYPE_CHECKING:
     from albo.evaluation.claims import ClaimDecision
 
+__all__ = [
+    "claims_section",
+    "hit_ratio_section",
+    "pair_scores_section",
+    "repeatability_section",
+    "rule_text",
+    "sensitivity_section",
+    "write_curve_csv",
+    "write_report",
+    "write_sensitivity_csv",
+]
+
 
 def write_curve_csv(
     path: str | Path, x_name: str, x: np.ndarray, curves: Mapping[str, np.ndarray]

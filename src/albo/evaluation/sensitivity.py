@@ -81,7 +81,7 @@ class MserSetting:
         spectrum = cache.spectrum(mesh, spec, self.k)
         t = None if self.time_factor is None else self.time_factor / float(spectrum.values[-1])
         mass = cache.operator(mesh, spec).mass
-        return diffusion_mser(spectrum, mesh, t=t, weighting=self.weighting, mass=mass).vertices
+        return diffusion_mser(spectrum, mesh, t=t, weighting=self.weighting, areas=mass).regions
 
 
 def grid_settings(

@@ -87,27 +87,23 @@ def test_hit_ratio_claim_checks_every_alpha():
     assert decisions["all pairs"].n_pairs == 16
 
 
+def _pose_scores(lb: float, alb: float) -> list[PairScores]:
+    """Six pose pairs whose scores rise together, ALB's a fixed step from LB's."""
+    return [
+        PairScores(
+            f"p{i}",
+            "pose (TOSCA)",
+            "pose",
+            False,
+            {"LB": lb + 0.01 * i, "ALB α=10": alb + 0.01 * i},
+        )
+        for i in range(6)
+    ]
+
+
 def test_pose_claims_have_the_papers_directions():
-    agreement = [
-        PairScores(
-            f"p{i}",
-            "pose (TOSCA)",
-            "pose",
-            False,
-            {"LB": 0.80 + 0.01 * i, "ALB α=10": 0.90 + 0.01 * i},
-        )
-        for i in range(6)
-    ]
-    correlation = [
-        PairScores(
-            f"p{i}",
-            "pose (TOSCA)",
-            "pose",
-            False,
-            {"LB": 0.90 + 0.01 * i, "ALB α=10": 0.95 + 0.01 * i},
-        )
-        for i in range(6)
-    ]
+    agreement = _pose_scores(0.80, 0.90)
+    correlation = _pose_scores(0.90, 0.95)
     fig1, fig4 = pose_decisions(agreement, correlation)
     assert (fig1.claim, fig1.verdict) == (FIG1_CLAIM, "reproduced")  # ALB agrees more
     assert (fig4.claim, fig4.verdict) == (FIG4_CLAIM, "contradicted")  # ALB correlates more

@@ -49,8 +49,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "instead of the figures, rerun the repeatability comparison (LB vs ALB and Kim, "
             "α = 5, 10, 20) on the real non-isometric pairs up to 20000 vertices over a grid "
             "of MSER settings (t default or c/λ_k for c = 10, 30, 100; vertex and edge "
-            "weighting; k = 50 and 100) and write sensitivity.md and sensitivity.csv; takes "
-            "longer than the full run (8 minutes at load 8-12 on this 2-core machine)"
+            "weighting; k = 50 and 100) and write sensitivity.md and sensitivity.csv; slow: "
+            "16 settings x 7 operators on 29 pairs took 8.4 minutes at load 8-12 on a "
+            "2-core machine, as long as the full run"
         ),
     )
     parser.set_defaults(func=run)

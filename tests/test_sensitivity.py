@@ -77,8 +77,8 @@ def test_grid_refuses_a_cache_with_too_few_eigenpairs(wolf, cache):
 
 def test_reproduce_sensitivity_end_to_end(wolf, tmp_path):
     from albo.cli import build_parser
-    from albo.evaluation.reproduction import run_sensitivity
     from albo.evaluation.deformations import sampling
+    from albo.evaluation.reproduction import run_sensitivity
     from albo.io import save_mesh
 
     small = sampling(wolf, strength=5).mesh  # under 1000 vertices

@@ -42,13 +42,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="reduced run: one pair per dataset, strengths 2 and 4, α = 10 only, k = 30",
     )
+    parser.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help=(
+            "instead of the figures, rerun the repeatability comparison (LB vs ALB and Kim, "
+            "α = 5, 10, 20) on the real non-isometric pairs up to 20000 vertices over a grid "
+            "of MSER settings (t default or c/λ_k for c = 10, 30, 100; vertex and edge "
+            "weighting; k = 50 and 100) and write sensitivity.md and sensitivity.csv; slow: "
+            "16 settings x 7 operators on 29 pairs took 8.4 minutes at load 8-12 on a "
+            "2-core machine, as long as the full run"
+        ),
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Entry point of ``albo reproduce``."""
-    from albo.evaluation.reproduction import PLANS, run_reproduction
+    from albo.evaluation.reproduction import PLANS, run_reproduction, run_sensitivity
 
+    if args.sensitivity:
+        return write_figures_report(
+            args.command, lambda: run_sensitivity(args.data, Path(args.out))
+        )
     plan = PLANS["quick" if args.quick else "full"]
     return write_figures_report(
         args.command, lambda: run_reproduction(args.data, Path(args.out), plan)

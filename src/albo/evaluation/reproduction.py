@@ -35,11 +35,14 @@ __all__ = [
     "NOTES",
     "PLANS",
     "QUICK",
+    "SENSITIVITY_MAX_VERTICES",
     "Plan",
+    "PoseScores",
     "find_shape",
     "pose_pair",
     "render_figure",
     "run_reproduction",
+    "run_sensitivity",
     "select_real",
     "write_hit_ratio_outputs",
     "write_repeatability_outputs",
@@ -92,6 +95,12 @@ class Plan:
     real_datasets : tuple of str or None
         Datasets (``DatasetEntry.dataset``) whose pairs enter Fig. 7 middle/right (None =
         every dataset found).
+    hit_kinds : tuple of str
+        Real pairs of Fig. 7 middle/right of these deformation types (SHREC'16 partial
+        shapes) also get the hit ratio of Fig. 7 left, beside ``hit_poses``.
+    consensus_max_vertices : int
+        Near-isometric real pairs get the Fig. 4 measure; those up to this size also the
+        (costly) consensus segmentation of Fig. 1.
     """
 
     quick: bool
@@ -111,6 +120,8 @@ class Plan:
     real_per_dataset: int | None
     seed: int = 0
     real_datasets: tuple[str, ...] | None = None
+    hit_kinds: tuple[str, ...] = ("holes", "cuts")
+    consensus_max_vertices: int = 30_000
 
 
 FULL = Plan(
@@ -284,6 +295,67 @@ def pose_pair(entries: Sequence[Any], null_stem: str, deformed_stem: str) -> ex.
     raise FileNotFoundError(f"no ground-truth pair {null_stem} → {deformed_stem} in the data")
 
 
+def _hit_scores(hit: dict[str, Any], row: str, kind: str) -> Any:
+    """The per-pair scores of one :func:`~albo.evaluation.experiments.fig7_hit_ratio` run."""
+    from albo.evaluation.claims import PairScores
+
+    return PairScores(hit["deformed"], row, kind, False, hit["scores"])
+
+
+def _partial_hit_scores(real: Sequence[Any], cache: ex.SpectrumCache, plan: Plan) -> list[Any]:
+    """Fig. 7 left's hit ratio on the real pairs of the plan's ``hit_kinds``."""
+    from tqdm.auto import tqdm
+
+    chosen = [entry for entry in real if entry.kind in plan.hit_kinds]
+    scores = []
+    for entry in tqdm(chosen, desc="Fig. 7 left, partial shapes", file=sys.stderr, leave=False):
+        pair = ex.load_pair(entry)
+        hit = ex.fig7_hit_ratio(
+            pair.null,
+            pair.deformed,
+            pair.labels,
+            cache,
+            alphas=plan.hks_alphas,
+            n_samples=plan.hit_samples,
+            seed=plan.seed,
+        )
+        scores.append(_hit_scores(hit, pair.row, pair.kind))
+        cache.forget(pair.deformed)
+    return scores
+
+
+class PoseScores:
+    """Collects the Fig. 1 / Fig. 4 measures of the near-isometric real pairs of a run.
+
+    Called by :func:`~albo.evaluation.experiments.fig7_repeatability` on every pair, while
+    the pair's spectra are still cached.
+    """
+
+    def __init__(self, cache: ex.SpectrumCache, plan: Plan) -> None:
+        self.cache, self.plan = cache, plan
+        self.fig1: list[Any] = []
+        self.fig4: list[Any] = []
+
+    def __call__(self, pair: ex.DeformationPair) -> None:
+        """Measure Figs. 1 and 4 on ``pair`` if it is a near-isometric real pair."""
+        from albo.evaluation.claims import ISOMETRIC_KINDS, PairScores
+
+        if pair.synthetic or pair.kind not in ISOMETRIC_KINDS:
+            return
+        size = max(pair.null.n_vertices, pair.deformed.n_vertices)
+        scores = ex.pose_scores(
+            pair,
+            self.cache,
+            k=self.plan.k_regions,
+            consensus=size <= self.plan.consensus_max_vertices,
+            seed=self.plan.seed,
+        )
+        name = pair.deformed.name
+        self.fig4.append(PairScores(name, pair.row, pair.kind, False, scores["fig4"]))
+        if "fig1" in scores:
+            self.fig1.append(PairScores(name, pair.row, pair.kind, False, scores["fig1"]))
+
+
 class _Stages:
     """The run's stages: a progress bar, and missing shapes recorded instead of fatal."""
 
@@ -332,6 +404,7 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
         The ``report.md`` written.
     """
     from albo.datasets import data_root, discover
+    from albo.evaluation.claims import hit_ratio_decisions, pose_decisions, repeatability_decisions
     from albo.evaluation.deformations import KINDS
     from albo.report import write_report
 
@@ -356,6 +429,9 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
             )
 
         hit = stages.run("Fig. 7 left", hit_ratio)
+        real = select_real(entries, plan)
+        hit_pairs = [] if hit is None else [_hit_scores(hit, "pose (TOSCA)", "pose")]
+        hit_pairs += _partial_hit_scores(real, cache, plan)
         horse = find_shape(entries, plan.horse)
         poses = stages.run("loading poses", lambda: pose_pair(entries, *plan.figure_poses))
         figure_work = [
@@ -388,7 +464,6 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
             if panels is not None:
                 figures.append((panels, render_figure(panels, out)))
 
-        real = select_real(entries, plan)
         kinds = KINDS if plan.synthetic_kinds is None else plan.synthetic_kinds
         synthetic_null = find_shape(entries, plan.synthetic_null)
 
@@ -399,6 +474,7 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
                 synthetic_null, plan.synthetic_kinds, plan.synthetic_strengths, plan.seed
             )
 
+        poses_measured = PoseScores(cache, plan)
         rep = stages.run(
             "Fig. 7 middle/right",
             lambda: ex.fig7_repeatability(
@@ -407,8 +483,14 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
                 progress=True,
                 total=len(real) + len(kinds) * len(plan.synthetic_strengths),
                 detector=partial(ex.detect_regions, k=plan.k_regions),
+                on_pair=poses_measured,
             ),
         )
+    claims = []
+    if rep is not None:
+        claims += repeatability_decisions(rep["pairs"])
+    claims += hit_ratio_decisions(hit_pairs) if hit_pairs else []
+    claims += pose_decisions(poses_measured.fig1, poses_measured.fig4)
     plots = []
     if hit is not None:
         plots += write_hit_ratio_outputs(hit, out)
@@ -440,6 +522,8 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
         repeatability=rep,
         hit=hit,
         notes=[*stages.skipped, *NOTES],
+        claims=claims,
+        hit_pairs=hit_pairs,
     )
 
 
@@ -457,3 +541,86 @@ NOTES = (
     "non-isometry shapes are not available here.",
     "Fig. 3 time: the paper's t = 3·10⁻³ assumes unit area; the run uses t · area.",
 )
+
+
+SENSITIVITY_MAX_VERTICES = 20_000
+"""Largest shape of the pairs of ``albo reproduce --sensitivity``."""
+
+
+def run_sensitivity(
+    data: str | None,
+    out: Path,
+    *,
+    settings: Sequence[Any] | None = None,
+    alphas: Sequence[float] | None = None,
+) -> Path:
+    """The MSER-settings grid of :mod:`albo.evaluation.sensitivity` on the real pairs.
+
+    Pairs: every real non-isometric pair (deformation type not in
+    :data:`albo.evaluation.claims.ISOMETRIC_KINDS`) with shapes up to
+    :data:`SENSITIVITY_MAX_VERTICES` vertices.
+
+    Parameters
+    ----------
+    data : str or None
+        Data folder (see :func:`albo.datasets.data_root`).
+    out : Path
+        Output folder (``sensitivity.md``, ``sensitivity.csv``).
+    settings : sequence of MserSetting, optional
+        Default :func:`albo.evaluation.sensitivity.grid_settings` ().
+    alphas : sequence of float, optional
+        Default :data:`albo.evaluation.sensitivity.ALPHAS`.
+
+    Returns
+    -------
+    Path
+        The ``sensitivity.md`` written.
+    """
+    from albo.datasets import data_root, discover, off_vertex_count
+    from albo.evaluation import sensitivity
+    from albo.evaluation.claims import ISOMETRIC_KINDS, REPEATABILITY_MARGIN
+    from albo.report import sensitivity_section, write_sensitivity_csv
+
+    start = time.perf_counter()
+    root = data_root(data)
+    entries = [
+        entry
+        for entry in discover(root)
+        if entry.kind not in ISOMETRIC_KINDS
+        and max(off_vertex_count(entry.null_path), off_vertex_count(entry.deformed_path))
+        <= SENSITIVITY_MAX_VERTICES
+    ]
+    if not entries:
+        raise FileNotFoundError(
+            f"no real non-isometric pair up to {SENSITIVITY_MAX_VERTICES} vertices under {root}"
+        )
+    settings = sensitivity.grid_settings() if settings is None else settings
+    cache = ex.SpectrumCache(max(s.k for s in settings))
+    grid = sensitivity.repeatability_grid(
+        (ex.load_pair(entry) for entry in entries),
+        cache,
+        settings,
+        alphas=sensitivity.ALPHAS if alphas is None else alphas,
+        progress=True,
+        total=len(entries),
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    write_sensitivity_csv(out / "sensitivity.csv", grid)
+    rows = list(dict.fromkeys(grid["rows"]))
+    scopes = {"all these pairs": None} | {row: [row] for row in rows}
+    minutes = (time.perf_counter() - start) / 60
+    lines = [
+        "# albo reproduce --sensitivity: the repeatability comparison over MSER settings",
+        "",
+        f"- **date**: {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}",
+        f"- **albo**: {__version__}",
+        f"- **data**: {root}",
+        f"- **pairs**: {len(entries)} real non-isometric pairs up to "
+        f"{SENSITIVITY_MAX_VERTICES} vertices ({', '.join(rows)})",
+        f"- **wall time**: {minutes:.1f} min ({cache.eigen_count} eigendecompositions)",
+        "",
+        *sensitivity_section(grid, scopes, REPEATABILITY_MARGIN),
+    ]
+    path = out / "sensitivity.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path

@@ -1,17 +1,27 @@
-# The two commands of the README. Each creates .venv on its own when missing.
+# The commands of the README. Each creates its virtualenv on its own when missing.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
+# A second environment that never has scikit-sparse, whatever the machine has: the
+# suite run in it is what a fresh machine without libsuitesparse-dev sees.
+BARE_VENV := .venv-bare
+BARE_BIN := $(BARE_VENV)/bin
 # scikit-sparse (CHOLMOD, the `fast` extra) builds against libsuitesparse-dev;
-# without it albo falls back to SciPy's solvers, so the extra is optional.
-EXTRAS_TEST := test$(shell [ -e /usr/include/suitesparse/cholmod.h ] && echo ,fast)
-EXTRAS_DEMO := viz$(shell [ -e /usr/include/suitesparse/cholmod.h ] && echo ,fast)
+# without it albo falls back to the solvers of its core dependencies, so the extra is optional.
+comma := ,
+HAVE_CHOLMOD := $(shell [ -e /usr/include/suitesparse/cholmod.h ] && echo yes)
+EXTRAS_TEST := test$(if $(HAVE_CHOLMOD),$(comma)fast)
+EXTRAS_DEMO := viz$(if $(HAVE_CHOLMOD),$(comma)fast)
 
-.PHONY: demo test lint clean
+.PHONY: demo demo-bare test test-bare lint clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(BARE_BIN)/python:
+	$(PYTHON) -m venv $(BARE_VENV)
+	$(BARE_BIN)/python -m pip install --quiet --upgrade pip
 
 $(VENV)/.installed-demo: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[$(EXTRAS_DEMO)]"
@@ -21,17 +31,33 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[$(EXTRAS_TEST)]"
 	touch $@
 
+$(BARE_VENV)/.installed-test: pyproject.toml | $(BARE_BIN)/python
+	$(BARE_BIN)/python -m pip install --quiet -e ".[test]"
+	$(BARE_BIN)/python -m pip uninstall --quiet --yes scikit-sparse 2>/dev/null || true
+	touch $@
+
 demo: $(VENV)/.installed-demo
 	$(BIN)/albo info sample:horse
 	$(BIN)/albo demo --out out
 
+# `make demo` as a machine without scikit-sparse runs it (the bare environment).
+demo-bare: $(BARE_VENV)/.installed-test
+	$(BARE_BIN)/albo info sample:horse
+	$(BARE_BIN)/albo demo --out out-bare
+
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest
+
+# The suite without the CHOLMOD backend (tests that need it skip with a reason).
+test-bare: $(BARE_VENV)/.installed-test
+	@! $(BARE_BIN)/python -c "import sksparse" 2>/dev/null || \
+	    { echo "$(BARE_VENV) has scikit-sparse; run 'make clean'" >&2; exit 1; }
+	$(BARE_BIN)/python -m pytest -p no:cacheprovider
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 
 clean:
-	rm -rf $(VENV) out build *.egg-info src/*.egg-info
+	rm -rf $(VENV) $(BARE_VENV) out out-bare build *.egg-info src/*.egg-info

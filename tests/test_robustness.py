@@ -1,0 +1,319 @@
+"""The command line on a bare machine, a large mesh, a full disk and Ctrl-C (issue 14).
+
+Each test names the item of the issue it checks; every one of them fails on the code
+before the fix (no backend line, exit 0 on unconverged pairs, half-written files, ...).
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+import albo
+from albo.cli import main
+from albo.io import save_mesh
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def hide_modules(folder: Path, *names: str) -> dict[str, str]:
+    """An environment in which importing each top-level package in ``names`` fails."""
+    for name in names:
+        package = folder / name
+        package.mkdir(parents=True, exist_ok=True)
+        (package / "__init__.py").write_text(f"raise ImportError('{name} hidden by the test')\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(folder), str(REPO / "src"), env.get("PYTHONPATH", "")]
+    )
+    return env
+
+
+def albo_command(*argv: str) -> list[str]:
+    return [sys.executable, "-m", "albo", *map(str, argv)]
+
+
+# -- item 1: a machine without SuiteSparse ------------------------------------------------
+
+
+def test_the_suite_collects_without_scikit_sparse(tmp_path):
+    env = hide_modules(tmp_path / "hidden", "sksparse")
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+
+
+# -- item 2: the fallback says what it is, finishes, and stops on Ctrl-C -------------------
+
+
+def test_spectrum_names_the_slow_backend_and_how_to_get_the_fast_one(tmp_path):
+    env = hide_modules(tmp_path / "hidden", "sksparse", "cholespy")
+    done = subprocess.run(
+        albo_command("spectrum", "sample:wolf", "-k", "10", "-o", tmp_path / "s.npz"),
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = [line for line in done.stderr.splitlines() if "SciPy SuperLU" in line]
+    assert len(lines) == 1 and "pip install cholespy" in lines[0]
+    assert albo.Spectrum.load(tmp_path / "s.npz").params["factorization"] == "superlu"
+
+
+@pytest.fixture(scope="module")
+def big_sphere(tmp_path_factory) -> Path:
+    """trimesh's 163,842-vertex icosphere, vertices in trimesh's order (issue 14, item 2)."""
+    sphere = trimesh.creation.icosphere(subdivisions=7)
+    path = tmp_path_factory.mktemp("big") / "ico7.ply"
+    save_mesh(path, albo.Mesh(sphere.vertices, sphere.faces))
+    return path
+
+
+@pytest.mark.parametrize("hidden", [(), ("sksparse", "cholespy")], ids=["auto", "scipy-only"])
+def test_ctrl_c_stops_a_long_spectrum(tmp_path, big_sphere, hidden):
+    env = hide_modules(tmp_path / "hidden", *hidden)
+    output = tmp_path / "s.npz"
+    child = subprocess.Popen(
+        albo_command("spectrum", big_sphere, "--operator", "lb", "-k", "20", "-o", output),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    # The backend line is printed just before the factorization starts.
+    seen = []
+    for line in child.stderr:
+        seen.append(line)
+        if "sparse factorization:" in line:
+            break
+    else:
+        pytest.fail("no backend line: " + "".join(seen))
+    time.sleep(0.5)
+    child.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    try:
+        child.wait(timeout=20)
+    finally:
+        child.kill()
+    waited = time.monotonic() - sent
+    assert child.returncode in (130, -signal.SIGINT), (child.returncode, waited)
+    assert not output.exists()
+
+
+# -- item 3: unconverged eigenpairs are an error unless asked for ---------------------------
+
+UNCONVERGED = ["spectrum", "sample:wolf", "--alpha", "100", "--psi", "exp", "-k", "10"]
+
+
+def test_unconverged_spectrum_exits_nonzero_and_writes_nothing(tmp_path, capsys):
+    output = tmp_path / "s.npz"
+    assert main([*UNCONVERGED, "-o", str(output)]) == 1
+    err = capsys.readouterr().err
+    assert "residual" in err and "--allow-unconverged" in err
+    assert not output.exists()
+
+
+def test_allow_unconverged_keeps_the_result(tmp_path):
+    output = tmp_path / "s.npz"
+    assert main([*UNCONVERGED, "--allow-unconverged", "-o", str(output)]) == 0
+    assert albo.Spectrum.load(output).k == 10
+
+
+# -- item 4: dense paths refuse what they cannot hold ---------------------------------------
+
+
+def test_dense_solver_over_the_memory_budget_is_refused_with_the_estimate(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setattr("albo.memory.available_memory", lambda: 2 * 10**9)
+    output = tmp_path / "s.npz"
+    argv = ["spectrum", "sample:horse", "--solver", "dense", "-k", "10", "-o", str(output)]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    # 19,248 vertices: four 19,248² float64 matrices ≈ 11.9 GB.
+    assert "11.9 GB" in err and "1.6 GB available" in err
+    assert not output.exists()
+
+
+def test_spectral_heat_refuses_more_eigenpairs_than_vertices(tmp_path, capsys):
+    argv = ["heat", "sample:wolf", "--source", "0", "--time", "1", "--method", "spectral"]
+    assert main([*argv, "-k", "99999", "-o", str(tmp_path / "h.ply")]) == 1
+    assert "4344" in capsys.readouterr().err
+    assert not (tmp_path / "h.ply").exists()
+
+
+# -- item 5: a full disk or Ctrl-C while saving leaves the previous file -------------------
+
+FULL_DISK = """
+import resource, signal, sys
+from albo.cli import main
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG
+resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["spectrum", "sample:wolf", "-k", "5"],
+        ["operator", "sample:wolf"],
+        ["curvature", "sample:wolf"],
+        ["descriptors", "sample:wolf", "-k", "5"],
+    ],
+    ids=lambda argv: argv[0],
+)
+def test_full_disk_leaves_the_previous_file_and_no_temporary(tmp_path, argv):
+    suffix = ".npz"
+    output = tmp_path / f"out{suffix}"
+    output.write_bytes(b"previous")
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(FULL_DISK), *argv, "-o", str(output)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_CORE, (0, 0)),
+    )
+    assert done.returncode == 1, done.stderr
+    assert "error" in done.stderr and "Traceback" not in done.stderr
+    assert output.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [output.name]
+
+
+def test_ctrl_c_while_saving_leaves_the_previous_file(tmp_path, monkeypatch, capsys):
+    output = tmp_path / "s.npz"
+    output.write_bytes(b"previous")
+    real_savez = np.savez
+
+    def interrupted_savez(file, *args, **kwargs):
+        real_savez(file, *args, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "savez", interrupted_savez)
+    monkeypatch.setattr(np, "savez_compressed", interrupted_savez)
+    assert main(["spectrum", "sample:wolf", "-k", "5", "-o", str(output)]) == 130
+    assert output.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [output.name]
+
+
+# -- item 6: batch records broken paths as failed tasks -------------------------------------
+
+
+def test_batch_records_a_dangling_symlink_as_failed_and_does_the_others(tmp_path):
+    shapes = tmp_path / "shapes"
+    shapes.mkdir()
+    (shapes / "wolf.off").symlink_to(albo.datasets.sample_path("wolf"))
+    (shapes / "gone.off").symlink_to(tmp_path / "nowhere.off")
+    out = tmp_path / "results"
+    argv = ["batch", str(shapes), "-k", "5", "--out", str(out), "--workers", "0"]
+    assert main([*argv, "--no-progress"]) == 1
+    summary = (out / "summary.csv").read_text()
+    rows = {line.split(",")[0]: line for line in summary.splitlines()[1:]}
+    assert any("gone" in key for key in rows) and any("wolf" in key for key in rows)
+    assert "failed" in next(row for key, row in rows.items() if "gone" in key)
+    assert "done" in next(row for key, row in rows.items() if "wolf" in key)
+
+
+# -- item 7: the extension picks the format, refused before any work -----------------------
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["spectrum", "MESH", "-o", "s.txt"],
+        ["descriptors", "MESH", "-o", "d.txt"],
+        ["operator", "MESH", "-o", "op.csv"],
+        ["curvature", "MESH", "-o", "c.off"],
+        ["heat", "MESH", "--source", "0", "--time", "1", "-o", "h.npz"],
+        ["segment", "MESH", "-o", "r.csv"],
+        ["match", "MESH", "MESH", "-o", "m.ply"],
+    ],
+    ids=lambda argv: argv[0],
+)
+def test_an_unknown_output_extension_is_refused_before_the_mesh_is_read(tmp_path, argv, capsys):
+    # The mesh does not exist: only a check made before any work reports the extension.
+    missing = str(tmp_path / "missing.off")
+    argv = [missing if a == "MESH" else str(tmp_path / a) if "." in a else a for a in argv]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "the extension picks the format" in err and "missing.off" not in err
+
+
+def test_descriptors_to_csv_writes_a_csv_table(tmp_path, capsys):
+    output = tmp_path / "d.csv"
+    assert main(["descriptors", "sample:wolf", "-k", "10", "-o", str(output)]) == 0
+    table = np.loadtxt(output, delimiter=",", comments="#")
+    assert table.shape == (4344, 100)
+    assert f"wrote {output}" in capsys.readouterr().out
+
+
+# -- item 10: console noise ----------------------------------------------------------------
+
+
+def test_warnings_are_one_clean_line_and_quiet_silences_them(tmp_path):
+    # A mesh with a boundary: the open cylinder warns about its boundary loops.
+    from shapes import cylinder
+
+    mesh = tmp_path / "open.off"
+    save_mesh(mesh, cylinder(nu=24, nh=8))
+    done = subprocess.run(
+        albo_command("spectrum", mesh, "-k", "5", "-o", tmp_path / "s.npz"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert ".py:" not in done.stderr and "albo: warning:" in done.stderr
+    quiet = subprocess.run(
+        albo_command("spectrum", mesh, "-k", "5", "--quiet", "-o", tmp_path / "q.npz"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert quiet.returncode == 0 and quiet.stderr == ""
+
+
+def test_info_into_a_closed_pipe_ends_quietly():
+    producer = subprocess.Popen(
+        albo_command("info", "sample:horse"), stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    producer.stdout.readline()
+    producer.stdout.close()
+    _, err = producer.communicate(timeout=300)
+    assert b"Broken pipe" not in err and b"Errno 32" not in err
+
+
+def test_no_progress_bar_when_stderr_is_not_a_terminal(tmp_path):
+    done = subprocess.run(
+        albo_command("spectrum", "sample:wolf", "-k", "5", "-o", tmp_path / "s.npz"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0 and "stage" not in done.stderr and "\r" not in done.stderr
+
+
+def test_no_cli_warning_shows_a_source_path_on_the_shared_meshes(shared_data, tmp_path):
+    meshes = sorted(shared_data.glob("*/*.off"))[:: 4] + sorted(shared_data.glob("*/*.obj"))
+    for mesh in meshes:
+        done = subprocess.run(
+            albo_command("info", mesh), capture_output=True, text=True, timeout=300
+        )
+        assert ".py:" not in done.stderr, (mesh, done.stderr)

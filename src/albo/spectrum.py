@@ -32,6 +32,7 @@ import scipy.sparse.linalg as sla
 from scipy.sparse.csgraph import connected_components
 from threadpoolctl import threadpool_limits
 
+from albo.factorization import factor_spd
 from albo.mesh import MeshLike, as_mesh, read_only
 from albo.operators import OperatorLike, as_operator
 
@@ -78,11 +79,6 @@ SOLVER_BLAS_THREADS = 1
 #: (and when ΦᵀMΦ is summed); columns per chunk when the returned pairs are checked.
 ROTATION_ROWS = 2048
 CHECK_COLUMNS = 16
-
-NOT_POSITIVE_DEFINITE = (
-    "the matrix to factorize (S − σM or M + tS) is not positive definite: the stiffness "
-    "matrix is not positive semi-definite or the mass matrix is not positive definite"
-)
 
 Solve = Callable[[np.ndarray], np.ndarray]
 
@@ -226,12 +222,15 @@ def shift_for(stiffness: sp.spmatrix, mass: sp.spmatrix) -> float:
     return -SHIFT_FRACTION * scale
 
 
-def _cholmod() -> Any:
-    try:
-        from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
-    except ImportError:
-        return None
-    return cholesky, CholmodNotPositiveDefiniteError
+#: ``factorization`` values of :func:`eigen` and :func:`factorize` → backend of
+#: :func:`albo.factorization.factor_spd` ("scipy" is SciPy's SuperLU).
+FACTORIZATIONS = {
+    "auto": "auto",
+    "cholmod": "cholmod",
+    "cholespy": "cholespy",
+    "scipy": "superlu",
+    "superlu": "superlu",
+}
 
 
 def factorize(matrix: sp.spmatrix, factorization: str = "auto") -> tuple[Solve, str]:
@@ -241,52 +240,33 @@ def factorize(matrix: sp.spmatrix, factorization: str = "auto") -> tuple[Solve, 
     ----------
     matrix : scipy.sparse matrix, shape (n, n)
         Symmetric positive definite (S − σM with σ < 0, or M + hS with h > 0).
-    factorization : {"auto", "cholmod", "scipy"}, default "auto"
-        CHOLMOD simplicial LDLᵀ (scikit-sparse, the ``fast`` extra) when
-        available, else SciPy's SuperLU with a symmetric ordering and no pivoting.
+    factorization : {"auto", "cholmod", "cholespy", "scipy", "superlu"}, default "auto"
+        The backend (:mod:`albo.factorization`): CHOLMOD through scikit-sparse
+        (the ``fast`` extra), CHOLMOD through cholespy's wheels, or SciPy's
+        SuperLU ("scipy" and "superlu" are one backend); "auto" takes the first
+        one installed in that order.
 
     Returns
     -------
     solve : callable
         ``solve(b)`` for b of shape (n,) or (n, c) returns A⁻¹b of the same shape.
     backend : str
-        "cholmod" or "superlu".
+        "cholmod", "cholespy" or "superlu".
 
     Raises
     ------
     ValueError
-        If the matrix is not positive definite.
+        If the matrix is not positive definite, or the backend is unknown or not
+        installed.
     """
-    matrix = sp.csc_matrix(matrix)
-    if factorization not in {"auto", "cholmod", "scipy"}:
+    if factorization not in FACTORIZATIONS:
         raise ValueError(
-            f"factorization must be 'auto', 'cholmod' or 'scipy', got {factorization!r}"
+            "factorization must be one of "
+            + ", ".join(repr(name) for name in FACTORIZATIONS)
+            + f", got {factorization!r}"
         )
-    cholmod = _cholmod() if factorization != "scipy" else None
-    if factorization == "cholmod" and cholmod is None:
-        raise ValueError("factorization='cholmod' needs scikit-sparse: pip install 'albo[fast]'")
-    if cholmod is not None:
-        cholesky, not_positive_definite = cholmod
-        try:
-            factor = cholesky(matrix, mode="simplicial")
-            positive = bool(np.all(factor.D() > 0))
-        except not_positive_definite:
-            positive = False
-        if not positive:
-            raise ValueError(NOT_POSITIVE_DEFINITE)
-        return factor.solve_A, "cholmod"
-    try:
-        lu = sla.splu(
-            matrix,
-            permc_spec="MMD_AT_PLUS_A",
-            diag_pivot_thresh=0.0,
-            options={"SymmetricMode": True},
-        )
-    except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
-        raise ValueError(NOT_POSITIVE_DEFINITE) from exc
-    if np.any(lu.U.diagonal() <= 0):
-        raise ValueError(NOT_POSITIVE_DEFINITE)
-    return lu.solve, "superlu"
+    factor = factor_spd(matrix, backend=FACTORIZATIONS[factorization])
+    return factor.solve, factor.backend
 
 
 def _start_vector(n: int) -> np.ndarray:
@@ -459,7 +439,7 @@ def _solve_block_lanczos(
         The shift σ < 0 (units of λ).
     tol : float
         Largest acceptable relative residual of a returned pair.
-    factorization : {"auto", "cholmod", "scipy"}
+    factorization : str
         Passed to :func:`factorize`.
 
     Returns
@@ -799,9 +779,10 @@ def eigen(
         Cholesky factor as ``OPinv`` and 1.5k + 1 Lanczos vectors;
         "dense": LAPACK on dense matrices ("auto" picks it when there are
         at most 500 free vertices or fewer than 4k).
-    factorization : {"auto", "cholmod", "scipy"}, default "auto"
-        Sparse factorization of S − σM: CHOLMOD if scikit-sparse is installed,
-        else SciPy SuperLU in symmetric mode.
+    factorization : {"auto", "cholmod", "cholespy", "scipy", "superlu"}, default "auto"
+        Sparse factorization of S − σM (:func:`factorize`): the first of CHOLMOD
+        through scikit-sparse, CHOLMOD through cholespy, SciPy SuperLU that is
+        installed; ``params["factorization"]`` names the one used.
 
     Returns
     -------

@@ -3,7 +3,7 @@
 The matrix is the shift-invert one of ``albo.eigen``, A = S − σM, of the isotropic
 operator ``albo.laplacian`` on trimesh's ``icosphere(subdivisions=7)`` (163,842
 vertices) in trimesh's own vertex order (``--shuffle`` permutes the vertices first),
-σ = ``albo.spectrum.shift_for(S, M)``. Contenders:
+σ = ``albo.linalg.shift_for(S, M)``. Contenders:
 
 - ``cholmod``: scikit-sparse CHOLMOD, simplicial LDLᵀ (``albo.factorization``).
 - ``cholespy``: cholespy's CHOLMOD, supernodal LLᵀ with METIS (``albo.factorization``).
@@ -38,9 +38,9 @@ import scipy.sparse.linalg as sla
 import trimesh
 
 import albo
-import albo.spectrum
+import albo.lanczos
 from albo.factorization import available_backends, factor_spd
-from albo.spectrum import shift_for
+from albo.linalg import shift_for
 
 Solve = Callable[[np.ndarray], np.ndarray]
 
@@ -106,22 +106,24 @@ def _free_share(call: Callable[[], object]) -> tuple[object, float, float]:
 
 
 def _eigen_with(method: str, op: albo.operators.Operator, k: int) -> albo.Spectrum:
-    """``albo.eigen(op, k)`` with its factorization replaced by ``method``'s."""
-    original = albo.spectrum.factorize
-    albo.spectrum.factorize = lambda matrix, _choice="auto": (
+    """``albo.eigen(op, k)`` with ``method``'s factorization driving the block Lanczos."""
+    if method not in FACTORS:
+        return albo.eigen(op, k=k, factorization=method)
+    original = albo.lanczos.factorize
+    albo.lanczos.factorize = lambda matrix, _choice="auto": (
         _factor(method, sp.csc_matrix(matrix)),
         method,
     )
     try:
         return albo.eigen(op, k=k)
     finally:
-        albo.spectrum.factorize = original
+        albo.lanczos.factorize = original
 
 
 def _mmd(subdivisions: int, timeout: float) -> str:
     code = (
         "import time, scipy.sparse as sp, scipy.sparse.linalg as sla, trimesh, albo\n"
-        "from albo.spectrum import shift_for\n"
+        "from albo.linalg import shift_for\n"
         f"m = trimesh.creation.icosphere(subdivisions={subdivisions})\n"
         "op = albo.laplacian(albo.Mesh(m.vertices, m.faces))\n"
         "A = sp.csc_matrix(op.stiffness - shift_for(op.stiffness, op.mass) * op.mass)\n"

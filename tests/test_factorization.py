@@ -11,7 +11,7 @@ from albo.factorization import (
     factor_spd,
     resolve_backend,
 )
-from albo.spectrum import shift_for
+from albo.linalg import shift_for
 from shapes import icosphere
 
 INSTALLED = available_backends()

@@ -33,9 +33,7 @@ def hide_modules(folder: Path, *names: str) -> dict[str, str]:
         package.mkdir(parents=True, exist_ok=True)
         (package / "__init__.py").write_text(f"raise ImportError('{name} hidden by the test')\n")
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(
-        [str(folder), str(REPO / "src"), env.get("PYTHONPATH", "")]
-    )
+    env["PYTHONPATH"] = os.pathsep.join([str(folder), str(REPO / "src"), env.get("PYTHONPATH", "")])
     return env
 
 
@@ -311,7 +309,7 @@ def test_no_progress_bar_when_stderr_is_not_a_terminal(tmp_path):
 
 
 def test_no_cli_warning_shows_a_source_path_on_the_shared_meshes(shared_data, tmp_path):
-    meshes = sorted(shared_data.glob("*/*.off"))[:: 4] + sorted(shared_data.glob("*/*.obj"))
+    meshes = sorted(shared_data.glob("*/*.off"))[::4] + sorted(shared_data.glob("*/*.obj"))
     for mesh in meshes:
         done = subprocess.run(
             albo_command("info", mesh), capture_output=True, text=True, timeout=300

@@ -37,6 +37,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 __all__ = [
     "BACKENDS",
     "Backend",
+    "NOT_POSITIVE_DEFINITE",
     "Factorization",
     "NotPositiveDefiniteError",
     "available_backends",
@@ -56,6 +57,13 @@ _INSTALL = {
     "cholespy": "pip install cholespy",
     "superlu": "pip install scipy",
 }
+
+
+#: The message of :class:`NotPositiveDefiniteError`.
+NOT_POSITIVE_DEFINITE = (
+    "the matrix to factorize (S − σM or M + tS) is not positive definite: the stiffness "
+    "matrix is not positive semi-definite or the mass matrix is not positive definite"
+)
 
 
 class NotPositiveDefiniteError(ValueError):
@@ -151,10 +159,7 @@ def describe_backend(backend: Backend) -> str:
 
 
 def _not_positive_definite() -> NotPositiveDefiniteError:
-    return NotPositiveDefiniteError(
-        "the matrix to factorize (S − σM or M + tS) is not positive definite: the stiffness "
-        "matrix is not positive semi-definite or the mass matrix is not positive definite"
-    )
+    return NotPositiveDefiniteError(NOT_POSITIVE_DEFINITE)
 
 
 def _cholmod(matrix: sp.csc_matrix) -> Callable[[np.ndarray], np.ndarray]:

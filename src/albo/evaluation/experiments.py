@@ -50,6 +50,38 @@ from albo.evaluation.protocols import (
 from albo.matching import farthest_point_sampling
 from albo.mesh import Mesh, as_mesh
 
+__all__ = [
+    "ALB",
+    "DATASET_NAMES",
+    "HIT_FRACTIONS_REPORTED",
+    "KIM",
+    "LB",
+    "OVERLAPS_REPORTED",
+    "PAPER_HEAT_TIME",
+    "POSE_AGREEMENT",
+    "POSE_CORRELATION",
+    "DeformationPair",
+    "OperatorSpec",
+    "Panels",
+    "SpectrumCache",
+    "detect_regions",
+    "fig1_consensus",
+    "fig2_curvature",
+    "fig3_heat",
+    "fig4_eigenfunction",
+    "fig6_mser",
+    "fig7_hit_ratio",
+    "fig7_repeatability",
+    "load_pair",
+    "match_labels",
+    "mesh_key",
+    "regions_to_labels",
+    "synthetic_pairs",
+    "top_centre_vertex",
+    "value_at",
+]
+
+
 PAPER_HEAT_TIME = 3e-3
 """Fig. 3 diffusion time for a unit-area shape."""
 
@@ -88,8 +120,12 @@ class OperatorSpec:
     pairing: str = "own"
 
     def __post_init__(self) -> None:
-        if self.kind not in {"lb", "alb", "kim"}:
-            raise ValueError(f"operator kind must be 'lb', 'alb' or 'kim', got {self.kind!r}")
+        from albo.operators import OPERATOR_KINDS
+
+        if self.kind not in OPERATOR_KINDS:
+            raise ValueError(
+                f"operator kind must be one of {tuple(OPERATOR_KINDS)}, got {self.kind!r}"
+            )
 
     @property
     def label(self) -> str:
@@ -102,12 +138,11 @@ class OperatorSpec:
 
     def build(self, mesh: Mesh, curvature: Any) -> Any:
         """The :class:`albo.operators.Operator` of ``mesh`` (curvature reused)."""
-        from albo import operators
+        from albo.operators import build
 
         if self.kind == "lb":
-            return operators.laplacian(mesh)
-        build = operators.anisotropic_laplacian if self.kind == "alb" else operators.kim_laplacian
-        return build(mesh, alpha=self.alpha, pairing=self.pairing, curvature=curvature)
+            return build("lb", mesh)
+        return build(self.kind, mesh, alpha=self.alpha, pairing=self.pairing, curvature=curvature)
 
 
 LB = OperatorSpec("lb")
@@ -430,13 +465,13 @@ def detect_regions(
 
     Returns
     -------
-    albo.regions.Regions
-        ``vertices`` is a list of vertex index arrays.
+    albo.regions.RegionSet
+        ``regions`` is a tuple of vertex index arrays.
     """
     from albo.regions import diffusion_mser
 
     op = cache.operator(mesh, spec)
-    return diffusion_mser(cache.spectrum(mesh, spec, k), mesh, mass=op.mass)
+    return diffusion_mser(cache.spectrum(mesh, spec, k), mesh, areas=op.mass)
 
 
 def regions_to_labels(regions: Sequence[np.ndarray], n_vertices: int) -> np.ndarray:
@@ -450,13 +485,13 @@ def regions_to_labels(regions: Sequence[np.ndarray], n_vertices: int) -> np.ndar
 
     Returns
     -------
-    ndarray of int64, shape (n_vertices,)
-        Index of the smallest region containing each vertex, −1 for none.
+    ndarray of int64, shape (n_vertices,), read-only
+        Index of the smallest region containing each vertex, −1 for none
+        (:meth:`albo.regions.RegionSet.to_labels`).
     """
-    labels = np.full(n_vertices, -1, dtype=np.int64)
-    for region in sorted(range(len(regions)), key=lambda r: -len(regions[r])):
-        labels[regions[region]] = region
-    return labels
+    from albo.regions import RegionSet
+
+    return RegionSet(regions).to_labels(n_vertices)
 
 
 def fig6_mser(
@@ -486,7 +521,7 @@ def fig6_mser(
     fields, titles, numbers = [], [], {}
     for alpha in alphas:
         spec = LB if alpha == 0 else OperatorSpec("alb", float(alpha))
-        regions = detect_regions(mesh, cache, spec, k).vertices
+        regions = detect_regions(mesh, cache, spec, k).regions
         fields.append(regions_to_labels(regions, mesh.n_vertices))
         titles.append(f"α = {alpha:g} ({len(regions)} regions)")
         numbers[f"α={alpha:g}: number of regions"] = float(len(regions))
@@ -578,7 +613,7 @@ def fig1_consensus(
     for spec in (LB, OperatorSpec("alb", alpha)):
         seg_a, seg_b = (
             consensus_segmentation(
-                cache.spectrum(m, spec), m, seed=seed, mass=cache.operator(m, spec).mass
+                cache.spectrum(m, spec), m, seed=seed, areas=cache.operator(m, spec).mass
             ).labels
             for m in (mesh_a, mesh_b)
         )
@@ -735,7 +770,7 @@ def fig7_repeatability(
     total : int, optional
         Number of pairs, for the progress bar when ``pairs`` is a generator.
     detector : callable, optional
-        ``detector(mesh, cache, spec) -> Regions``; default :func:`detect_regions`.
+        ``detector(mesh, cache, spec) -> RegionSet``; default :func:`detect_regions`.
 
     Returns
     -------
@@ -758,8 +793,8 @@ def fig7_repeatability(
         for spec in specs:
             key = (null_key, spec)
             if key not in null_regions:
-                null_regions[key] = detector(pair.null, cache, spec).vertices
-            regions_deformed = detector(pair.deformed, cache, spec).vertices
+                null_regions[key] = detector(pair.null, cache, spec).regions
+            regions_deformed = detector(pair.deformed, cache, spec).regions
             mass = cache.operator(pair.deformed, spec).mass
             pooled[pair.row][spec.label].append(
                 best_overlaps(null_regions[key], regions_deformed, pair.labels, mass)

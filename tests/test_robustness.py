@@ -6,6 +6,7 @@ before the fix (no backend line, exit 0 on unconverged pairs, half-written files
 
 from __future__ import annotations
 
+import csv
 import os
 import resource
 import signal
@@ -222,11 +223,24 @@ def test_batch_records_a_dangling_symlink_as_failed_and_does_the_others(tmp_path
     out = tmp_path / "results"
     argv = ["batch", str(shapes), "-k", "5", "--out", str(out), "--workers", "0"]
     assert main([*argv, "--no-progress"]) == 1
-    summary = (out / "summary.csv").read_text()
-    rows = {line.split(",")[0]: line for line in summary.splitlines()[1:]}
-    assert any("gone" in key for key in rows) and any("wolf" in key for key in rows)
-    assert "failed" in next(row for key, row in rows.items() if "gone" in key)
-    assert "done" in next(row for key, row in rows.items() if "wolf" in key)
+    with open(out / "summary.csv", newline="") as table:
+        rows = list(csv.DictReader(table))
+    assert sorted(row["status"] for row in rows) == ["error", "ok"]
+    failed = next(row for row in rows if row["status"] == "error")
+    assert "broken symbolic link" in failed["error"] and "gone.off" in failed["error"]
+
+
+def test_batch_records_a_dangling_symlink_matched_by_a_glob(tmp_path):
+    shapes = tmp_path / "shapes"
+    shapes.mkdir()
+    (shapes / "wolf.off").symlink_to(albo.datasets.sample_path("wolf"))
+    (shapes / "gone.off").symlink_to(tmp_path / "nowhere.off")
+    out = tmp_path / "results"
+    argv = ["batch", str(shapes / "*.off"), "-k", "5", "--out", str(out), "--workers", "0"]
+    assert main([*argv, "--no-progress"]) == 1
+    with open(out / "summary.csv", newline="") as table:
+        statuses = sorted(row["status"] for row in csv.DictReader(table))
+    assert statuses == ["error", "ok"]
 
 
 # -- item 7: the extension picks the format, refused before any work -----------------------

@@ -63,6 +63,7 @@ class Console:
     def __init__(self, *, quiet: bool = False, stream: TextIO | None = None) -> None:
         self.quiet = quiet
         self._stream = stream
+        self._noted: set[str] = set()
 
     @property
     def stream(self) -> TextIO:
@@ -83,6 +84,12 @@ class Console:
         """Print ``albo: MESSAGE`` (which backend runs, what was skipped) unless quiet."""
         if not self.quiet:
             print(f"albo: {message}", file=self.stream, flush=True)
+
+    def note_once(self, message: str) -> None:
+        """:meth:`note`, but each distinct message only the first time."""
+        if message not in self._noted:
+            self._noted.add(message)
+            self.note(message)
 
     def error(self, command: str, message: str) -> None:
         """Print ``albo COMMAND: MESSAGE`` (always, also when quiet)."""

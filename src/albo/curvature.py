@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from albo.atomic import atomic_open
 from albo.mesh import (
     EdgeTopology,
     Mesh,
@@ -125,7 +126,7 @@ class Curvature:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the curvature to an ``.npz`` file; read it with :func:`load_curvature`."""
-        with open(path, "wb") as handle:
+        with atomic_open(path, "wb") as handle:
             np.savez_compressed(handle, **self.to_arrays())
 
     def scaled(self, factor: float) -> Curvature:

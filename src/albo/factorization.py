@@ -24,7 +24,7 @@ times. Three backends can do it, tried in this order by ``backend="auto"``:
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -87,11 +87,13 @@ class Factorization:
 
 
 def _installed(backend: Backend) -> bool:
-    name = _MODULES[backend]
+    # Importing (not only finding) the module also catches a broken install,
+    # e.g. scikit-sparse built against a SuiteSparse that is gone.
     try:
-        return importlib.util.find_spec(name) is not None
-    except ModuleNotFoundError:  # the parent package (sksparse) is missing
+        importlib.import_module(_MODULES[backend])
+    except ImportError:
         return False
+    return True
 
 
 def available_backends() -> tuple[Backend, ...]:

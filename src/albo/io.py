@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from albo.atomic import atomic_path
 from albo.mesh import Mesh, MeshError, ReindexedMesh, as_mesh
 from albo.validation import MeshWarning, check
 from albo.validation import repair as repair_mesh
@@ -456,14 +457,15 @@ def save_mesh(
     if (vertex_colors is not None or vertex_data) and suffix != ".ply":
         raise ValueError("per-vertex colors and data can only be written to .ply")
     path.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".off":
-        _write_off(path, mesh)
-    elif suffix == ".ply":
-        _write_ply(path, mesh, vertex_colors, vertex_data or {})
-    else:
-        import trimesh
+    with atomic_path(path) as temporary:
+        if suffix == ".off":
+            _write_off(temporary, mesh)
+        elif suffix == ".ply":
+            _write_ply(temporary, mesh, vertex_colors, vertex_data or {})
+        else:
+            import trimesh
 
-        trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).export(path)
+            trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).export(temporary)
     return path
 
 

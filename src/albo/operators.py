@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from albo.atomic import atomic_open
 from albo.curvature import (
     Curvature,
     principal_curvature,
@@ -121,7 +122,7 @@ class Operator:
             arrays[f"{name}_shape"] = np.array(csr.shape)
         if self.curvature is not None:
             arrays.update(self.curvature.to_arrays())
-        with open(path, "wb") as handle:
+        with atomic_open(path, "wb") as handle:
             np.savez_compressed(handle, **arrays)
 
 

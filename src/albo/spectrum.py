@@ -31,6 +31,7 @@ from scipy.sparse.csgraph import connected_components
 from threadpoolctl import threadpool_limits
 
 from albo import linalg
+from albo.atomic import atomic_open
 from albo.lanczos import START_SEED, block_lanczos
 from albo.linalg import (
     ZERO_RTOL,
@@ -41,6 +42,7 @@ from albo.linalg import (
     shift_for,
     zero_count,
 )
+from albo.memory import check_memory, dense_eigen_bytes
 from albo.mesh import MeshLike, as_mesh, read_only
 from albo.operators import OperatorLike, as_operator
 
@@ -106,8 +108,9 @@ class Spectrum:
         JSON-serializable record of what produced the spectrum: the operator's
         params under ``"operator"``, and ``k``, ``sigma``, ``boundary``,
         ``solver``, ``factorization``, ``tol``, ``n_components``, ``n_zero``,
-        ``zero_residual_floor`` (the residual of the exact null vectors in floating
-        point, see :data:`ZERO_FLOOR_FACTOR`).
+        ``n_unconverged`` (pairs whose residual is above their limit, reported
+        by a :class:`SpectrumWarning`), ``zero_residual_floor`` (the residual of
+        the exact null vectors in floating point, see :data:`ZERO_FLOOR_FACTOR`).
     """
 
     values: np.ndarray
@@ -170,7 +173,7 @@ class Spectrum:
 
         ``params`` is stored as JSON text; read the file back with :meth:`load`.
         """
-        with open(path, "wb") as handle:
+        with atomic_open(path, "wb") as handle:
             np.savez(
                 handle,
                 values=self.values,
@@ -448,6 +451,11 @@ def eigen(
     backend = "lapack"
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
+            check_memory(
+                dense_eigen_bytes(len(active), k),
+                what=f"a dense eigensolve of {len(active):,} vertices",
+                advice="use solver='block' (albo … --solver block) or a smaller mesh",
+            )
             reduced = _solve_dense(s_active, m_active, k)
         else:
             shifted = s_active - sigma * m_active
@@ -467,7 +475,7 @@ def eigen(
     read_only(vectors)  # the Spectrum shares it
     n_zero = zero_count(values, sigma)
     floor = _null_vector_floor(s_active, m_active, labels[active], free_components, sigma)
-    _check(values, residuals, tol, n_zero, labels, free_components, boundary, floor)
+    n_unconverged = _check(values, residuals, tol, n_zero, labels, free_components, boundary, floor)
     params = {
         "operator": operator_params,
         "k": k,
@@ -478,6 +486,7 @@ def eigen(
         "tol": tol,
         "n_components": int(n_components),
         "n_zero": n_zero,
+        "n_unconverged": n_unconverged,
         "zero_residual_floor": floor,
         "n_boundary_vertices": int(n - len(active)),
     }
@@ -516,11 +525,12 @@ def _check(
     free_components: np.ndarray,
     boundary: str,
     floor: float,
-) -> None:
+) -> int:
     """Warn about several components, unexpected zero eigenvalues and large residuals.
 
     The zero pairs (when their number is the expected one) are held to
     max(tol, :data:`ZERO_FLOOR_FACTOR` · ``floor``), see :func:`_null_vector_floor`.
+    Returns the number of pairs above their limit (``params["n_unconverged"]``).
     """
     expected_zero = min(len(free_components), len(values))
     if len(free_components) > 1:
@@ -552,6 +562,7 @@ def _check(
             SpectrumWarning,
             stacklevel=3,
         )
+    return int(bad.size)
 
 
 def __getattr__(name: str) -> object:

@@ -81,6 +81,10 @@ class Task:
         What each step runs (:class:`albo.batch.StepKind`), resolved when the task was
         planned; they travel with the task, so a worker runs steps registered only in the
         process that planned it.
+    unreadable : str
+        ``"ExceptionType: message"`` when the file could not be read at planning time
+        (a dangling symlink, no permission); the task is then recorded as failed
+        without running, and its key is derived from the path instead of the content.
 
     """
 
@@ -90,6 +94,7 @@ class Task:
     steps: tuple[Step, ...]
     key: str
     kinds: tuple[StepKind, ...] = ()
+    unreadable: str = ""
 
     @property
     def params(self) -> list[dict[str, Any]]:

@@ -61,7 +61,8 @@ def expand_inputs(inputs: str | os.PathLike | Iterable[str | os.PathLike]) -> li
             matches = sorted(p for p in path.rglob("*") if p.suffix.lower() in READ_FORMATS)
         else:
             matches = sorted(Path(p) for p in glob.glob(str(item), recursive=True))
-            matches = [p for p in matches if p.is_file()]
+            # A dangling symlink is kept: it becomes a failed task, never a silent gap.
+            matches = [p for p in matches if p.is_file() or p.is_symlink()]
             if not matches:
                 raise FileNotFoundError(f"no input file matches {str(item)!r}")
         found.update(dict.fromkeys(matches))
@@ -96,13 +97,32 @@ def plan(
     pipelines = [normalize_pipeline(p) for p in _as_pipelines(steps)]
     tasks = []
     for path in expand_inputs(inputs):
-        digest = file_sha256(path)
+        try:
+            digest, unreadable = file_sha256(path), ""
+        except OSError as exc:  # recorded as a failed task by run, never raised
+            digest, unreadable = "", f"{type(exc).__name__}: {exc}"
+            if path.is_symlink() and not path.exists():
+                unreadable = (
+                    f"broken symbolic link: {path} points to {os.readlink(path)}, "
+                    "which does not exist"
+                )
         for normalized in pipelines:
             kinds = tuple(step_kind(step.name) for step in normalized)
             params = [step.to_json() for step in normalized]
-            key_source = {"albo": __version__, "input_sha256": digest, "steps": params}
+            source = {"input_sha256": digest} if digest else {"unreadable_path": str(path)}
+            key_source = {"albo": __version__, **source, "steps": params}
             key = hashlib.sha256(canonical_json(key_source).encode()).hexdigest()[:KEY_LENGTH]
-            tasks.append(Task(str(path.resolve()), _display(path), digest, normalized, key, kinds))
+            tasks.append(
+                Task(
+                    str(path.resolve()),
+                    _display(path),
+                    digest,
+                    normalized,
+                    key,
+                    kinds,
+                    unreadable=unreadable,
+                )
+            )
     return tasks
 
 
@@ -160,8 +180,10 @@ def run(
     records: dict[str, TaskRecord] = {}
     to_run: dict[str, Task] = {}
     for task in tasks:
-        done = None if force else completed_record(out, task.key)
-        if done is not None:
+        done = None if force or task.unreadable else completed_record(out, task.key)
+        if task.unreadable:
+            records[task.key] = TaskRecord(task, "error", False, 0.0, task.unreadable)
+        elif done is not None:
             records[task.key] = TaskRecord(task, "ok", True, float(done["seconds"]))
         else:
             to_run.setdefault(task.key, task)

@@ -179,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         workers=args.workers,
         force=args.force,
-        progress=not args.no_progress,
+        progress=not (args.no_progress or args.quiet) and args.console.is_terminal(),
     )
     print(summary)
     return EXIT_FAILURE if summary.count("error") else EXIT_OK

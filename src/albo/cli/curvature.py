@@ -45,7 +45,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "-o", "--output", default="curvature.npz", metavar="FILE", help="output .npz or .ply"
     )
-    parser.set_defaults(func=run)
+    parser.set_defaults(
+        func=run,
+        outputs={"output": {".npz": "NumPy archive", ".ply": "mesh with curvature properties"}},
+    )
 
 
 def run(args: argparse.Namespace) -> int:

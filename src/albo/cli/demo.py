@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from tqdm.auto import tqdm
-
 from albo import __version__
 from albo.cli._common import write_figures_report
+from albo.console import Console, progress
 from albo.evaluation import experiments as ex
 from albo.evaluation.reproduction import render_figure
 
@@ -45,13 +43,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def run_demo(out: Path) -> Path:
+def run_demo(out: Path, *, console: Console | None = None) -> Path:
     """Compute and render the demo figures into ``out`` and write ``out/report.md``.
 
     Parameters
     ----------
     out : Path
         Output folder (created).
+    console : albo.console.Console, optional
+        Where the progress bar goes (only on a terminal, never when quiet).
 
     Returns
     -------
@@ -72,7 +72,8 @@ def run_demo(out: Path) -> Path:
         ("Fig. 6", lambda: ex.fig6_mser(horse, cache)),
     ]
     figures = []
-    with tqdm(steps, desc="albo demo", unit="figure", file=sys.stderr) as bar:
+    bar = progress(steps, desc="albo demo", unit="figure", console=console or Console())
+    with bar:
         for name, compute in bar:
             bar.set_postfix_str(name)
             panels = compute()
@@ -97,4 +98,6 @@ def run_demo(out: Path) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Entry point of ``albo demo``."""
-    return write_figures_report(args.command, lambda: run_demo(Path(args.out)))
+    return write_figures_report(
+        args.command, lambda: run_demo(Path(args.out), console=args.console)
+    )

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 
+from albo.atomic import atomic_open
 from albo.cli._common import add_mesh_argument, add_operator_arguments
 from albo.cli.spectrum import Stages, add_eigen_arguments, compute_spectrum
 
@@ -50,9 +52,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_operator_arguments(parser)
     add_eigen_arguments(parser)
     parser.add_argument(
-        "-o", "--output", default="descriptors.npz", metavar="NPZ", help="output file (.npz)"
+        "-o",
+        "--output",
+        default="descriptors.npz",
+        metavar="FILE",
+        help="output file: .npz (NumPy archive) or .csv (text, one row per vertex)",
     )
-    parser.set_defaults(func=run)
+    parser.set_defaults(
+        func=run,
+        outputs={"output": {".npz": "NumPy archive", ".csv": "text table, one row per vertex"}},
+    )
 
 
 def describe(args: argparse.Namespace, spectrum) -> tuple[np.ndarray, str, np.ndarray]:
@@ -76,11 +85,35 @@ def describe(args: argparse.Namespace, spectrum) -> tuple[np.ndarray, str, np.nd
     return signature, "eigenvalues", nonzero[: signature.shape[1]]
 
 
+def write_descriptor(
+    path: str, signature: np.ndarray, axis_name: str, axis: np.ndarray, params: dict
+) -> None:
+    """Write the descriptor in the format the extension of ``path`` names.
+
+    ``.npz``: ``descriptor`` (n, d), the sample axis under ``axis_name`` and ``params``
+    (JSON). ``.csv``: one row per vertex, d comma-separated columns, after two ``#``
+    lines giving the sample axis and the parameters (JSON).
+    """
+    if Path(path).suffix.lower() == ".csv":
+        header = (
+            f"{axis_name}: " + ",".join(f"{value:.17g}" for value in axis) + "\n"
+            f"params: {json.dumps(params)}"
+        )
+        with atomic_open(path, "w") as handle:
+            np.savetxt(handle, signature, fmt="%.17g", delimiter=",", header=header)
+        return
+    with atomic_open(path, "wb") as handle:
+        np.savez(
+            handle, descriptor=signature, **{axis_name: axis}, params=np.array(json.dumps(params))
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     """Compute and save the descriptor."""
     stages = Stages(
         ["loading mesh", "building operator", "eigenpairs", args.kind, "saving"],
         "albo descriptors",
+        console=args.console,
     )
     try:
         mesh, _, spectrum = compute_spectrum(args, stages)
@@ -92,13 +125,8 @@ def run(args: argparse.Namespace) -> int:
             "variance": args.variance,
             "spectrum": spectrum.params,
         }
-        with stages.stage("saving"), open(args.output, "wb") as handle:
-            np.savez(
-                handle,
-                descriptor=signature,
-                **{axis_name: axis},
-                params=np.array(json.dumps(params)),
-            )
+        with stages.stage("saving"):
+            write_descriptor(args.output, signature, axis_name, axis, params)
     finally:
         stages.close()
     print(

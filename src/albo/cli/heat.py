@@ -52,7 +52,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--eigenpairs", type=int, dest="k", help=argparse.SUPPRESS)
     add_operator_arguments(parser)
     parser.add_argument("-o", "--output", default="heat.ply", metavar="PLY", help="output .ply")
-    parser.set_defaults(func=run)
+    parser.set_defaults(
+        func=run, outputs={"output": {".ply": "colored mesh with the heat property"}}
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -61,12 +63,20 @@ def run(args: argparse.Namespace) -> int:
     from albo.diffusion import heat_diffusion
     from albo.io import save_mesh
 
-    stages = Stages(["loading mesh", "building operator", "diffusing", "saving"], "albo heat")
+    stages = Stages(
+        ["loading mesh", "building operator", "diffusing", "saving"],
+        "albo heat",
+        console=args.console,
+    )
     try:
         with stages.stage("loading mesh"):
             mesh = read_mesh(args)
         if not 0 <= args.source < mesh.n_vertices:
             raise ValueError(f"--source must be in [0, {mesh.n_vertices - 1}], got {args.source}")
+        if args.method == "spectral" and not 1 <= args.k <= mesh.n_vertices:
+            raise ValueError(
+                f"-k must be in [1, {mesh.n_vertices}] (the mesh's vertices), got {args.k}"
+            )
         with stages.stage("building operator"):
             op = build_operator(mesh, args)
         with stages.stage("diffusing"):

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from albo.atomic import atomic_open
 from albo.cli._common import add_operator_arguments, build_operator, mesh_path
 from albo.cli.spectrum import Stages, add_eigen_arguments, eigenpairs
 
@@ -59,7 +60,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="also write TARGET with the colors of its matched SOURCE positions (a visual "
         "check of the map) and the matched vertex as the 'match' property",
     )
-    parser.set_defaults(func=run)
+    parser.set_defaults(
+        func=run, outputs={"output": {".csv": "text table"}, "ply": {".ply": "colored mesh"}}
+    )
 
 
 def read_truth(spec: str, n_target: int, n_source: int) -> np.ndarray:
@@ -127,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
     stages = Stages(
         ["loading meshes", "source spectrum", "target spectrum", "matching", "saving"],
         "albo match",
+        console=args.console,
     )
     try:
         with stages.stage("loading meshes"):
@@ -155,10 +159,11 @@ def run(args: argparse.Namespace) -> int:
                 summary = evaluate(source, desc_source, desc_target, matches, truth, metric)
         with stages.stage("saving"):
             table = np.column_stack([np.arange(target.n_vertices), matches])
-            np.savetxt(
-                args.output, table, fmt="%d", delimiter=",",
-                header="target_vertex,source_vertex", comments="",
-            )  # fmt: skip
+            with atomic_open(args.output, "w") as handle:
+                np.savetxt(
+                    handle, table, fmt="%d", delimiter=",",
+                    header="target_vertex,source_vertex", comments="",
+                )  # fmt: skip
             if args.ply:
                 colors = position_colors(source.vertices)[matches]
                 save_mesh(args.ply, target, vertex_colors=colors, vertex_data={"match": matches})

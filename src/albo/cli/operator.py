@@ -41,7 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "-o", "--output", default="operator.npz", metavar="NPZ", help="output file (.npz)"
     )
-    parser.set_defaults(func=run)
+    parser.set_defaults(
+        func=run, outputs={"output": {".npz": "NumPy archive for albo.operators.load_operator"}}
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -134,7 +134,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         f"{library_default(consensus_segmentation, 'min_area')} consensus, "
         f"{library_default(diffusion_mser, 'min_area')} mser)",
     )
-    parser.set_defaults(func=run)
+    parser.set_defaults(
+        func=run, outputs={"output": {".npz": "NumPy archive"}, "ply": {".ply": "colored mesh"}}
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 from albo.cli._common import add_mesh_argument, add_operator_arguments, build_operator, read_mesh
+from albo.console import Console, progress
 
 __all__ = [
     "Stages",
@@ -43,7 +44,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "-o", "--output", default="spectrum.npz", metavar="NPZ", help="output file (.npz)"
     )
-    parser.set_defaults(func=run)
+    parser.set_defaults(
+        func=run, outputs={"output": {".npz": "NumPy archive for albo.Spectrum.load"}}
+    )
 
 
 class _CountOption(argparse.Action):
@@ -87,15 +90,30 @@ def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int | None =
         default=library_default(eigen, "solver"),
         help="eigensolver (default %(default)s: block Lanczos, dense LAPACK for small meshes)",
     )
+    group.add_argument(
+        "--allow-unconverged",
+        action="store_true",
+        help="keep eigenpairs whose residual is above the tolerance (an error otherwise)",
+    )
 
 
 class Stages:
-    """A progress bar (tqdm, on stderr) that advances through named stages."""
+    """A progress bar through named stages, on stderr and only when it is a terminal.
 
-    def __init__(self, names: list[str], desc: str) -> None:
-        from tqdm import tqdm
+    Parameters
+    ----------
+    names : list of str
+        The stages, in order.
+    desc : str
+        The bar's title.
+    console : albo.console.Console
+        Quiet, or stderr not a terminal: no bar (:func:`albo.console.progress`).
+    """
 
-        self._bar = tqdm(total=len(names), desc=desc, unit="stage", leave=False)
+    def __init__(self, names: list[str], desc: str, *, console: Console) -> None:
+        self._bar = progress(
+            total=len(names), desc=desc, unit="stage", leave=False, console=console
+        )
 
     @contextmanager
     def stage(self, name: str) -> Iterator[None]:
@@ -110,10 +128,26 @@ class Stages:
 
 
 def eigenpairs(mesh, op, args: argparse.Namespace):
-    """The eigenpairs of ``op`` (built on ``mesh``) chosen by :func:`add_eigen_arguments`."""
+    """The eigenpairs of ``op`` (built on ``mesh``) chosen by :func:`add_eigen_arguments`.
+
+    Says once which sparse factorization runs (and how to get a faster one); pairs
+    that fail their residual check are an error unless ``--allow-unconverged``.
+    """
+    from albo.factorization import describe_backend, resolve_backend
     from albo.spectrum import eigen
 
-    return eigen(op, k=args.k, boundary=args.boundary, mesh=mesh, solver=args.solver)
+    if args.solver != "dense":
+        args.console.note_once(describe_backend(resolve_backend("auto")))
+    spectrum = eigen(op, k=args.k, boundary=args.boundary, mesh=mesh, solver=args.solver)
+    failed = int(spectrum.params.get("n_unconverged", 0))
+    if failed and not args.allow_unconverged:
+        raise ValueError(
+            f"{failed} of {spectrum.k} eigenpairs did not converge (worst relative residual "
+            f"{spectrum.residuals.max():.2e}, tol {spectrum.params['tol']:.0e}); nothing was "
+            "written (strong damping that decouples vertices does this: lower --alpha or use "
+            "--psi rational); --allow-unconverged keeps the pairs anyway"
+        )
+    return spectrum
 
 
 def compute_spectrum(args: argparse.Namespace, stages: Stages):
@@ -130,7 +164,11 @@ def compute_spectrum(args: argparse.Namespace, stages: Stages):
 def run(args: argparse.Namespace) -> int:
     """Compute and save the spectrum; print a one-screen summary."""
     start = time.perf_counter()
-    stages = Stages(["loading mesh", "building operator", "eigenpairs", "saving"], "albo spectrum")
+    stages = Stages(
+        ["loading mesh", "building operator", "eigenpairs", "saving"],
+        "albo spectrum",
+        console=args.console,
+    )
     try:
         mesh, _, spectrum = compute_spectrum(args, stages)
         with stages.stage("saving"):

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from albo.atomic import atomic_open
 from albo.deprecation import warn_renamed
 
 __all__ = ["RegionSet", "consensus_regions", "mser_regions", "read_only"]
@@ -171,8 +172,9 @@ class RegionSet:
         )
 
     def save(self, path: str | os.PathLike, prefix: str = "region") -> None:
-        """Write :meth:`to_arrays` to a compressed ``.npz`` file."""
-        np.savez_compressed(path, **self.to_arrays(prefix))
+        """Write :meth:`to_arrays` to a compressed ``.npz`` file at exactly ``path``."""
+        with atomic_open(path, "wb") as handle:
+            np.savez_compressed(handle, **self.to_arrays(prefix))
 
     @classmethod
     def load(cls, path: str | os.PathLike, prefix: str = "region") -> RegionSet:

@@ -329,3 +329,114 @@ def test_no_cli_warning_shows_a_source_path_on_the_shared_meshes(shared_data, tm
             albo_command("info", mesh), capture_output=True, text=True, timeout=300
         )
         assert ".py:" not in done.stderr, (mesh, done.stderr)
+
+
+# -- items 8 and 9: findings a user needs, messages that say what they are -----------------
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(textwrap.dedent(text).lstrip())
+    return path
+
+
+def info(path, capsys, *extra) -> tuple[int, str]:
+    code = main(["info", str(path), *extra])
+    captured = capsys.readouterr()
+    return code, captured.out + captured.err
+
+
+def test_a_bowtie_vertex_is_reported(tmp_path, capsys):
+    bowtie = write(
+        tmp_path / "bowtie.off",
+        "OFF\n5 2 0\n0 0 0\n1 0 0\n0 1 0\n-1 0 0\n0 -1 0\n3 0 1 2\n3 0 3 4\n",
+    )
+    _, out = info(bowtie, capsys)
+    assert "non_manifold_vertices: 1 vertices" in out and "vertex 0" in out
+
+
+def test_coincident_vertices_are_reported(tmp_path, capsys, wolf):
+    # Split wolf0 along one face: its three corners get coincident copies.
+    vertices = np.vstack([wolf.vertices, wolf.vertices[wolf.faces[0]]])
+    faces = np.array(wolf.faces)
+    faces[0] = wolf.n_vertices + np.arange(3)
+    save_mesh(tmp_path / "split.off", albo.Mesh(vertices, faces))
+    _, out = info(tmp_path / "split.off", capsys)
+    assert "coincident_vertices: 3 vertices" in out
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".ply"])
+def test_polygons_read_by_trimesh_are_reported(tmp_path, suffix):
+    text = (
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"
+        if suffix == ".obj"
+        else "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+        "end_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"
+    )
+    path = write(tmp_path / f"quad{suffix}", text)
+    done = subprocess.run(albo_command("info", path), capture_output=True, text=True, timeout=120)
+    assert "were triangulated (1 faces in the file, 2 triangles)" in done.stderr
+
+
+def test_repair_says_what_it_did(tmp_path, capsys, wolf):
+    faces = np.array(wolf.faces)
+    faces[:5] = faces[:5, ::-1]
+    save_mesh(tmp_path / "flipped.off", albo.Mesh(wolf.vertices, faces))
+    _, out = info(tmp_path / "flipped.off", capsys, "--repair")
+    assert "flipped 5 faces" in out
+
+
+def test_repair_that_removes_every_face_says_so(tmp_path, capsys):
+    line = write(tmp_path / "line.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n2 0 0\n3 0 1 2\n")
+    code, out = info(line, capsys, "--repair")
+    assert code == 2 and "remove every face" in out and "zero-size" not in out
+
+
+@pytest.mark.parametrize(
+    ("make", "expected"),
+    [
+        (lambda d: (d / "folder.off").mkdir() or d / "folder.off", "is a folder, not a mesh"),
+        (
+            lambda d: write(
+                d / "points.ply",
+                "ply\nformat ascii 1.0\nelement vertex 3\n"
+                "property float x\nproperty float y\nproperty float z\nend_header\n"
+                "0 0 0\n1 0 0\n0 1 0\n",
+            ),
+            "3 vertices and no faces",
+        ),
+        (lambda d: write(d / "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"), "3 vertices and no"),
+        (
+            lambda d: write(d / "huge.off", "OFF\n3 1 0\n0 0 0\n1e300 0 0\n0 1e300 0\n3 0 1 2\n"),
+            "overflow double precision",
+        ),
+    ],
+    ids=["folder", "ply-points", "obj-points", "huge"],
+)
+def test_misleading_messages_now_say_what_they_are(tmp_path, capsys, make, expected):
+    _, out = info(make(tmp_path), capsys)
+    assert expected in out
+    assert "no such mesh file" not in out and "no vertices" not in out
+    assert "overflow encountered" not in out and "surface area nan" not in out
+
+
+def test_nonfinite_options_and_unknown_scales_name_the_choices(tmp_path, capsys):
+    output = str(tmp_path / "op.npz")
+    with pytest.raises(SystemExit):
+        main(["operator", "sample:wolf", "--angle", "nan", "-o", output])
+    assert "--angle: must be a finite number" in capsys.readouterr().err
+    assert main(["operator", "sample:wolf", "--curvature-scale", "bogus", "-o", output]) == 1
+    assert "'auto'" in capsys.readouterr().err
+
+
+def test_a_labels_file_that_does_not_fit_is_not_an_unusable_mesh(tmp_path, capsys):
+    labels = write(tmp_path / "truth.labels", "1\n99999\n")
+    argv = ["match", "sample:wolf", "sample:wolf", "--truth", str(labels), "-k", "5"]
+    assert main([*argv, "-o", str(tmp_path / "m.csv")]) == 1
+    err = capsys.readouterr().err
+    assert "truth.labels" in err and "unusable mesh" not in err
+
+
+def test_spectrum_load_of_another_file_says_so(tmp_path):
+    with pytest.raises(ValueError, match="not an albo spectrum file"):
+        albo.Spectrum.load(albo.datasets.sample_path("wolf"))

@@ -135,6 +135,8 @@ def parse_mesh(path: str | Path) -> Mesh:
 
     """
     path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{path} is a folder, not a mesh file")
     if not path.is_file():
         raise FileNotFoundError(f"no such mesh file: {path}")
     suffix = path.suffix.lower()
@@ -320,6 +322,22 @@ def _read_with_trimesh(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
         ) from None
     vertices = np.asarray(loaded.vertices, dtype=np.float64)
     faces = np.asarray(loaded.faces, dtype=np.int64).reshape(-1, 3)
+    if len(faces) == 0:
+        raw = trimesh.load(path, process=False)
+        points = len(getattr(raw, "vertices", ()))
+        if points:
+            raise MeshError(
+                f"{path.name}: {points} vertices and no faces (a point cloud?); "
+                "albo needs a triangle mesh"
+            )
+    declared = _declared_faces(path)
+    if declared is not None and len(faces) > declared:
+        warnings.warn(
+            f"{path.name}: polygon faces with more than 3 vertices were triangulated "
+            f"({declared} faces in the file, {len(faces)} triangles)",
+            MeshWarning,
+            stacklevel=4,
+        )
     if path.suffix.lower() == ".stl" and len(vertices):
         _, first, inverse = np.unique(vertices, axis=0, return_index=True, return_inverse=True)
         order = np.argsort(first)  # unique positions in order of first appearance
@@ -328,6 +346,23 @@ def _read_with_trimesh(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
         vertices = vertices[first[order]]
         faces = rank[inverse.ravel()][faces]
     return vertices, [faces]
+
+
+def _declared_faces(path: Path) -> int | None:
+    """Faces an OBJ or PLY file declares (before trimesh triangulates its polygons)."""
+    suffix = path.suffix.lower()
+    if suffix == ".obj":
+        with path.open("rb") as handle:
+            return sum(1 for line in handle if line.startswith((b"f ", b"f\t")))
+    if suffix == ".ply":
+        with path.open("rb") as handle:
+            for line in handle:
+                words = line.split()
+                if words[:2] == [b"element", b"face"] and len(words) == 3:
+                    return int(words[2]) if words[2].isdigit() else None
+                if words[:1] == [b"end_header"]:
+                    return None
+    return None
 
 
 def _triangulate(groups: list[np.ndarray], name: str) -> list[np.ndarray]:
@@ -397,6 +432,14 @@ def load_ref(path: str | Path, n_null: int | None = None) -> np.ndarray:
     return _check_indices(labels, n_null, path, allow_missing=True)
 
 
+class CorrespondenceError(MeshError):
+    """A correspondence file (``.labels``, ``_ref.txt``) that cannot be used.
+
+    A :class:`albo.MeshError` for compatibility; the command line reports it as an
+    error about that file, not as an unusable mesh.
+    """
+
+
 def _read_int_table(path: Path, ndmin: int, expectation: str) -> np.ndarray:
     """Read a whitespace table of integers, turning parse failures into MeshError."""
     if not path.is_file():
@@ -404,7 +447,7 @@ def _read_int_table(path: Path, ndmin: int, expectation: str) -> np.ndarray:
     try:
         return np.loadtxt(path, dtype=np.int64, ndmin=ndmin)
     except ValueError as exc:
-        raise MeshError(f"{path.name}: {expectation} ({exc})") from None
+        raise CorrespondenceError(f"{path.name}: {expectation} ({exc})") from None
 
 
 def _check_indices(
@@ -412,9 +455,9 @@ def _check_indices(
 ) -> np.ndarray:
     low = -1 if allow_missing else 0
     if labels.size and labels.min() < low:
-        raise MeshError(f"{path.name}: correspondence indices must be ≥ 1 (1-based)")
+        raise CorrespondenceError(f"{path.name}: correspondence indices must be ≥ 1 (1-based)")
     if n_null is not None and labels.size and labels.max() >= n_null:
-        raise MeshError(
+        raise CorrespondenceError(
             f"{path.name}: correspondence index {labels.max() + 1} exceeds the null shape's "
             f"{n_null} vertices; is this the right null shape?"
         )
@@ -519,4 +562,12 @@ def _write_ply(
         out.write(face.tobytes())
 
 
-__all__ = ["load_labels", "load_mesh", "load_ref", "load_repaired", "parse_mesh", "save_mesh"]
+__all__ = [
+    "CorrespondenceError",
+    "load_labels",
+    "load_mesh",
+    "load_ref",
+    "load_repaired",
+    "parse_mesh",
+    "save_mesh",
+]

@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import os
 import warnings
+import zipfile
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -184,8 +185,27 @@ class Spectrum:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Spectrum:
-        """Read a spectrum written by :meth:`save`."""
-        with np.load(path, allow_pickle=False) as data:
+        """Read a spectrum written by :meth:`save`.
+
+        Raises
+        ------
+        FileNotFoundError
+            If there is no such file.
+        ValueError
+            If the file is not an ``.npz`` archive with the keys :meth:`save` writes.
+        """
+        try:
+            archive = np.load(path, allow_pickle=False)
+        except FileNotFoundError:
+            raise
+        except (OSError, ValueError, zipfile.BadZipFile) as exc:
+            raise ValueError(
+                f"{path} is not an albo spectrum file (an .npz written by Spectrum.save or "
+                f"albo spectrum; {type(exc).__name__})"
+            ) from None
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise ValueError(f"{path} is a single .npy array, not an albo spectrum file (.npz)")
+        with archive as data:
             missing = {"values", "vectors", "residuals", "params"} - set(data.files)
             if missing:
                 raise ValueError(f"{path} is not an albo spectrum file: missing {sorted(missing)}")

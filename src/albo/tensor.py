@@ -223,8 +223,9 @@ def curvature_length_scale(mesh: Mesh, curvature_scale: str | float) -> float:
         if curvature_scale == "none":
             return 1.0
         raise ValueError(
-            f"unknown curvature_scale {curvature_scale!r}; choose one of {CURVATURE_SCALES} "
-            "or a positive length"
+            f"unknown curvature_scale {curvature_scale!r}; choose 'auto', "
+            + ", ".join(repr(name) for name in CURVATURE_SCALES)
+            + " or a positive length"
         )
     scale = float(curvature_scale)
     if not np.isfinite(scale) or scale <= 0:

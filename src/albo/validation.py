@@ -23,11 +23,14 @@ from albo.mesh import Mesh, MeshError, MeshLike, ReindexedMesh, as_mesh
 
 __all__ = [
     "ZERO_AREA_RTOL",
+    "MAX_COORDINATE",
     "check",
+    "coincident_vertices",
     "degenerate_faces",
     "duplicate_faces",
     "Finding",
     "MeshWarning",
+    "non_manifold_vertices",
     "repair",
     "unreferenced_vertices",
     "validate",
@@ -35,6 +38,9 @@ __all__ = [
 ]
 
 ZERO_AREA_RTOL = 1e-12
+#: Largest |coordinate| accepted: squared lengths and cross products (areas, cotangents)
+#: stay far from float64's 1.8e308 below it.
+MAX_COORDINATE = 1e150
 """A face is degenerate when 2·area ≤ ZERO_AREA_RTOL · (longest edge)² (scale-free)."""
 
 
@@ -133,6 +139,47 @@ def unreferenced_vertices(mesh: Mesh) -> np.ndarray:
     return ~used
 
 
+def non_manifold_vertices(mesh: Mesh) -> np.ndarray:
+    """Mask (n,) of vertices whose incident faces form more than one fan.
+
+    Two faces around a vertex are in one fan when a chain of faces, each sharing with
+    the next an edge (incident to the vertex, used by exactly two faces), joins them.
+    A bowtie vertex (two triangles touching at one corner) has two fans.
+    """
+    faces = mesh.faces
+    n_faces = len(faces)
+    corners = np.arange(3 * n_faces).reshape(n_faces, 3)
+    # Half-edge i of face f runs from corner (f, i) to corner (f, i + 1).
+    tail_corner = corners.ravel()
+    head_corner = corners[:, [1, 2, 0]].ravel()
+    tail, head = faces.ravel(), faces[:, [1, 2, 0]].ravel()
+    key = np.minimum(tail, head).astype(np.int64) * mesh.n_vertices + np.maximum(tail, head)
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    starts = np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])
+    counts = np.diff(np.r_[starts, len(key)])
+    first, second = order[starts[counts == 2]], order[starts[counts == 2] + 1]
+    # Link the corners of the shared endpoints, matched by vertex id.
+    same = tail[first] == tail[second]
+    a1, a2 = tail_corner[first], np.where(same, tail_corner[second], head_corner[second])
+    b1, b2 = head_corner[first], np.where(same, head_corner[second], tail_corner[second])
+    links = sp.coo_matrix(
+        (np.ones(2 * len(first)), (np.r_[a1, b1], np.r_[a2, b2])),
+        shape=(3 * n_faces, 3 * n_faces),
+    )
+    _, fan = connected_components(links, directed=False)
+    vertex_fans = np.unique(np.column_stack([faces.ravel(), fan]), axis=0)[:, 0]
+    return np.bincount(vertex_fans, minlength=mesh.n_vertices) > 1
+
+
+def coincident_vertices(mesh: Mesh) -> np.ndarray:
+    """Mask (n,) of vertices with exactly the coordinates of an earlier vertex."""
+    _, first = np.unique(mesh.vertices, axis=0, return_index=True)
+    mask = np.ones(mesh.n_vertices, dtype=bool)
+    mask[first] = False
+    return mask
+
+
 def _manifold_edge_pairs(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """Half-edge index pairs (a, b) of every edge shared by exactly two faces."""
     order = np.argsort(mesh.halfedge_edge, kind="stable")
@@ -218,6 +265,16 @@ def validate(mesh: MeshLike) -> ValidationReport:
     )
     if bad_rows:
         return ValidationReport(findings)
+    largest = float(np.abs(mesh.vertices).max())
+    add(
+        "coordinate_overflow",
+        int(largest > MAX_COORDINATE),
+        True,
+        f"coordinates reach {largest:.3g}: squared lengths and areas overflow double "
+        f"precision above about {MAX_COORDINATE:.0e}; rescale the mesh (e.g. to unit size)",
+    )
+    if largest > MAX_COORDINATE:
+        return ValidationReport(findings)
     n_degenerate = int(np.count_nonzero(degenerate_faces(mesh)))
     add("zero_area_faces", n_degenerate, True, f"{n_degenerate} zero-area faces; {repair_hint}")
     n_dup = int(np.count_nonzero(duplicate_faces(mesh)))
@@ -248,6 +305,23 @@ def validate(mesh: MeshLike) -> ValidationReport:
         False,
         f"{n_nonmanifold} edges are shared by more than two faces; operators are still "
         "defined, curvature ignores those edges",
+    )
+    pinched = np.flatnonzero(non_manifold_vertices(mesh))
+    add(
+        "non_manifold_vertices",
+        len(pinched),
+        False,
+        f"{len(pinched)} vertices join separate fans of faces (bowtie or pinch, e.g. vertex "
+        f"{int(pinched[0]) if len(pinched) else 0}); the surface is not a manifold there "
+        "and curvature at those vertices mixes the fans",
+    )
+    n_coincident = int(np.count_nonzero(coincident_vertices(mesh)))
+    add(
+        "coincident_vertices",
+        n_coincident,
+        False,
+        f"{n_coincident} vertices have exactly the coordinates of an earlier vertex; faces "
+        "meeting there are not connected (a seam: heat and eigenfunctions do not cross it)",
     )
     add(
         "non_orientable",
@@ -342,7 +416,17 @@ def repair(mesh: MeshLike) -> ReindexedMesh:
     mesh = as_mesh(mesh)
     if not np.all(np.isfinite(mesh.vertices)):
         raise MeshError("cannot repair non-finite vertex coordinates; fix them in the source")
+    if mesh.n_vertices and np.abs(mesh.vertices).max() > MAX_COORDINATE:
+        raise MeshError(
+            f"cannot repair coordinates above {MAX_COORDINATE:.0e} (they overflow); "
+            "rescale the mesh first"
+        )
     keep = ~degenerate_faces(mesh)
+    if not np.any(keep):
+        raise MeshError(
+            f"repair would remove every face (all {mesh.n_faces} have zero area): "
+            "nothing is left to analyze"
+        )
     mesh = Mesh(mesh.vertices, mesh.faces[keep], name=mesh.name)
     mesh = Mesh(mesh.vertices, mesh.faces[~duplicate_faces(mesh)], name=mesh.name)
     flip, _, _ = _orientation(mesh)

@@ -24,6 +24,7 @@ import pkgutil
 from albo import __version__
 from albo.console import Console, clean_warnings, quiet_broken_pipe
 from albo.interrupt import sigint_terminates
+from albo.io import CorrespondenceError
 from albo.mesh import MeshError
 from albo.output_format import check_output
 
@@ -90,6 +91,9 @@ def main(argv: list[str] | None = None) -> int:
             _check_outputs(args)
             with interrupts:
                 return int(args.func(args) or EXIT_OK)
+        except CorrespondenceError as exc:  # a MeshError, but about a .labels/_ref file
+            console.error(args.command, f"error: {exc}")
+            return EXIT_FAILURE
         except MeshError as exc:
             console.error(args.command, f"unusable mesh: {exc}")
             return EXIT_UNUSABLE

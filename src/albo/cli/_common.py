@@ -20,6 +20,7 @@ __all__ = [
     "add_mesh_argument",
     "add_operator_arguments",
     "build_operator",
+    "finite_float",
     "given_options",
     "library_default",
     "mesh_path",
@@ -127,7 +128,7 @@ def add_operator_arguments(parser: argparse.ArgumentParser) -> None:
     suppress = argparse.SUPPRESS
     group.add_argument(
         "--alpha",
-        type=float,
+        type=finite_float,
         default=suppress,
         help=f"anisotropy strength α, 0 = isotropic (default {default('alpha'):g})",
     )
@@ -146,7 +147,7 @@ def add_operator_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument(
         "--angle",
-        type=float,
+        type=finite_float,
         default=suppress,
         help="rotate the principal frame by this angle in degrees, for anisotropic descriptors "
         f"(default {math.degrees(default('angle')):g})",
@@ -198,6 +199,17 @@ def build_operator(mesh: Mesh, args: argparse.Namespace):
     if "curvature_scale" in options:
         options["curvature_scale"] = _scale(options["curvature_scale"])
     return build(args.operator, mesh, **options)
+
+
+def finite_float(text: str) -> float:
+    """An argparse type: a finite number (``nan`` and ``inf`` are refused by name)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
 
 
 def _scale(text: str) -> str | float:

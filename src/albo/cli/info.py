@@ -39,18 +39,21 @@ def run(args: argparse.Namespace) -> int:
     path = mesh_path(args.mesh)
     mesh = parse_mesh(path)
     if args.repair:
-        mesh, index_map = repair(mesh)
-        print(f"repaired      removed {int(np.count_nonzero(index_map < 0))} vertices")
+        print(f"repaired      {_repair_summary(mesh, validate(mesh), *repair(mesh))}")
+        mesh = repair(mesh).mesh
     report = validate(mesh)
     lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+    # Overflowing coordinates are a FATAL finding below, not numpy warnings here.
+    with np.errstate(over="ignore", invalid="ignore"):
+        area, mean_edge = mesh.area, mesh.edge_lengths.mean()
     lines = [
         f"mesh          {path}",
         f"vertices      {mesh.n_vertices}",
         f"faces         {mesh.n_faces}",
         f"edges         {len(mesh.edges)}",
         f"bounding box  min {_fmt(lo)}  max {_fmt(hi)}  size {_fmt(hi - lo)}",
-        f"surface area  {mesh.area:.6g}",
-        f"mean edge     {mesh.edge_lengths.mean():.6g}",
+        f"surface area  {area:.6g}",
+        f"mean edge     {mean_edge:.6g}",
         f"components    {report.n_components}",
         f"boundary      {report.n_boundary_loops} loop(s), {len(mesh.boundary_edges)} edges",
         f"euler char.   {report.euler_characteristic}",
@@ -65,6 +68,20 @@ def run(args: argparse.Namespace) -> int:
     usable = report.usable
     print(f"usable        {'yes' if usable else 'no (see FATAL findings)'}")
     return 0 if usable else EXIT_UNUSABLE
+
+
+def _repair_summary(before, report, repaired, index_map: np.ndarray) -> str:
+    """What repair changed: vertices and faces removed, faces flipped."""
+    flipped = report.finding("inconsistent_orientation")
+    inward = report.finding("inward_orientation")
+    parts = [
+        f"removed {int(np.count_nonzero(index_map < 0))} vertices and "
+        f"{before.n_faces - repaired.n_faces} faces",
+        f"flipped {flipped.count if flipped else 0} faces oriented against their neighbours",
+    ]
+    if inward:
+        parts.append(f"turned {inward.count} inward component(s) outward")
+    return "; ".join(parts)
 
 
 def _fmt(vector: np.ndarray) -> str:

@@ -323,12 +323,19 @@ def test_no_progress_bar_when_stderr_is_not_a_terminal(tmp_path):
 
 
 def test_no_cli_warning_shows_a_source_path_on_the_shared_meshes(shared_data, tmp_path):
-    meshes = sorted(shared_data.glob("*/*.off"))[::4] + sorted(shared_data.glob("*/*.obj"))
-    for mesh in meshes:
-        done = subprocess.run(
-            albo_command("info", mesh), capture_output=True, text=True, timeout=300
-        )
-        assert ".py:" not in done.stderr, (mesh, done.stderr)
+    # Must-hold 4: info on a spread of the shared meshes, and the eigen commands on
+    # meshes with boundaries (the warning every TOSCA/SHREC partial shape triggers).
+    partial = shared_data / "shrec16_partial"
+    runs = [["info", mesh] for mesh in sorted(shared_data.glob("*/*.off"))[::4]]
+    runs += [["info", mesh] for mesh in sorted(shared_data.glob("*/*.obj"))]
+    open_shapes = ["cuts/cuts_horse_shape_15.off", "holes/holes_horse_shape_8.off"]
+    for mesh in [partial / name for name in open_shapes]:
+        runs.append(["spectrum", mesh, "-k", "5", "-o", tmp_path / "s.npz"])
+        runs.append(["descriptors", mesh, "--kind", "wks", "-k", "5", "-o", tmp_path / "d.npz"])
+    for argv in runs:
+        done = subprocess.run(albo_command(*argv), capture_output=True, text=True, timeout=300)
+        assert ".py:" not in done.stderr, (argv, done.stderr)
+        assert "Traceback" not in done.stderr, (argv, done.stderr)
 
 
 # -- items 8 and 9: findings a user needs, messages that say what they are -----------------

@@ -447,3 +447,29 @@ def test_a_labels_file_that_does_not_fit_is_not_an_unusable_mesh(tmp_path, capsy
 def test_spectrum_load_of_another_file_says_so(tmp_path):
     with pytest.raises(ValueError, match="not an albo spectrum file"):
         albo.Spectrum.load(albo.datasets.sample_path("wolf"))
+
+
+# -- item 11: no silent surprises ----------------------------------------------------------
+
+
+def test_hks_from_one_nonzero_eigenvalue_is_refused(tmp_path, capsys):
+    argv = ["descriptors", "sample:wolf", "--kind", "hks", "-k", "2"]
+    assert main([*argv, "-o", str(tmp_path / "d.npz")]) == 1
+    assert "every column would be the same" in capsys.readouterr().err
+    assert not (tmp_path / "d.npz").exists()
+
+
+def test_curvature_options_of_the_other_estimator_are_refused(tmp_path, capsys):
+    output = str(tmp_path / "c.npz")
+    assert main(["curvature", "sample:wolf", "--smoothing", "5", "-o", output]) == 1
+    assert "--smoothing applies to --method reference only" in capsys.readouterr().err
+    argv = ["curvature", "sample:wolf", "--method", "reference", "--rings", "2", "-o", output]
+    assert main(argv) == 1
+
+
+def test_spectral_heat_with_negative_temperatures_warns(tmp_path, capsys):
+    argv = ["heat", "sample:wolf", "--source", "0", "--time", "1", "--method", "spectral"]
+    assert main([*argv, "-k", "50", "-o", str(tmp_path / "h.ply")]) == 0
+    assert "albo: warning: the spectral solution with 50 eigenpairs has negative" in (
+        capsys.readouterr().err
+    )

@@ -37,10 +37,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="normal_cycle (1/length, default) or the paper's reference toolbox (dimensionless)",
     )
     parser.add_argument(
-        "--rings", type=int, default=1, help="normal_cycle neighbourhood size (default 1)"
+        "--rings", type=int, help="normal_cycle only: neighbourhood size in rings (default 1)"
     )
     parser.add_argument(
-        "--smoothing", type=int, default=3, help="reference smoothing passes (default 3)"
+        "--smoothing", type=int, help="reference only: smoothing passes (default 3)"
     )
     parser.add_argument(
         "-o", "--output", default="curvature.npz", metavar="FILE", help="output .npz or .ply"
@@ -58,12 +58,21 @@ def run(args: argparse.Namespace) -> int:
     from albo.io import save_mesh
 
     output = Path(args.output)
-    if output.suffix.lower() not in (".npz", ".ply"):
-        raise ValueError(f"output must end in .npz or .ply, got {output.name!r}")
+    # Each estimator has one option of its own; the other one is refused, not ignored.
+    inapplicable = {
+        "normal_cycle": ("smoothing", "reference"),
+        "reference": ("rings", "normal_cycle"),
+    }
+    option, owner = inapplicable.get(args.method, (None, None))
+    if option is not None and getattr(args, option) is not None:
+        raise ValueError(f"--{option} applies to --method {owner} only, not {args.method}")
+    options = {name: getattr(args, name) for name in ("rings", "smoothing")}
     mesh = read_mesh(args)
     start = time.perf_counter()
     curvature = principal_curvature(
-        mesh, method=args.method, rings=args.rings, smoothing=args.smoothing
+        mesh,
+        method=args.method,
+        **{name: value for name, value in options.items() if value is not None},
     )
     elapsed = time.perf_counter() - start
     output.parent.mkdir(parents=True, exist_ok=True)

@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Compute per-vertex spectral signatures from the K smallest eigenpairs of the "
             "chosen operator and write an .npz file with 'descriptor' (n, d), the sampled "
-            "axis ('times' for hks, 'energies' for wks, 'taus' for sihks, 'eigenvalues' "
+            "axis ('times' for hks, 'energies' for wks, 'frequencies' for sihks, 'eigenvalues' "
             "for gps) and 'params' (JSON). Defaults (albo.descriptors): 100 HKS times "
             "log-spaced in [4 ln10/λmax, 4 ln10/λ1], 100 WKS energies with variance 7."
         ),
@@ -70,6 +70,12 @@ def describe(args: argparse.Namespace, spectrum) -> tuple[np.ndarray, str, np.nd
 
     if args.samples is not None and args.samples < 1:
         raise ValueError(f"--samples must be positive, got {args.samples}")
+    n_nonzero = int(np.count_nonzero(~spectrum.zero_mask))
+    if args.kind in ("hks", "wks") and n_nonzero < 2:
+        raise ValueError(
+            f"{args.kind} samples the range of the non-zero eigenvalues, and {spectrum.k} "
+            f"eigenpairs have {n_nonzero}: every column would be the same; use a larger -k"
+        )
     if args.kind == "hks":
         times = descriptors.default_times(spectrum, args.samples or descriptors.N_SAMPLES)
         return descriptors.hks(spectrum, times, scaled=args.scaled), "times", times

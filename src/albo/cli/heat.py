@@ -16,9 +16,14 @@ from albo.cli._common import (
 from albo.cli.spectrum import Stages
 
 __all__ = [
+    "NEGATIVE_HEAT",
     "register",
     "run",
 ]
+
+
+#: A spectral solution below −NEGATIVE_HEAT · max is a truncation artefact worth a warning.
+NEGATIVE_HEAT = 1e-3
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -91,6 +96,12 @@ def run(args: argparse.Namespace) -> int:
             )
     finally:
         stages.close()
+    if args.method == "spectral" and heat.min() < -NEGATIVE_HEAT * heat.max():
+        args.console.warning(
+            f"the spectral solution with {args.k} eigenpairs has negative temperatures "
+            f"(down to {heat.min():.3g}, max {heat.max():.3g}): too few eigenpairs for "
+            f"t = {args.time:g}; use a larger -k or --method implicit"
+        )
     total = float(np.sum(op.mass @ heat))
     print(
         f"{mesh.name or args.mesh}: heat from vertex {args.source} after t = {args.time:g} "

@@ -215,32 +215,21 @@ def test_ctrl_c_while_saving_leaves_the_previous_file(tmp_path, monkeypatch, cap
 # -- item 6: batch records broken paths as failed tasks -------------------------------------
 
 
-def test_batch_records_a_dangling_symlink_as_failed_and_does_the_others(tmp_path):
+@pytest.mark.parametrize("pattern", ["", "*.off"], ids=["folder", "glob"])
+def test_batch_records_a_dangling_symlink_as_failed_and_does_the_others(tmp_path, pattern):
     shapes = tmp_path / "shapes"
     shapes.mkdir()
     (shapes / "wolf.off").symlink_to(albo.datasets.sample_path("wolf"))
     (shapes / "gone.off").symlink_to(tmp_path / "nowhere.off")
     out = tmp_path / "results"
-    argv = ["batch", str(shapes), "-k", "5", "--out", str(out), "--workers", "0"]
-    assert main([*argv, "--no-progress"]) == 1
+    inputs = str(shapes / pattern) if pattern else str(shapes)
+    argv = ["batch", inputs, "-k", "5", "--out", str(out), "--workers", "0", "--no-progress"]
+    assert main(argv) == 1
     with open(out / "summary.csv", newline="") as table:
         rows = list(csv.DictReader(table))
     assert sorted(row["status"] for row in rows) == ["error", "ok"]
     failed = next(row for row in rows if row["status"] == "error")
     assert "broken symbolic link" in failed["error"] and "gone.off" in failed["error"]
-
-
-def test_batch_records_a_dangling_symlink_matched_by_a_glob(tmp_path):
-    shapes = tmp_path / "shapes"
-    shapes.mkdir()
-    (shapes / "wolf.off").symlink_to(albo.datasets.sample_path("wolf"))
-    (shapes / "gone.off").symlink_to(tmp_path / "nowhere.off")
-    out = tmp_path / "results"
-    argv = ["batch", str(shapes / "*.off"), "-k", "5", "--out", str(out), "--workers", "0"]
-    assert main([*argv, "--no-progress"]) == 1
-    with open(out / "summary.csv", newline="") as table:
-        statuses = sorted(row["status"] for row in csv.DictReader(table))
-    assert statuses == ["error", "ok"]
 
 
 # -- item 7: the extension picks the format, refused before any work -----------------------

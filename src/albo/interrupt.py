@@ -77,39 +77,36 @@ def call_interruptibly(
 
 
 @contextlib.contextmanager
-def sigint_terminates() -> Iterator[None]:
+def _replaced_sigint(expected: Any, replacement: Any) -> Iterator[None]:
+    """Install ``replacement`` for SIGINT while the block runs, if ``expected`` is installed.
+
+    Only from the main thread (the only one that may set handlers).
+    """
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not expected
+    ):
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, replacement)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def sigint_terminates() -> contextlib.AbstractContextManager[None]:
     """While the block runs, Ctrl-C ends the process immediately (SIGINT's default).
 
     Only Python's own handler is replaced (a handler someone else installed, e.g.
     a notebook kernel's, is left alone), and only from the main thread.
     """
-    if (
-        threading.current_thread() is not threading.main_thread()
-        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
-    ):
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_DFL)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    return _replaced_sigint(signal.default_int_handler, signal.SIG_DFL)
 
 
-@contextlib.contextmanager
-def sigint_raises() -> Iterator[None]:
+def sigint_raises() -> contextlib.AbstractContextManager[None]:
     """While the block runs, Ctrl-C raises ``KeyboardInterrupt``.
 
     Undoes :func:`sigint_terminates` for a block that must clean up (a file write).
     """
-    if (
-        threading.current_thread() is not threading.main_thread()
-        or signal.getsignal(signal.SIGINT) is not signal.SIG_DFL
-    ):
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    return _replaced_sigint(signal.SIG_DFL, signal.default_int_handler)

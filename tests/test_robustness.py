@@ -7,6 +7,7 @@ before the fix (no backend line, exit 0 on unconverged pairs, half-written files
 from __future__ import annotations
 
 import csv
+import json
 import os
 import resource
 import signal
@@ -321,10 +322,22 @@ def test_no_cli_warning_shows_a_source_path_on_the_shared_meshes(shared_data, tm
     for mesh in [partial / name for name in open_shapes]:
         runs.append(["spectrum", mesh, "-k", "5", "-o", tmp_path / "s.npz"])
         runs.append(["descriptors", mesh, "--kind", "wks", "-k", "5", "-o", tmp_path / "d.npz"])
-    for argv in runs:
-        done = subprocess.run(albo_command(*argv), capture_output=True, text=True, timeout=300)
-        assert ".py:" not in done.stderr, (argv, done.stderr)
-        assert "Traceback" not in done.stderr, (argv, done.stderr)
+    # One interpreter runs every command with its real stderr (pytest's warning capture
+    # would hide what a user sees); each command's stderr is delimited by a marker line.
+    driver = (
+        "import json, sys\n"
+        "from albo.cli import main\n"
+        "for argv in json.loads(sys.argv[1]):\n"
+        "    print('=== ' + ' '.join(argv), file=sys.stderr, flush=True)\n"
+        "    main(argv)\n"
+    )
+    argvs = json.dumps([[str(arg) for arg in argv] for argv in runs])
+    done = subprocess.run(
+        [sys.executable, "-c", driver, argvs], capture_output=True, text=True, timeout=900
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stderr.count("=== ") == len(runs)
+    assert ".py:" not in done.stderr and "Traceback" not in done.stderr, done.stderr
 
 
 # -- items 8 and 9: findings a user needs, messages that say what they are -----------------

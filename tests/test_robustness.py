@@ -293,10 +293,10 @@ def test_warnings_are_one_clean_line_and_quiet_silences_them(tmp_path):
 
 
 def test_info_into_a_closed_pipe_ends_quietly():
+    # The reader is gone before albo writes (as `albo info X | head -3` once head exits).
     producer = subprocess.Popen(
         albo_command("info", "sample:horse"), stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
-    producer.stdout.readline()
     producer.stdout.close()
     _, err = producer.communicate(timeout=300)
     assert b"Broken pipe" not in err and b"Errno 32" not in err

@@ -65,6 +65,14 @@ def test_both_detectors_share_one_layout_and_round_trip_through_npz(tmp_path):
         assert set(back.values) == set(region_set.values)
 
 
+def test_arrays_without_params_and_detector_still_load():
+    _, _, _, mser, _ = wolf_results()
+    arrays = dict(mser.to_arrays("mser"))
+    del arrays["mser_params"], arrays["mser_detector"]
+    back = RegionSet.from_arrays(arrays, "mser")
+    assert back.params == {} and back.detector == "" and len(back) == len(mser)
+
+
 def test_to_labels_paints_the_smallest_region_on_top():
     region_set = RegionSet([np.arange(6), np.array([1, 2]), np.array([4])])
     np.testing.assert_array_equal(region_set.to_labels(8), [0, 1, 1, 0, 2, 0, -1, -1])
@@ -103,3 +111,16 @@ def test_old_names_warn_and_still_work():
         warnings.simplefilter("error")
         mser.regions, consensus.labels  # noqa: B018 (the new names do not warn)
     assert Regions is albo.regions.Regions and Segmentation is albo.regions.Segmentation
+
+
+def test_options_passed_by_position_still_work_with_a_warning():
+    mesh, op, spectrum, mser, consensus = wolf_results()
+    with pytest.warns(DeprecationWarning, match="by position"):
+        old = diffusion_mser(spectrum, mesh, None, "vertex", None, 0.02, 0.005, areas=op.mass)
+    assert all(np.array_equal(a, b) for a, b in zip(old.regions, mser.regions, strict=True))
+    with pytest.warns(DeprecationWarning, match="by position"):
+        albo.regions.mser(mesh, mesh.vertices[:, 0], 0.02)
+    with pytest.warns(DeprecationWarning, match="by position"):
+        albo.regions.component_tree(mesh, mesh.vertices[:, 0], op.mass)
+    with pytest.warns(DeprecationWarning, match="by position"):
+        albo.batch.pipeline("alb", 30)

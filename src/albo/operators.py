@@ -34,7 +34,17 @@ from albo.curvature import (
     principal_curvature,
     vertex_frames,
 )
-from albo.mesh import Mesh, MeshLike, as_mesh, cached, derived, read_only, sort_with_order
+from albo.deprecation import keyword_only_after
+from albo.mesh import (
+    Immutable,
+    Mesh,
+    MeshLike,
+    as_mesh,
+    cached,
+    derived,
+    read_only,
+    sort_with_order,
+)
 from albo.tensor import (
     FaceTensors,
     PsiLike,
@@ -67,7 +77,7 @@ _PAIR_C = np.array([2, 0, 1])
 
 
 @dataclass(frozen=True, eq=False)
-class Operator:
+class Operator(Immutable):
     """A discrete Laplace-Beltrami operator L = −M⁻¹S.
 
     Attributes
@@ -507,7 +517,8 @@ def _mesh_params(mesh: Mesh) -> dict[str, Any]:
     }
 
 
-def laplacian(mesh: MeshLike, mass: str = "voronoi", normalize_area: bool = False) -> Operator:
+@keyword_only_after(2)
+def laplacian(mesh: MeshLike, mass: str = "voronoi", *, normalize_area: bool = False) -> Operator:
     """The isotropic cotangent Laplace-Beltrami operator (α = 0).
 
     Parameters
@@ -558,6 +569,7 @@ def _kim_off_diagonal(geometry: _FaceGeometry, tensors: FaceTensors) -> np.ndarr
 def _curvature_operator(
     kind: str,
     mesh: MeshLike,
+    *,
     alpha: float,
     psi: PsiLike,
     pairing: str,
@@ -581,7 +593,14 @@ def _curvature_operator(
     mass_matrix = _mass(mesh, geometry, mass)
     curvature = _curvature_for(mesh, curvature, curvature_method, rings, smoothing, factor)
     tensors = face_tensors(
-        mesh, curvature, alpha, psi, pairing, angle, normalize_tensor, curvature_scale
+        mesh,
+        curvature,
+        alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
     )
     if kind == "alb":
         stiffness = _stiffness(mesh, geometry, tensors)
@@ -609,9 +628,11 @@ def _curvature_operator(
     return Operator(stiffness, mass_matrix, params, curvature)
 
 
+@keyword_only_after(2)
 def anisotropic_laplacian(
     mesh: MeshLike,
     alpha: float = 10.0,
+    *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
@@ -660,15 +681,14 @@ def anisotropic_laplacian(
         ``stiffness`` (n, n) symmetric PSD with S·1 = 0, ``mass`` (n, n),
         ``params["kind"] == "alb"``, and the curvature used.
     """
-    return _curvature_operator(
-        "alb", mesh, alpha, psi, pairing, angle, curvature, curvature_method, mass,
-        normalize_area, normalize_tensor, curvature_scale, rings, smoothing,
-    )  # fmt: skip
+    return _curvature_operator("alb", **locals())  # every parameter, by keyword
 
 
+@keyword_only_after(2)
 def kim_laplacian(
     mesh: MeshLike,
     alpha: float = 10.0,
+    *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
@@ -701,10 +721,7 @@ def kim_laplacian(
     Operator
         ``params["kind"] == "kim"``; α = 0 gives the cotangent Laplacian.
     """
-    return _curvature_operator(
-        "kim", mesh, alpha, psi, pairing, angle, curvature, curvature_method, mass,
-        normalize_area, normalize_tensor, curvature_scale, rings, smoothing,
-    )  # fmt: skip
+    return _curvature_operator("kim", **locals())  # every parameter, by keyword
 
 
 OPERATOR_KINDS: Mapping[str, Callable[..., Operator]] = MappingProxyType(

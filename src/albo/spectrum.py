@@ -44,7 +44,7 @@ from albo.linalg import (
     zero_count,
 )
 from albo.memory import check_memory, dense_eigen_bytes
-from albo.mesh import MeshLike, as_mesh, read_only
+from albo.mesh import Immutable, MeshLike, as_mesh, read_only
 from albo.operators import OperatorLike, as_operator
 
 __all__ = [
@@ -76,8 +76,8 @@ DENSE_LIMIT = 500
 ORTHONORMALITY_TOL = 1e-12
 #: BLAS threads while a solver runs and its output is checked: the iteration's hundreds
 #: of small BLAS calls (b = 6 columns) each wait on a barrier of all BLAS threads, which
-#: on a loaded machine costs far more than a second thread gains (michael0, k = 100:
-#: 6–44 s with 2 threads vs 3 s with 1, see benchmarks/README.md); small dense LAPACK
+#: on a loaded machine costs far more than a second thread gains (measurements in
+#: benchmarks/README.md, "Solver notes moved from the code"); small dense LAPACK
 #: problems (the "dense" solver) gain nothing from threads either.
 SOLVER_BLAS_THREADS = 1
 #: Rows per chunk when ΦᵀMΦ is summed; columns per chunk when the returned pairs are checked.
@@ -90,7 +90,7 @@ class SpectrumWarning(UserWarning):
 
 
 @dataclass(frozen=True, eq=False)
-class Spectrum:
+class Spectrum(Immutable):
     """The k smallest eigenpairs of S φ = λ M φ.
 
     Attributes

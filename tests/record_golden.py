@@ -26,6 +26,9 @@ from albo import datasets
 GOLDEN = Path(__file__).parent / "data" / "golden.json"
 SHAPES = ("wolf", "horse")
 K = 30
+#: The spectra were recorded with CHOLMOD through scikit-sparse; another backend
+#: (cholespy, SuperLU) gives the same pairs to rounding, not the same bits.
+FACTORIZATION = "cholmod"
 
 
 def fingerprint(array: np.ndarray) -> dict[str, Any]:
@@ -48,8 +51,8 @@ def matrix_fingerprints(name: str, matrix: sp.spmatrix) -> dict[str, Any]:
     }
 
 
-def fingerprints(shape: str) -> dict[str, Any]:
-    """Every fingerprint of one bundled shape."""
+def fingerprints(shape: str, spectra: bool = True) -> dict[str, Any]:
+    """Every fingerprint of one bundled shape (without the spectral ones if not ``spectra``)."""
     mesh = datasets.sample(shape)
     out: dict[str, Any] = {}
     curvature = albo.principal_curvature(mesh)
@@ -63,8 +66,8 @@ def fingerprints(shape: str) -> dict[str, Any]:
     for kind, op in operators.items():
         out.update(matrix_fingerprints(f"{kind}.stiffness", op.stiffness))
         out.update(matrix_fingerprints(f"{kind}.mass", op.mass))
-    for kind in ("lb", "alb"):
-        spectrum = albo.eigen(operators[kind], k=K)
+    for kind in ("lb", "alb") if spectra else ():
+        spectrum = albo.eigen(operators[kind], k=K, factorization=FACTORIZATION)
         out[f"{kind}.eigen.values"] = fingerprint(spectrum.values)
         out[f"{kind}.eigen.vectors"] = fingerprint(spectrum.vectors)
         out[f"{kind}.hks"] = fingerprint(albo.hks(spectrum))

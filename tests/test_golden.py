@@ -14,14 +14,23 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 import record_golden  # noqa: E402
+from albo.factorization import available_backends  # noqa: E402
 
 RECORDED = json.loads(record_golden.GOLDEN.read_text())
 
 
+FACTORIZATION_INSTALLED = record_golden.FACTORIZATION in available_backends()
+
+
 @pytest.mark.parametrize("shape", record_golden.SHAPES)
-def test_bit_identical_to_the_recording(shape: str) -> None:
-    computed = record_golden.fingerprints(shape)
+@pytest.mark.parametrize("spectra", [False, True], ids=["operators", "spectra"])
+def test_bit_identical_to_the_recording(shape: str, spectra: bool) -> None:
+    if spectra and not FACTORIZATION_INSTALLED:
+        pytest.skip("the spectra were recorded with CHOLMOD (scikit-sparse), not installed here")
+    computed = record_golden.fingerprints(shape, spectra=spectra)
     recorded = RECORDED[shape]
+    if not spectra:
+        recorded = {name: value for name, value in recorded.items() if name in computed}
     assert sorted(computed) == sorted(recorded)
     changed = [name for name in recorded if computed[name] != recorded[name]]
     assert not changed, f"{shape}: differs from the recording in {changed}"

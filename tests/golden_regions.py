@@ -18,12 +18,14 @@ import numpy as np
 import albo
 from albo.regions import consensus_segmentation, diffusion_mser
 
-__all__ = ["GOLDEN", "K", "SHAPES", "fingerprints"]
+__all__ = ["FACTORIZATION", "GOLDEN", "K", "SHAPES", "fingerprints"]
 
 GOLDEN = Path(__file__).parent / "data" / "golden_regions.json"
 SHAPES = ("wolf", "horse")
 K = 30
 """Eigenpairs of the default ALB operator the detectors read."""
+FACTORIZATION = "cholmod"
+"""The backend the spectrum was recorded with (another one agrees to rounding only)."""
 
 
 def _digest(*arrays: np.ndarray) -> str:
@@ -63,7 +65,7 @@ def fingerprints(name: str) -> dict[str, str]:
     """
     mesh = albo.datasets.sample(name)
     op = albo.anisotropic_laplacian(mesh)
-    spectrum = albo.eigen(op, k=K)
+    spectrum = albo.eigen(op, k=K, factorization=FACTORIZATION)
     out = {"spectrum": _digest(spectrum.values, spectrum.vectors)}
     for weighting in ("vertex", "edge"):
         result = diffusion_mser(spectrum, mesh, weighting=weighting, areas=op.mass)

@@ -6,9 +6,14 @@ import json
 
 import pytest
 
-from golden_regions import GOLDEN, SHAPES, fingerprints
+from albo.factorization import available_backends
+from golden_regions import FACTORIZATION, GOLDEN, SHAPES, fingerprints
 
 
+@pytest.mark.skipif(
+    FACTORIZATION not in available_backends(),
+    reason="the spectrum was recorded with CHOLMOD (scikit-sparse), not installed here",
+)
 @pytest.mark.parametrize("name", SHAPES)
 def test_regions_bit_identical_to_recorded(name):
     recorded = json.loads(GOLDEN.read_text())[name]

@@ -12,6 +12,7 @@ import scipy.sparse.linalg as sla
 from threadpoolctl import threadpool_info, threadpool_limits
 
 import albo
+from albo.factorization import available_backends
 from albo.spectrum import Spectrum, SpectrumWarning, eigen
 from albo.validation import MeshWarning
 from shapes import icosphere, two_spheres
@@ -368,7 +369,7 @@ def test_indefinite_stiffness_is_reported(wolf_operators):
     op = wolf_operators[0.0]
     with pytest.raises(ValueError, match="cannot choose a shift"):
         eigen((-op.stiffness, op.mass), k=5)
-    for factorization in ("cholmod", "scipy"):
+    for factorization in available_backends():  # every one this installation has
         with pytest.raises(ValueError, match="not positive definite"):
             eigen((-op.stiffness, op.mass), k=5, sigma=-0.01, factorization=factorization)
 

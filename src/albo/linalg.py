@@ -1,23 +1,25 @@
 """Sparse linear algebra shared by the spectrum and diffusion: factorization and the shift.
 
-:func:`factorize` factorizes a sparse symmetric positive definite matrix once (CHOLMOD
-through scikit-sparse when the ``fast`` extra is installed, SciPy's SuperLU in symmetric
-mode otherwise) and returns its solve; :func:`shift_for` chooses the shift σ < 0 of the
-shift-invert eigensolvers relative to the operator's own eigenvalue scale, so that meshes
-in any unit behave alike. The small products with a (possibly lumped) mass matrix live
-here too, for the solvers in :mod:`albo.lanczos` and :mod:`albo.spectrum`.
+:func:`factorize` factorizes a sparse symmetric positive definite matrix once with the
+first backend of :mod:`albo.factorization` that is installed (CHOLMOD through
+scikit-sparse, CHOLMOD through cholespy, SciPy's SuperLU) and returns its solve;
+:func:`shift_for` chooses the shift σ < 0 of the shift-invert eigensolvers relative to
+the operator's own eigenvalue scale, so that meshes in any unit behave alike. The small
+products with a (possibly lumped) mass matrix live here too, for the solvers in
+:mod:`albo.lanczos` and :mod:`albo.spectrum`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as sla
+
+from albo.factorization import NOT_POSITIVE_DEFINITE, factor_spd
 
 __all__ = [
+    "FACTORIZATIONS",
     "NOT_POSITIVE_DEFINITE",
     "SHIFT_FRACTION",
     "ZERO_RTOL",
@@ -36,11 +38,6 @@ ZERO_RTOL = 1e-8
 
 #: σ = −SHIFT_FRACTION · (mean diagonal of S) / (1ᵀM1): a small fraction of λ₁'s scale.
 SHIFT_FRACTION = 1e-2
-
-NOT_POSITIVE_DEFINITE = (
-    "the matrix to factorize (S − σM or M + tS) is not positive definite: the stiffness "
-    "matrix is not positive semi-definite or the mass matrix is not positive definite"
-)
 
 Solve = Callable[[np.ndarray], np.ndarray]
 MassProduct = Callable[[np.ndarray], np.ndarray]
@@ -71,12 +68,15 @@ def shift_for(stiffness: sp.spmatrix, mass: sp.spmatrix) -> float:
     return -SHIFT_FRACTION * scale
 
 
-def _cholmod() -> Any:
-    try:
-        from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
-    except ImportError:
-        return None
-    return cholesky, CholmodNotPositiveDefiniteError
+#: ``factorization`` values of :func:`factorize` → backend of
+#: :func:`albo.factorization.factor_spd` ("scipy" is SciPy's SuperLU).
+FACTORIZATIONS = {
+    "auto": "auto",
+    "cholmod": "cholmod",
+    "cholespy": "cholespy",
+    "scipy": "superlu",
+    "superlu": "superlu",
+}
 
 
 def factorize(matrix: sp.spmatrix, factorization: str = "auto") -> tuple[Solve, str]:
@@ -86,52 +86,34 @@ def factorize(matrix: sp.spmatrix, factorization: str = "auto") -> tuple[Solve, 
     ----------
     matrix : scipy.sparse matrix, shape (n, n)
         Symmetric positive definite (S − σM with σ < 0, or M + hS with h > 0).
-    factorization : {"auto", "cholmod", "scipy"}, default "auto"
-        CHOLMOD simplicial LDLᵀ (scikit-sparse, the ``fast`` extra) when
-        available, else SciPy's SuperLU with a symmetric ordering and no pivoting.
+    factorization : {"auto", "cholmod", "cholespy", "scipy", "superlu"}, default "auto"
+        The backend (:mod:`albo.factorization`): CHOLMOD through scikit-sparse
+        (the ``fast`` extra), CHOLMOD through cholespy's wheels, or SciPy's
+        SuperLU ("scipy" and "superlu" are one backend); "auto" takes the first
+        one installed in that order.
 
     Returns
     -------
     solve : callable
         ``solve(b)`` for b of shape (n,) or (n, c) returns A⁻¹b of the same shape.
     backend : str
-        "cholmod" or "superlu".
+        "cholmod", "cholespy" or "superlu".
 
     Raises
     ------
     ValueError
-        If the matrix is not positive definite.
+        If the matrix is not positive definite
+        (:class:`albo.factorization.NotPositiveDefiniteError`), or the backend is
+        unknown or not installed.
     """
-    matrix = sp.csc_matrix(matrix)
-    if factorization not in {"auto", "cholmod", "scipy"}:
+    if factorization not in FACTORIZATIONS:
         raise ValueError(
-            f"factorization must be 'auto', 'cholmod' or 'scipy', got {factorization!r}"
+            "factorization must be one of "
+            + ", ".join(repr(name) for name in FACTORIZATIONS)
+            + f", got {factorization!r}"
         )
-    cholmod = _cholmod() if factorization != "scipy" else None
-    if factorization == "cholmod" and cholmod is None:
-        raise ValueError("factorization='cholmod' needs scikit-sparse: pip install 'albo[fast]'")
-    if cholmod is not None:
-        cholesky, not_positive_definite = cholmod
-        try:
-            factor = cholesky(matrix, mode="simplicial")
-            positive = bool(np.all(factor.D() > 0))
-        except not_positive_definite:
-            positive = False
-        if not positive:
-            raise ValueError(NOT_POSITIVE_DEFINITE)
-        return factor.solve_A, "cholmod"
-    try:
-        lu = sla.splu(
-            matrix,
-            permc_spec="MMD_AT_PLUS_A",
-            diag_pivot_thresh=0.0,
-            options={"SymmetricMode": True},
-        )
-    except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
-        raise ValueError(NOT_POSITIVE_DEFINITE) from exc
-    if np.any(lu.U.diagonal() <= 0):
-        raise ValueError(NOT_POSITIVE_DEFINITE)
-    return lu.solve, "superlu"
+    factor = factor_spd(matrix, backend=FACTORIZATIONS[factorization])
+    return factor.solve, factor.backend
 
 
 def lumped_diagonal(mass: sp.csr_matrix) -> np.ndarray | None:

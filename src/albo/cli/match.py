@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from albo.atomic import atomic_open
 from albo.cli._common import add_operator_arguments, build_operator, given_options, mesh_path
 from albo.cli.spectrum import Stages, add_eigen_arguments, eigenpairs
 
@@ -116,7 +117,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="CSV",
         help="with --truth: the error curve (default: the CSV's name + _errors.csv)",
     )
-    parser.set_defaults(func=run)
+    parser.set_defaults(
+        func=run,
+        outputs={
+            "output": {".csv": "text table"},
+            "fmap": {".npz": "NumPy archive"},
+            "ply": {".ply": "colored mesh"},
+            "png": {".png": "image"},
+            "curve": {".csv": "text table"},
+        },
+    )
 
 
 def read_truth(spec: str, n_target: int, n_source: int) -> np.ndarray:
@@ -186,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
     stages = Stages(
         ["loading meshes", "source spectrum", "target spectrum", "matching", "saving"],
         "albo match",
+        console=args.console,
     )
     try:
         with stages.stage("loading meshes"):
@@ -238,10 +249,11 @@ def _save(args: argparse.Namespace, source, target, correspondence, curve) -> li
 
     matches = correspondence.p2p
     table = np.column_stack([np.arange(target.n_vertices), matches])
-    np.savetxt(
-        args.output, table, fmt="%d", delimiter=",",
-        header="target_vertex,source_vertex", comments="",
-    )  # fmt: skip
+    with atomic_open(args.output, "w") as handle:
+        np.savetxt(
+            handle, table, fmt="%d", delimiter=",",
+            header="target_vertex,source_vertex", comments="",
+        )  # fmt: skip
     written = [args.output]
     if correspondence.fmap is not None:
         path = args.fmap or _sibling(args.output, ".npz")
@@ -255,10 +267,11 @@ def _save(args: argparse.Namespace, source, target, correspondence, curve) -> li
         from albo.evaluation.geodesic import ERROR_THRESHOLDS
 
         path = args.curve or _sibling(args.output, "_errors.csv")
-        np.savetxt(
-            path, np.column_stack([ERROR_THRESHOLDS, curve]), delimiter=",",
-            header="geodesic_error_over_sqrt_area,share_of_vertices", comments="",
-        )  # fmt: skip
+        with atomic_open(path, "w") as handle:
+            np.savetxt(
+                handle, np.column_stack([ERROR_THRESHOLDS, curve]), delimiter=",",
+                header="geodesic_error_over_sqrt_area,share_of_vertices", comments="",
+            )  # fmt: skip
         written.append(path)
     if args.png:
         from albo import viz

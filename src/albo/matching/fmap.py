@@ -31,6 +31,7 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import fmin_l_bfgs_b
 
+from albo.atomic import atomic_open
 from albo.matching.shape import SpectralShape
 from albo.matching.terms import (
     check_descriptors,
@@ -98,7 +99,7 @@ class FunctionalMap:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write ``matrix`` and ``params`` (JSON text) to an ``.npz`` file."""
-        with open(path, "wb") as handle:
+        with atomic_open(path, "wb") as handle:
             np.savez_compressed(
                 handle, matrix=self.matrix, params=np.array(json.dumps(self.params))
             )

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.sparse as sp
 import scipy.sparse.linalg as sla
+from threadpoolctl import threadpool_limits
 
 import albo
 from albo.slicing import (
@@ -20,6 +22,8 @@ from albo.slicing import (
 from albo.spectrum import shift_for
 from shapes import icosphere
 
+cholesky = pytest.importorskip("sksparse.cholmod").cholesky
+
 
 def _jittered_icosphere(subdivisions: int, scale: float = 0.1) -> albo.Mesh:
     """An icosphere whose vertices moved by ``scale`` × the mean edge length (seeded)."""
@@ -30,7 +34,14 @@ def _jittered_icosphere(subdivisions: int, scale: float = 0.1) -> albo.Mesh:
 
 
 def _scipy_values(op, k: int) -> np.ndarray:
-    values = sla.eigsh(op.stiffness, k=k, M=op.mass, sigma=-0.01, return_eigenvectors=False)
+    """SciPy's ARPACK in shift-invert mode (σ = −0.01) with a CHOLMOD factor as OPinv."""
+    n = op.stiffness.shape[0]
+    solve = cholesky(sp.csc_matrix(op.stiffness + 0.01 * op.mass)).solve_A
+    inverse = sla.LinearOperator((n, n), matvec=solve, matmat=solve, dtype=np.float64)
+    with threadpool_limits(limits=1, user_api="blas"):
+        values = sla.eigsh(
+            op.stiffness, k=k, M=op.mass, sigma=-0.01, OPinv=inverse, return_eigenvectors=False
+        )
     return np.sort(values)
 
 
@@ -38,9 +49,10 @@ def _sliced(op, k: int, slices: int, workers: int = 1) -> tuple[np.ndarray, np.n
     """Eigenvalues (Rayleigh quotients) and eigenvectors from :func:`solve_sliced`."""
     stiffness, mass = op.stiffness.tocsr(), op.mass.tocsr()
     sigma = shift_for(stiffness, mass)
-    vectors, _ = solve_sliced(
-        stiffness, mass, k, sigma, 1e-8, "auto", slices=slices, workers=workers
-    )
+    with threadpool_limits(limits=1, user_api="blas"):
+        vectors, _ = solve_sliced(
+            stiffness, mass, k, sigma, 1e-8, "auto", slices=slices, workers=workers
+        )
     values = np.einsum("ij,ij->j", vectors, stiffness @ vectors)
     return values, np.array(vectors)
 
@@ -131,8 +143,9 @@ def test_a_wrong_eigenvalue_estimate_only_moves_the_shifts():
     op = albo.laplacian(albo.datasets.sample("wolf"))
     scaled = (6.0 * op.stiffness, op.mass)
     stiffness, mass = scaled[0].tocsr(), scaled[1].tocsr()
-    vectors, _ = solve_sliced(
-        stiffness, mass, 60, shift_for(stiffness, mass), 1e-8, "auto", slices=2, workers=1
-    )
+    with threadpool_limits(limits=1, user_api="blas"):
+        vectors, _ = solve_sliced(
+            stiffness, mass, 60, shift_for(stiffness, mass), 1e-8, "auto", slices=2, workers=1
+        )
     values = np.einsum("ij,ij->j", vectors, stiffness @ vectors)
     np.testing.assert_allclose(values[1:], 6.0 * _scipy_values(op, 60)[1:], rtol=1e-8)

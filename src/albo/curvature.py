@@ -1,6 +1,6 @@
 """Principal curvatures and directions of a triangle mesh.
 
-Two vectorized estimators (SPEC §3):
+Two vectorized estimators (``docs/operator.md``, "Principal curvature"):
 
 ``normal_cycle`` (default)
     Cohen-Steiner & Morvan (2003). Every interior edge e with unit direction ê,
@@ -39,15 +39,30 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from albo.deprecation import keyword_only_after
 from albo.mesh import (
     EdgeTopology,
     Mesh,
     MeshLike,
     as_mesh,
-    cached_derived,
+    cached,
     cross_rows,
+    read_only,
     row_norms,
 )
+
+__all__ = [
+    "CURVATURE_METHODS",
+    "Curvature",
+    "eigen_in_plane",
+    "half_angle",
+    "load_curvature",
+    "principal_curvature",
+    "symmetric_eigen_2x2",
+    "symmetric_outer",
+    "tangent_frame",
+    "vertex_frames",
+]
 
 CURVATURE_METHODS = ("normal_cycle", "reference")
 # Symmetric 3×3 tensors are stored component-major: their 6 entries xx, yy, zz, xy, xz, yz
@@ -84,9 +99,7 @@ class Curvature:
     def __post_init__(self) -> None:
         # read-only float copies: per-face quantities derived from a Curvature are cached
         for name in _ARRAY_FIELDS:
-            array = np.array(getattr(self, name), dtype=np.float64)
-            array.setflags(write=False)
-            object.__setattr__(self, name, array)
+            object.__setattr__(self, name, read_only(np.array(getattr(self, name), dtype=float)))
         n = len(self.kmin)
         if self.kmax.shape != (n,) or any(
             getattr(self, name).shape != (n, 3) for name in ("dmin", "dmax", "normals")
@@ -374,7 +387,11 @@ def half_angle(cos2: np.ndarray, sin2: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def vertex_frames(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """:func:`tangent_frame` of the mesh's vertex normals, each (n, 3); cached on the mesh."""
-    return cached_derived(mesh, "vertex_frames", lambda: tangent_frame(mesh.vertex_normals))
+    return cached(mesh, _vertex_frames)
+
+
+def _vertex_frames(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    return tangent_frame(mesh.vertex_normals)
 
 
 def _split(
@@ -395,8 +412,9 @@ def _split(
     return Curvature(kmin, kmax, dmin, cross_rows(normals, dmin), normals, method)
 
 
+@keyword_only_after(2)
 def principal_curvature(
-    mesh: MeshLike, method: str = "normal_cycle", rings: int = 1, smoothing: int = 3
+    mesh: MeshLike, method: str = "normal_cycle", *, rings: int = 1, smoothing: int = 3
 ) -> Curvature:
     """Principal curvatures and directions at every vertex.
 
@@ -424,6 +442,11 @@ def principal_curvature(
     ------
     ValueError
         For an unknown method or a negative ``rings``/``smoothing``.
+
+    Notes
+    -----
+    The result is cached on the mesh (per method, rings and smoothing), so that the
+    operators built on one mesh estimate its curvature once.
     """
     mesh = as_mesh(mesh)
     if method not in CURVATURE_METHODS:
@@ -432,6 +455,10 @@ def principal_curvature(
         raise ValueError(f"rings must be >= 1, got {rings}")
     if int(smoothing) < 0:
         raise ValueError(f"smoothing must be >= 0, got {smoothing}")
+    return cached(mesh, _estimate, method, int(rings), int(smoothing))
+
+
+def _estimate(mesh: Mesh, method: str, rings: int, smoothing: int) -> Curvature:
     edges = mesh.edge_topology
     if method == "normal_cycle":
         tensors = _normal_cycle_tensors(mesh, edges, int(rings))

@@ -10,6 +10,7 @@ import scipy.sparse.linalg as sla
 from threadpoolctl import threadpool_limits
 
 import albo
+from albo.linalg import shift_for
 from albo.slicing import (
     OVERLAP,
     SliceResult,
@@ -19,7 +20,6 @@ from albo.slicing import (
     plan_ranges,
     solve_sliced,
 )
-from albo.spectrum import shift_for
 from shapes import icosphere
 
 cholesky = pytest.importorskip("sksparse.cholmod").cholesky
@@ -60,7 +60,9 @@ def _sliced(op, k: int, slices: int, workers: int = 1) -> tuple[np.ndarray, np.n
 def _relative_residuals(op, values, vectors) -> np.ndarray:
     s_phi, m_phi = op.stiffness @ vectors, op.mass @ vectors
     numerator = np.linalg.norm(s_phi - m_phi * values, axis=0)
-    return numerator / (np.linalg.norm(s_phi, axis=0) + np.abs(values) * np.linalg.norm(m_phi, axis=0))
+    return numerator / (
+        np.linalg.norm(s_phi, axis=0) + np.abs(values) * np.linalg.norm(m_phi, axis=0)
+    )
 
 
 def test_ranges_cover_every_index_and_overlap_at_the_boundaries():

@@ -36,6 +36,8 @@ __all__ = [
     "START_SEED",
     "block_lanczos",
     "block_width",
+    "window_lanczos",
+    "working_pencil",
 ]
 
 #: Block Lanczos: block width (smallest, pairs per 4 extra columns, largest; see
@@ -62,7 +64,7 @@ def _unit(block: np.ndarray) -> np.ndarray:
     return block
 
 
-def _working_pencil(
+def working_pencil(
     shifted: sp.csr_matrix, mass: sp.csr_matrix
 ) -> tuple[sp.csr_matrix, MassProduct, np.ndarray | None]:
     """The pencil (A, B) the block Lanczos iteration runs on, and its row weights w.
@@ -192,7 +194,7 @@ def block_lanczos(
     (S − σM) amplifies the residual direction far more than λ does.
 
     With lumped (diagonal) masses the iteration runs on the symmetrically
-    scaled pencil of :func:`_working_pencil`, where M is the identity.
+    scaled pencil of :func:`working_pencil`, where M is the identity.
 
     Parameters
     ----------
@@ -218,10 +220,105 @@ def block_lanczos(
     backend : str
         The factorization used ("cholmod" or "superlu").
     """
-    n = mass.shape[0]
-    width = block_width(k)
-    working, times_mass, weights = _working_pencil(shifted, mass)
+    working, times_mass, weights = working_pencil(shifted, mass)
     solve, backend = factorize(working, factorization)
+    storage, theta = _thick_restart(
+        working, times_mass, weights, solve, sigma, below=0, above=k, tol=tol
+    )
+    n = mass.shape[0]
+    # The Ritz vectors are basis[:, :k], the head of ``storage``: shrinking it in place
+    # (a realloc) needs neither a copy nor fresh memory, whose first touch can cost more
+    # than the copy itself. While any view of ``storage`` is alive, resize refuses, and
+    # the columns are copied.
+    try:
+        storage.resize(n * k)
+    except ValueError:
+        storage = np.array(storage[: n * k])
+    vectors = storage.reshape((n, k), order="F")
+    _refine_null_vectors(vectors, zero_count(sigma + 1.0 / theta[:k], sigma), solve, times_mass)
+    if weights is not None:
+        vectors /= weights[:, None]
+    return vectors, backend
+
+
+def window_lanczos(
+    working: sp.csr_matrix,
+    times_mass: MassProduct,
+    weights: np.ndarray | None,
+    solve: Solve,
+    tau: float,
+    *,
+    below: int,
+    above: int,
+    tol: float,
+    out: np.ndarray,
+) -> np.ndarray:
+    """The ``below`` eigenpairs just under a shift τ inside the spectrum and ``above`` over it.
+
+    The iteration of :func:`block_lanczos` on (A − τB)⁻¹B for an indefinite A − τB
+    (``working``, with its pencil from :func:`working_pencil` and a factor from
+    :func:`albo.slicing.inertia_factor`): θ = 1/(λ − τ) is negative below τ, so the
+    wanted Ritz values are the ``above`` largest and the ``below`` smallest θ, and each
+    side keeps its share of the extra Ritz vectors at a restart.
+
+    Parameters
+    ----------
+    working : scipy.sparse.csr_matrix, shape (n, n)
+        The shifted matrix of the working pencil.
+    times_mass : callable
+        X ↦ BX for the working pencil's B.
+    weights : numpy.ndarray, shape (n,), or None
+        Row weights of the working pencil (None: it is the original pencil).
+    solve : callable
+        X ↦ (A − τB)⁻¹X.
+    tau : float
+        The shift (units of λ).
+    below, above : int
+        Numbers of wanted eigenpairs below and above τ.
+    tol : float
+        Largest acceptable relative residual of a returned pair.
+    out : numpy.ndarray, shape (n, below + above)
+        Receives the eigenvectors in original units, ascending, M-orthonormal to rounding.
+
+    Returns
+    -------
+    numpy.ndarray, shape (below + above,)
+        The Ritz values λ = τ + 1/θ, ascending.
+    """
+    storage, theta = _thick_restart(
+        working, times_mass, weights, solve, tau, below=below, above=above, tol=tol
+    )
+    values = tau + 1.0 / theta
+    ascending = np.argsort(values, kind="stable")
+    n = working.shape[0]
+    basis = storage.reshape((n, storage.size // n), order="F")
+    np.take(basis, ascending, axis=1, out=out)
+    if weights is not None:
+        out /= weights[:, None]
+    return values[ascending]
+
+
+def _thick_restart(
+    working: sp.csr_matrix,
+    times_mass: MassProduct,
+    weights: np.ndarray | None,
+    solve: Solve,
+    shift: float,
+    *,
+    below: int,
+    above: int,
+    tol: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The iteration of :func:`block_lanczos` and :func:`window_lanczos`.
+
+    Returns the flat F-ordered (n, columns) basis buffer whose first
+    ``below + above`` columns are the wanted Ritz vectors (the ``above`` largest θ,
+    largest first, then the ``below`` smallest, smallest first), in working units,
+    and their θ (below + above,).
+    """
+    n = working.shape[0]
+    k = below + above
+    width = block_width(k)
 
     def in_original_units(block: np.ndarray) -> np.ndarray:
         return block if weights is None else weights[:, None] * block
@@ -232,7 +329,13 @@ def block_lanczos(
             return column_norms(times_mass(vectors))
         return np.sqrt(np.einsum("ij,ij,i->j", vectors, vectors, weights**2))
 
-    keep = width * int(np.ceil((k + 2 * width) / width))
+    extra_below = 2 * width if not above else round(2 * width * below / k)
+    kept_below, kept_above = below + extra_below, above + 2 * width - extra_below
+    if above:
+        kept_above += -(kept_below + kept_above) % width
+    else:
+        kept_below += -(kept_below + kept_above) % width
+    keep = kept_below + kept_above
     size = keep + width * max(2, int(np.ceil(BASIS_GROWTH * keep / width)))
     if size + width > n:
         raise ValueError(f"block Lanczos needs more than {size + width} vertices, got {n}")
@@ -243,6 +346,9 @@ def block_lanczos(
     _, basis[:, :width], _ = _m_orthonormalize(
         rng.standard_normal((n, width)), times_mass, basis[:, :0], rng
     )
+    # Kept Ritz vectors: the kept_above largest θ, largest first, then the kept_below
+    # smallest, smallest first; the wanted ones lead each group.
+    wanted = np.r_[:above, kept_above : kept_above + below]
     filled, recent = width, 0
     for _ in range(MAX_RESTARTS):
         while True:
@@ -257,20 +363,23 @@ def block_lanczos(
                 break
             projected[filled : filled + width, current] = coupling
             filled += width
-        theta, ritz = scipy.linalg.eigh(0.5 * (projected + projected.T))
-        theta, ritz = theta[::-1], ritz[:, ::-1]
+        ascending, vectors = scipy.linalg.eigh(0.5 * (projected + projected.T))
+        theta, ritz = ascending[::-1], vectors[:, ::-1]
+        if kept_below:
+            theta = np.concatenate([theta[:kept_above], ascending[:kept_below]])
+            ritz = np.hstack([ritz[:, :kept_above], vectors[:, :kept_below]])
         tail = coupling @ ritz[size - width : size]
-        krylov = np.linalg.norm(tail[:, :k], axis=0)
+        magnitude = np.abs(theta[wanted])
+        krylov = np.linalg.norm(tail[:, wanted], axis=0)
         _rotate_in_place(basis, size, ritz[:, :keep])
-        if np.all(krylov <= KRYLOV_RTOL * tol * np.abs(theta[:k])):
-            values = sigma + 1.0 / theta[:k]
+        if np.all(krylov <= KRYLOV_RTOL * tol * magnitude):
             residuals = _ritz_residuals(
                 in_original_units(working @ basis[:, size : size + width]),
-                tail[:, :k],
-                theta[:k],
-                values,
-                mass_norms(basis[:, :k]),
-                sigma,
+                tail[:, wanted],
+                magnitude,
+                shift + 1.0 / theta[wanted],
+                mass_norms(basis[:, wanted]),
+                shift,
             )
             if np.all(residuals <= ACCEPT_FRACTION * tol):
                 break
@@ -280,20 +389,9 @@ def block_lanczos(
         projected[keep : keep + width, :keep] = tail[:, :keep]
         projected[:keep, keep : keep + width] = tail[:, :keep].T
         filled, recent = keep + width, 0
-    # The Ritz vectors are basis[:, :k], the head of ``storage``: shrinking it in place
-    # (a realloc) needs neither a copy nor fresh memory, whose first touch can cost more
-    # than the copy itself. While any view of ``storage`` is alive, resize refuses, and
-    # the columns are copied.
-    del basis
-    try:
-        storage.resize(n * k)
-    except ValueError:
-        storage = np.array(storage[: n * k])
-    vectors = storage.reshape((n, k), order="F")
-    _refine_null_vectors(vectors, zero_count(sigma + 1.0 / theta[:k], sigma), solve, times_mass)
-    if weights is not None:
-        vectors /= weights[:, None]
-    return vectors, backend
+    if below:  # the wanted columns first: the below group follows the extra above ones
+        basis[:, above:k] = basis[:, kept_above : kept_above + below]
+    return storage, theta[wanted]
 
 
 def _refine_null_vectors(

@@ -33,32 +33,31 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 import scipy.sparse as sp
 
-from albo.spectrum import (
-    ACCEPT_FRACTION,
-    BASIS_GROWTH,
-    KRYLOV_RTOL,
-    MAX_RESTARTS,
-    START_SEED,
-    _block_width,
-    _column_norms,
-    _m_orthonormalize,
-    _ritz_residuals,
-    _rotate_in_place,
-    _solve_block_lanczos,
-    _working_pencil,
-)
+from albo.lanczos import block_lanczos, window_lanczos, working_pencil
+from albo.threads import usable_cpus
 
 __all__ = [
+    "AUTO_MIN_PAIRS",
     "MATCH_RTOL",
     "OVERLAP",
+    "SERIAL_MIN_PAIRS",
+    "SHIFT_MOVES",
     "SPLIT_RTOL",
-    "SlicingError",
     "SliceResult",
+    "SlicingError",
+    "can_fork",
+    "edge_values",
+    "inertia_factor",
     "merge_slices",
     "plan_ranges",
+    "run_slices",
+    "shared_buffer",
+    "slice_plan",
+    "slice_shift",
+    "solve_sliced",
+    "solve_window",
     "weyl_estimate",
 ]
 
@@ -69,6 +68,11 @@ MATCH_RTOL = 1e-8
 #: The boundary is moved to a gap of at least this relative width (λ_{i+1} − λ_i)/λ_{i+1}
 #: so that no (near-)multiple eigenvalue is split between two slices.
 SPLIT_RTOL = 1e-6
+#: ``slices="auto"``: two slices on two processes from this many pairs when two CPUs are
+#: usable, and two slices in turn on one CPU from SERIAL_MIN_PAIRS (benchmarks/README.md,
+#: "Spectrum slicing").
+AUTO_MIN_PAIRS = 64
+SERIAL_MIN_PAIRS = 200
 #: How many times a slice's shift is moved when its inertia puts it outside its range.
 SHIFT_MOVES = 3
 
@@ -117,6 +121,59 @@ def weyl_estimate(mass: sp.spmatrix, index: np.ndarray | float) -> np.ndarray:
         :func:`place_shift`), never correctness, since the inertia gives the indices.
     """
     return 4.0 * np.pi * np.asarray(index, dtype=np.float64) / float(mass.sum())
+
+
+def slice_plan(
+    slices: int | str, k: int, *, zero_pairs: int, factorization: str
+) -> tuple[int, int]:
+    """How many slices, on how many processes, for k pairs.
+
+    Parameters
+    ----------
+    slices : int or "auto"
+        Requested number of slices. "auto": 2 when k ≥ :data:`AUTO_MIN_PAIRS` and two
+        CPUs are usable (:func:`albo.threads.usable_cpus`, which honours
+        ``OMP_NUM_THREADS``), or k ≥ :data:`SERIAL_MIN_PAIRS` on one CPU; else 1.
+    k : int
+        Number of pairs.
+    zero_pairs : int
+        Expected number of zero eigenvalues (free connected components): they must all
+        fall in the lowest slice, which alone refines null vectors.
+    factorization : str
+        The requested factorization; "scipy" (SuperLU) means one slice.
+
+    Returns
+    -------
+    slices, processes : int
+        At most as many slices as :func:`plan_ranges` allows for k (1 if the lowest
+        slice could not hold the zero pairs), and at most as many processes as
+        slices and usable CPUs (1 where fork is not available, see :func:`can_fork`).
+
+    Raises
+    ------
+    ValueError
+        If ``slices`` is neither "auto" nor a positive integer, or more than one slice
+        is asked for without CHOLMOD (scikit-sparse) or with ``factorization="scipy"``.
+    """
+    cpus = usable_cpus()
+    if slices == "auto":
+        try:
+            import sksparse.cholmod  # noqa: F401
+        except ImportError:
+            return 1, 1
+        wanted = 2 if k >= (AUTO_MIN_PAIRS if cpus >= 2 else SERIAL_MIN_PAIRS) else 1
+        if factorization == "scipy":
+            wanted = 1
+    elif isinstance(slices, bool) or not isinstance(slices, int | np.integer) or slices < 1:
+        raise ValueError(f"slices must be 'auto' or a positive integer, got {slices!r}")
+    else:
+        wanted = int(slices)
+        if wanted > 1 and factorization == "scipy":
+            raise ValueError("slices > 1 needs CHOLMOD; use factorization='auto' or 'cholmod'")
+    wanted = max(1, min(wanted, k // (4 * OVERLAP)))
+    if wanted > 1 and zero_pairs >= round(k / wanted) - OVERLAP:
+        wanted = 1
+    return wanted, min(wanted, cpus) if can_fork() else 1
 
 
 def plan_ranges(k: int, slices: int) -> list[tuple[int, int]]:
@@ -293,105 +350,6 @@ def _child(sender: Any, tasks: list[Callable[[], SliceResult]]) -> None:
     sender.close()
 
 
-def window_lanczos(
-    working: sp.csr_matrix,
-    times_mass: Callable[[np.ndarray], np.ndarray],
-    weights: np.ndarray | None,
-    solve: Callable[[np.ndarray], np.ndarray],
-    tau: float,
-    below: int,
-    above: int,
-    tol: float,
-    out: np.ndarray,
-) -> np.ndarray:
-    """The ``below`` eigenpairs just under τ and the ``above`` just over it.
-
-    Thick-restart block Lanczos on the shift-inverted operator, as
-    ``albo.spectrum._solve_block_lanczos`` but with the shift τ inside the spectrum:
-    θ = 1/(λ − τ) is negative below τ, so the wanted Ritz values are the ``above``
-    largest and the ``below`` smallest θ, and each side keeps its share of the
-    extra Ritz vectors at a restart.
-
-    The Ritz vectors, in original units and M-orthonormal to rounding, are written
-    into ``out`` (n, below + above) in ascending order of λ.
-
-    Returns
-    -------
-    numpy.ndarray, shape (below + above,)
-        Ritz values λ = τ + 1/θ, ascending.
-    """
-    n = working.shape[0]
-    count = below + above
-    width = _block_width(count)
-    extra = 2 * width
-    extra_below = extra if not above else int(round(extra * below / count))
-    kept_below, kept_above = below + extra_below, above + extra - extra_below
-    pad = -(kept_below + kept_above) % width
-    if above:
-        kept_above += pad
-    else:
-        kept_below += pad
-    keep = kept_below + kept_above
-    size = keep + width * max(2, int(np.ceil(BASIS_GROWTH * keep / width)))
-    if size + width > n:
-        raise SlicingError(f"a slice needs more than {size + width} vertices, got {n}")
-    rng = np.random.default_rng(START_SEED)
-    storage = np.empty(n * (size + width))
-    basis = storage.reshape((n, size + width), order="F")
-    projected = np.zeros((size, size))
-    _, basis[:, :width], _ = _m_orthonormalize(
-        rng.standard_normal((n, width)), times_mass, basis[:, :0], rng
-    )
-    # Kept Ritz vectors: the largest θ (above τ, nearest first), then the smallest.
-    order = np.concatenate([np.arange(size - 1, size - 1 - kept_above, -1), np.arange(kept_below)])
-    wanted = np.concatenate([np.arange(above), kept_above + np.arange(below)])
-    filled, recent = width, 0
-    for _ in range(MAX_RESTARTS):
-        while True:
-            current = slice(filled - width, filled)
-            expanded = solve(times_mass(basis[:, current]))
-            coefficients, basis[:, filled : filled + width], coupling = _m_orthonormalize(
-                expanded, times_mass, basis[:, :filled], rng, recent
-            )
-            projected[:filled, current] = coefficients
-            recent = min(filled, 2 * width)
-            if filled == size:
-                break
-            projected[filled : filled + width, current] = coupling
-            filled += width
-        theta, ritz = scipy.linalg.eigh(0.5 * (projected + projected.T))
-        theta, ritz = theta[order], ritz[:, order]
-        tail = coupling @ ritz[size - width : size]
-        _rotate_in_place(basis, size, ritz)
-        magnitude = np.abs(theta[wanted])
-        if np.all(np.linalg.norm(tail[:, wanted], axis=0) <= KRYLOV_RTOL * tol * magnitude):
-            shifted_next = working @ basis[:, size : size + width]
-            if weights is not None:
-                shifted_next *= weights[:, None]
-                norms = np.sqrt(
-                    np.einsum("ij,ij,i->j", basis[:, wanted], basis[:, wanted], weights**2)
-                )
-            else:
-                norms = _column_norms(times_mass(basis[:, wanted]))
-            residuals = _ritz_residuals(
-                shifted_next, tail[:, wanted], magnitude, tau + 1.0 / theta[wanted], norms, tau
-            )
-            if np.all(residuals <= ACCEPT_FRACTION * tol):
-                break
-        basis[:, keep : keep + width] = basis[:, size : size + width]
-        projected[:] = 0.0
-        projected[np.arange(keep), np.arange(keep)] = theta[:keep]
-        projected[keep : keep + width, :keep] = tail[:, :keep]
-        projected[:keep, keep : keep + width] = tail[:, :keep].T
-        filled, recent = keep + width, 0
-    values = tau + 1.0 / theta[wanted]
-    ascending = np.argsort(values, kind="stable")
-    np.take(basis, wanted[ascending], axis=1, out=out)
-    if weights is not None:
-        out /= weights[:, None]
-    return values[ascending]
-
-
 def slice_shift(mass: sp.spmatrix, lo: int, hi: int) -> float:
     """First shift of the slice of indices [lo, hi): Weyl's estimate of its middle eigenvalue."""
     return float(weyl_estimate(mass, 0.5 * (lo + hi)))
@@ -431,16 +389,20 @@ def solve_window(
     """
     tau = slice_shift(mass, lo, hi)
     for move in range(SHIFT_MOVES + 1):
-        working, times_mass, weights = _working_pencil(sp.csr_matrix(stiffness - tau * mass), mass)
+        working, times_mass, weights = working_pencil(sp.csr_matrix(stiffness - tau * mass), mass)
         solve, below_tau = inertia_factor(working)
         if lo <= below_tau <= hi or move == SHIFT_MOVES:
             break
         tau *= 0.5 * (lo + hi) / max(below_tau, 0.5)
     below, above = max(0, below_tau - lo), max(0, hi - below_tau)
     if below + above == hi - lo:
-        return window_lanczos(working, times_mass, weights, solve, tau, below, above, tol, out)
+        return window_lanczos(
+            working, times_mass, weights, solve, tau, below=below, above=above, tol=tol, out=out
+        )
     wide = np.empty((out.shape[0], below + above), order="F")
-    values = window_lanczos(working, times_mass, weights, solve, tau, below, above, tol, wide)
+    values = window_lanczos(
+        working, times_mass, weights, solve, tau, below=below, above=above, tol=tol, out=wide
+    )
     first = max(0, lo - below_tau)  # pairs below lo computed because τ lies above hi ...
     out[:] = wide[:, first : first + hi - lo]  # ... or below lo
     return values[first : first + hi - lo]
@@ -514,8 +476,13 @@ def solve_sliced(
 
         def run() -> SliceResult:
             if j == 0:
-                vectors, name = _solve_block_lanczos(
-                    stiffness - sigma * mass, mass, hi, sigma, tol, factorization
+                vectors, name = block_lanczos(
+                    stiffness - sigma * mass,
+                    mass,
+                    hi,
+                    sigma=sigma,
+                    tol=tol,
+                    factorization=factorization,
                 )
                 out[:] = vectors
                 backend.append(name)

@@ -43,6 +43,7 @@ from albo.linalg import (
 )
 from albo.mesh import MeshLike, as_mesh, read_only
 from albo.operators import OperatorLike, as_operator
+from albo.slicing import SlicingError, slice_plan, solve_sliced
 
 __all__ = [
     "CHECK_COLUMNS",
@@ -362,6 +363,7 @@ def eigen(
     tol: float = 1e-8,
     solver: str = "auto",
     factorization: str = "auto",
+    slices: int | str = "auto",
 ) -> Spectrum:
     """The ``k`` smallest eigenpairs of S φ = λ M φ.
 
@@ -394,6 +396,12 @@ def eigen(
     factorization : {"auto", "cholmod", "scipy"}, default "auto"
         Sparse factorization of S − σM: CHOLMOD if scikit-sparse is installed,
         else SciPy SuperLU in symmetric mode.
+    slices : int or "auto", default "auto"
+        With the block solver: cut the index range into this many slices, each a
+        shift-invert run around its own shift, on up to that many processes
+        (:mod:`albo.slicing`, ``docs/design.md``); needs CHOLMOD. "auto": see
+        :func:`albo.slicing.slice_plan`. The pairs are the same to rounding for any
+        number of slices, and bit for bit for any number of processes.
 
     Returns
     -------
@@ -445,13 +453,30 @@ def eigen(
         raise ValueError(f"sigma must be negative (S − σM must be positive definite), got {sigma}")
     if solver == "auto":
         solver = "dense" if len(active) <= max(DENSE_LIMIT, 4 * k) else "block"
+    count, workers = slice_plan(
+        slices, k, zero_pairs=len(free_components), factorization=factorization
+    )
     backend = "lapack"
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
             reduced = _solve_dense(s_active, m_active, k)
         else:
             shifted = s_active - sigma * m_active
-            if solver == "block":
+            if solver == "block" and count > 1:
+                try:
+                    reduced, backend = solve_sliced(
+                        s_active,
+                        m_active,
+                        k,
+                        sigma,
+                        tol,
+                        factorization,
+                        slices=count,
+                        workers=workers,
+                    )
+                except SlicingError:  # slices that do not fit together: one slice instead
+                    count = 1
+            if solver == "block" and count == 1:
                 reduced, backend = block_lanczos(
                     shifted, m_active, k, sigma=sigma, tol=tol, factorization=factorization
                 )
@@ -475,6 +500,7 @@ def eigen(
         "boundary": boundary,
         "solver": solver,
         "factorization": backend,
+        "slices": count if solver == "block" else 1,
         "tol": tol,
         "n_components": int(n_components),
         "n_zero": n_zero,

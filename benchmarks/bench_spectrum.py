@@ -3,11 +3,17 @@
 All methods solve the same generalized problem S φ = λ M φ (isotropic cotangent
 stiffness, Voronoi mass, from ``albo.laplacian``) in one process:
 
-- ``albo``: ``albo.eigen`` defaults (block Lanczos on one CHOLMOD factorization).
+- ``albo``: ``albo.eigen`` defaults (block Lanczos; ``slices="auto"``: spectrum slicing,
+  two slices on two processes from k = 64 when two CPUs are usable).
+- ``albo-1``: ``albo.eigen(slices=1)``: one block Lanczos run on one CHOLMOD factorization
+  (the solver before spectrum slicing, bit for bit).
+- ``albo-2``, ``albo-3``, …: ``albo.eigen(slices=s)`` (processes: min(s, usable CPUs)).
 - ``albo-arpack``: ``albo.eigen(solver="arpack")``: SciPy's ARPACK driven by the same
   CHOLMOD factor (shows what the block solver adds on top of the factorization).
 - ``scipy``: ``scipy.sparse.linalg.eigsh(S, k, M, sigma=-0.01)``, SuperLU shift-invert
   (what pyFM does).
+- ``eigsh-cholmod``: the same ``eigsh`` call with a CHOLMOD factor of S + 0.01 M
+  (scikit-sparse, simplicial) as ``OPinv``: the best a SciPy user gets with one line more.
 - ``lapy``: ``lapy.Solver(...).eigs(k)`` (its default SuperLU path, sigma=-0.01) with
   its matrices replaced by the same S and M.
 
@@ -19,7 +25,13 @@ eigenvalues from the first method's, the largest relative residual ‖Sφ − λ
 non-zero pairs, and the peak resident memory above the pre-call baseline (sampled every
 5 ms by a psutil thread, so native CHOLMOD/SuperLU allocations are seen), measured in one
 extra, untimed run per method: the sampling thread competes for the GIL and made albo's
-timed runs ≈ 15 % slower (michael0, k = 100: 4.1 vs 3.5 s wall).
+timed runs ≈ 15 % slower (michael0, k = 100: 4.1 vs 3.5 s wall). The forked slice
+processes are included: their proportional set size (PSS, pages shared with this
+process counted once in all) is added to this process's.
+
+Meshes are paths under ``--data``, or ``icosphere:S`` for a unit icosphere with S
+subdivisions (10·4^S + 2 vertices; S = 7: 163,842) whose vertices are moved by 0.1 × the
+mean edge length of seeded Gaussian noise (so no eigenvalue is exactly multiple).
 
 BLAS threads are fixed (default 1, ``--threads``) before NumPy loads, for every method;
 ``--threads default`` leaves the environment alone (what a user gets: OpenBLAS uses every
@@ -42,7 +54,7 @@ def _parse() -> argparse.Namespace:
         "--meshes", default="tosca/michael0.off,kids/0001.null.0.off,classic/armadillo.obj"
     )
     parser.add_argument("-k", default="100,300", help="comma-separated eigenpair counts")
-    parser.add_argument("--methods", default="albo,albo-arpack,scipy,lapy")
+    parser.add_argument("--methods", default="albo,albo-1,eigsh-cholmod,albo-arpack,scipy,lapy")
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument(
         "--threads", default="1", help="OPENBLAS/OMP/MKL threads, or 'default' to leave them"
@@ -62,6 +74,7 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 import psutil  # noqa: E402
+import scipy.sparse as sp  # noqa: E402
 import scipy.sparse.linalg as sla  # noqa: E402
 
 import albo  # noqa: E402
@@ -81,22 +94,56 @@ class PeakMemory:
 
     def _sample(self) -> None:
         while self._running:
-            self.peak = max(self.peak, self._process.memory_info().rss)
+            self.peak = max(self.peak, self._resident())
             time.sleep(0.005)
+
+    def _resident(self) -> int:
+        total = self._process.memory_info().rss
+        for child in self._process.children(recursive=True):
+            try:
+                total += child.memory_full_info().pss
+            except psutil.Error:  # ended meanwhile
+                pass
+        return total
 
     def __exit__(self, *exc) -> None:
         self._running = False
         self._thread.join()
-        self.peak = max(self.peak, self._process.memory_info().rss)
+        self.peak = max(self.peak, self._resident())
 
     @property
     def extra(self) -> int:
         return self.peak - self.baseline
 
 
-def _albo(op, k, solver="auto"):
-    spectrum = albo.eigen(op, k=k, solver=solver)
+def _albo(op, k, solver="auto", slices="auto"):
+    spectrum = albo.eigen(op, k=k, solver=solver, slices=slices)
     return spectrum.values, spectrum.vectors
+
+
+def _eigsh_cholmod(op, k):
+    from sksparse.cholmod import cholesky
+
+    n = op.stiffness.shape[0]
+    solve = cholesky(sp.csc_matrix(op.stiffness + 0.01 * op.mass), mode="simplicial").solve_A
+    inverse = sla.LinearOperator((n, n), matvec=solve, matmat=solve, dtype=np.float64)
+    values, vectors = sla.eigsh(op.stiffness, k=k, M=op.mass, sigma=-0.01, OPinv=inverse)
+    order = np.argsort(values)
+    return values[order], vectors[:, order]
+
+
+def _mesh(relative):
+    if relative.startswith("icosphere:"):
+        import trimesh
+
+        sphere = trimesh.creation.icosphere(subdivisions=int(relative.split(":")[1]))
+        edges = sphere.vertices[sphere.edges_unique]
+        scale = 0.1 * np.linalg.norm(edges[:, 0] - edges[:, 1], axis=1).mean()
+        noise = np.random.default_rng(20261216).standard_normal(sphere.vertices.shape)
+        return albo.Mesh(sphere.vertices + scale * noise, sphere.faces, name=relative)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return albo.load_mesh(os.path.join(ARGS.data, relative))
 
 
 def _scipy(op, k):
@@ -122,21 +169,26 @@ def _residual(op, values, vectors) -> float:
     return float((numerator / scale).max())
 
 
+LOAD_AT_START = os.getloadavg()[0]
+
+
 def main() -> int:
     methods = ARGS.methods.split(",")
     sizes = [int(k) for k in ARGS.k.split(",")]
     rows = []
     for relative in ARGS.meshes.split(","):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            mesh = albo.load_mesh(os.path.join(ARGS.data, relative))
+        mesh = _mesh(relative)
         op = albo.laplacian(mesh)
         runners = {
             "albo": lambda k, op=op: _albo(op, k),
             "albo-arpack": lambda k, op=op: _albo(op, k, solver="arpack"),
+            "eigsh-cholmod": lambda k, op=op: _eigsh_cholmod(op, k),
             "scipy": lambda k, op=op: _scipy(op, k),
             "lapy": lambda k, op=op, mesh=mesh: _lapy(op, k, mesh),
         }
+        for method in methods:
+            if method.startswith("albo-") and method[5:].isdigit():
+                runners[method] = lambda k, op=op, s=int(method[5:]): _albo(op, k, slices=s)
         for k in sizes:
             runs = {method: [] for method in methods}  # (wall, cpu) per repeat
             results = {}  # method -> (values, vectors) of its last repeat
@@ -182,8 +234,8 @@ def main() -> int:
                     flush=True,
                 )
     print(
-        f"\nload average at end: {os.getloadavg()[0]:.1f}; BLAS threads: {ARGS.threads}; "
-        f"repeats: {ARGS.repeats}\n"
+        f"\nload average at start {LOAD_AT_START:.1f}, at end {os.getloadavg()[0]:.1f}; "
+        f"BLAS threads: {ARGS.threads}; repeats: {ARGS.repeats}\n"
     )
     print(
         f"| mesh | k | method | wall (median) | wall range | CPU (median) | wall / {methods[0]} "

@@ -18,8 +18,10 @@ from albo.slicing import (
     inertia_factor,
     merge_slices,
     plan_ranges,
+    slice_plan,
     solve_sliced,
 )
+from albo.threads import usable_cpus
 from shapes import icosphere
 
 cholesky = pytest.importorskip("sksparse.cholmod").cholesky
@@ -121,33 +123,65 @@ def test_boundary_inside_a_cluster_returns_each_eigenvalue_once(jitter):
     assert np.all(_relative_residuals(op, values[1:], vectors[:, 1:]) <= 1e-8)
     gram = vectors.T @ (op.mass @ vectors)
     assert np.abs(gram - np.eye(k)).max() <= 1e-8  # no pair twice, none missing
+    spectrum = albo.eigen(op, k=k, solver="block", slices=2)
+    assert spectrum.params["slices"] == 2
+    np.testing.assert_allclose(spectrum.values[1:], reference[1:], rtol=1e-8)
+    assert spectrum.residuals.max() <= 1e-8
     degree = np.round((-1 + np.sqrt(1 + 4 * values / values[1] * 2)) / 2).astype(int)
     np.testing.assert_array_equal(np.bincount(degree), 2 * np.arange(8) + 1)
 
 
 @pytest.mark.parametrize("sample", ["wolf", "horse"])
-def test_sliced_pairs_match_scipy(sample):
+def test_sliced_eigen_matches_scipy(sample):
     op = albo.laplacian(albo.datasets.sample(sample))
-    values, vectors = _sliced(op, 100, 3)
-    np.testing.assert_allclose(values[1:], _scipy_values(op, 100)[1:], rtol=1e-8)
-    assert np.all(_relative_residuals(op, values[1:], vectors[:, 1:]) <= 1e-8)
+    spectrum = albo.eigen(op, k=100, solver="block", slices=3)
+    assert spectrum.params["slices"] == 3  # no fallback to one slice
+    np.testing.assert_allclose(spectrum.values[1:], _scipy_values(op, 100)[1:], rtol=1e-8)
+    assert spectrum.residuals.max() <= 1e-8
+    assert spectrum.params["n_zero"] == 1
+    assert _relative_residuals(op, spectrum.values[1:], spectrum.vectors[:, 1:]).max() <= 1e-8
 
 
-def test_forked_slices_give_the_same_bits_as_slices_in_turn():
+def test_forked_slices_give_the_same_bits_as_slices_in_turn(monkeypatch):
     op = albo.laplacian(albo.datasets.sample("wolf"))
-    _, serial = _sliced(op, 80, 3, workers=1)
-    _, forked = _sliced(op, 80, 3, workers=2)
-    np.testing.assert_array_equal(serial, forked)
+    forked = albo.eigen(op, k=80, solver="block", slices=3)
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")  # one usable CPU: the slices run in turn
+    assert slice_plan(3, 80, zero_pairs=1, factorization="auto") == (3, 1)
+    serial = albo.eigen(op, k=80, solver="block", slices=3)
+    np.testing.assert_array_equal(serial.vectors, forked.vectors)
+    np.testing.assert_array_equal(serial.values, forked.values)
+
+
+def test_slices_that_do_not_fit_fall_back_to_one_slice(monkeypatch):
+    op = albo.laplacian(albo.datasets.sample("wolf"))
+    single = albo.eigen(op, k=60, solver="block", slices=1)
+    monkeypatch.setattr(albo.slicing, "MATCH_RTOL", -1.0)  # every overlap "disagrees"
+    fallback = albo.eigen(op, k=60, solver="block", slices=2)
+    assert fallback.params["slices"] == 1
+    np.testing.assert_array_equal(fallback.vectors, single.vectors)
+
+
+def test_slice_plan(monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    assert slice_plan("auto", 100, zero_pairs=1, factorization="auto") == (1, 1)
+    assert slice_plan("auto", 300, zero_pairs=1, factorization="auto") == (2, 1)
+    assert slice_plan("auto", 300, zero_pairs=1, factorization="scipy") == (1, 1)
+    assert slice_plan(4, 40, zero_pairs=1, factorization="auto") == (2, 1)  # 16 pairs a slice
+    assert slice_plan(2, 100, zero_pairs=50, factorization="auto") == (1, 1)  # zeros in slice 0
+    for bad in (0, -1, 1.5, True, "two"):
+        with pytest.raises(ValueError, match="slices must be"):
+            slice_plan(bad, 100, zero_pairs=1, factorization="auto")
+    with pytest.raises(ValueError, match="needs CHOLMOD"):
+        slice_plan(2, 100, zero_pairs=1, factorization="scipy")
+    monkeypatch.delenv("OMP_NUM_THREADS")
+    if usable_cpus() >= 2:
+        assert slice_plan("auto", 100, zero_pairs=1, factorization="auto") == (2, 2)
+        assert slice_plan("auto", 63, zero_pairs=1, factorization="auto") == (1, 1)
 
 
 def test_a_wrong_eigenvalue_estimate_only_moves_the_shifts():
     # Weyl's law reads the area from M; S × 6 puts every eigenvalue 6 times above it.
     op = albo.laplacian(albo.datasets.sample("wolf"))
-    scaled = (6.0 * op.stiffness, op.mass)
-    stiffness, mass = scaled[0].tocsr(), scaled[1].tocsr()
-    with threadpool_limits(limits=1, user_api="blas"):
-        vectors, _ = solve_sliced(
-            stiffness, mass, 60, shift_for(stiffness, mass), 1e-8, "auto", slices=2, workers=1
-        )
-    values = np.einsum("ij,ij->j", vectors, stiffness @ vectors)
-    np.testing.assert_allclose(values[1:], 6.0 * _scipy_values(op, 60)[1:], rtol=1e-8)
+    spectrum = albo.eigen((6.0 * op.stiffness, op.mass), k=60, solver="block", slices=2)
+    assert spectrum.params["slices"] == 2
+    np.testing.assert_allclose(spectrum.values[1:], 6.0 * _scipy_values(op, 60)[1:], rtol=1e-8)

@@ -399,7 +399,7 @@ def eigen(
     slices : int or "auto", default "auto"
         With the block solver: cut the index range into this many slices, each a
         shift-invert run around its own shift, on up to that many processes
-        (:mod:`albo.slicing`, ``docs/design.md``); needs CHOLMOD. "auto": see
+        (:mod:`albo.slicing`); needs CHOLMOD. "auto": see
         :func:`albo.slicing.slice_plan`. The pairs are the same to rounding for any
         number of slices, and bit for bit for any number of processes.
 
@@ -460,9 +460,12 @@ def eigen(
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
             reduced = _solve_dense(s_active, m_active, k)
+        elif solver == "arpack":
+            solve, backend = linalg.factorize(s_active - sigma * m_active, factorization)
+            reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
         else:
-            shifted = s_active - sigma * m_active
-            if solver == "block" and count > 1:
+            reduced = None
+            if count > 1:
                 try:
                     reduced, backend = solve_sliced(
                         s_active,
@@ -476,13 +479,15 @@ def eigen(
                     )
                 except SlicingError:  # slices that do not fit together: one slice instead
                     count = 1
-            if solver == "block" and count == 1:
+            if reduced is None:
                 reduced, backend = block_lanczos(
-                    shifted, m_active, k, sigma=sigma, tol=tol, factorization=factorization
+                    s_active - sigma * m_active,
+                    m_active,
+                    k,
+                    sigma=sigma,
+                    tol=tol,
+                    factorization=factorization,
                 )
-            else:
-                solve, backend = linalg.factorize(shifted, factorization)
-                reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
         values, reduced, residuals = _finalize(s_active, m_active, reduced, sigma)
     if len(active) == n:
         vectors = reduced

@@ -42,7 +42,6 @@ __all__ = [
     "AUTO_MIN_PAIRS",
     "MATCH_RTOL",
     "OVERLAP",
-    "SERIAL_MIN_PAIRS",
     "SHIFT_MOVES",
     "SPLIT_RTOL",
     "SliceResult",
@@ -68,11 +67,10 @@ MATCH_RTOL = 1e-8
 #: The boundary is moved to a gap of at least this relative width (λ_{i+1} − λ_i)/λ_{i+1}
 #: so that no (near-)multiple eigenvalue is split between two slices.
 SPLIT_RTOL = 1e-6
-#: ``slices="auto"``: two slices on two processes from this many pairs when two CPUs are
-#: usable, and two slices in turn on one CPU from SERIAL_MIN_PAIRS (benchmarks/README.md,
-#: "Spectrum slicing").
-AUTO_MIN_PAIRS = 64
-SERIAL_MIN_PAIRS = 200
+#: ``slices="auto"`` uses two slices from this many pairs (on two processes when two CPUs
+#: are usable, else in turn): from there on two slices also take less CPU time in all
+#: than one, so they pay on a loaded machine too (benchmarks/README.md, "Spectrum slicing").
+AUTO_MIN_PAIRS = 250
 #: How many times a slice's shift is moved when its inertia puts it outside its range.
 SHIFT_MOVES = 3
 
@@ -131,9 +129,8 @@ def slice_plan(
     Parameters
     ----------
     slices : int or "auto"
-        Requested number of slices. "auto": 2 when k ≥ :data:`AUTO_MIN_PAIRS` and two
-        CPUs are usable (:func:`albo.threads.usable_cpus`, which honours
-        ``OMP_NUM_THREADS``), or k ≥ :data:`SERIAL_MIN_PAIRS` on one CPU; else 1.
+        Requested number of slices. "auto": 2 when k ≥ :data:`AUTO_MIN_PAIRS`, else 1
+        (the same whatever the number of CPUs, so the pairs are too).
     k : int
         Number of pairs.
     zero_pairs : int
@@ -147,7 +144,8 @@ def slice_plan(
     slices, processes : int
         At most as many slices as :func:`plan_ranges` allows for k (1 if the lowest
         slice could not hold the zero pairs), and at most as many processes as
-        slices and usable CPUs (1 where fork is not available, see :func:`can_fork`).
+        slices and usable CPUs (:func:`albo.threads.usable_cpus`, which honours
+        ``OMP_NUM_THREADS``; 1 where fork is not available, see :func:`can_fork`).
 
     Raises
     ------
@@ -161,7 +159,7 @@ def slice_plan(
             import sksparse.cholmod  # noqa: F401
         except ImportError:
             return 1, 1
-        wanted = 2 if k >= (AUTO_MIN_PAIRS if cpus >= 2 else SERIAL_MIN_PAIRS) else 1
+        wanted = 2 if k >= AUTO_MIN_PAIRS else 1
         if factorization == "scipy":
             wanted = 1
     elif isinstance(slices, bool) or not isinstance(slices, int | np.integer) or slices < 1:

@@ -106,7 +106,8 @@ class Spectrum:
     params : dict
         JSON-serializable record of what produced the spectrum: the operator's
         params under ``"operator"``, and ``k``, ``sigma``, ``boundary``,
-        ``solver``, ``factorization``, ``tol``, ``n_components``, ``n_zero``,
+        ``solver``, ``factorization``, ``slices`` (how many slices were used),
+        ``tol``, ``n_components``, ``n_zero``,
         ``zero_residual_floor`` (the residual of the exact null vectors in floating
         point, see :data:`ZERO_FLOOR_FACTOR`).
     """

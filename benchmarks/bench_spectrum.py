@@ -26,8 +26,8 @@ non-zero pairs, and the peak resident memory above the pre-call baseline (sample
 5 ms by a psutil thread, so native CHOLMOD/SuperLU allocations are seen), measured in one
 extra, untimed run per method: the sampling thread competes for the GIL and made albo's
 timed runs ≈ 15 % slower (michael0, k = 100: 4.1 vs 3.5 s wall). The forked slice
-processes are included: their proportional set size (PSS, pages shared with this
-process counted once in all) is added to this process's.
+processes are included: memory is the proportional set size (PSS) of this process and
+its children, so pages shared between them after the fork are counted once in all.
 
 Meshes are paths under ``--data``, or ``icosphere:S`` for a unit icosphere with S
 subdivisions (10·4^S + 2 vertices; S = 7: 163,842) whose vertices are moved by 0.1 × the
@@ -81,11 +81,11 @@ import albo  # noqa: E402
 
 
 class PeakMemory:
-    """Peak RSS above the starting RSS while the ``with`` block runs (bytes)."""
+    """Peak PSS (with forked children) above the starting PSS while ``with`` runs (bytes)."""
 
     def __enter__(self) -> PeakMemory:
         self._process = psutil.Process()
-        self.baseline = self._process.memory_info().rss
+        self.baseline = self._resident()
         self.peak = self.baseline
         self._running = True
         self._thread = threading.Thread(target=self._sample, daemon=True)
@@ -98,7 +98,7 @@ class PeakMemory:
             time.sleep(0.005)
 
     def _resident(self) -> int:
-        total = self._process.memory_info().rss
+        total = self._process.memory_full_info().pss
         for child in self._process.children(recursive=True):
             try:
                 total += child.memory_full_info().pss

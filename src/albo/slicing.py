@@ -17,7 +17,10 @@ the widest relative gap inside the overlap, so that a cluster of (near-)multiple
 eigenvalues is taken whole from one slice. Each orthogonalization basis holds about
 k/s vectors instead of k, so the re-orthogonalization and Rayleigh-Ritz work, which
 grows as (basis size)², falls; the slices share no data and run on separate cores
-(forked processes writing into one shared buffer, see :func:`run_slices`).
+(forked processes writing into one shared buffer, see :func:`run_slices`). Every slice
+needs almost as many block solves as one run for all k pairs would, so slicing pays only
+from a few hundred pairs (:data:`AUTO_MIN_PAIRS`; benchmarks/README.md, "Spectrum
+slicing").
 The output is the same, bit for bit, whatever the number of processes and whichever
 slice finishes first: every slice is computed by the same code from the same inputs,
 and the merge reads them in index order.
@@ -116,7 +119,7 @@ def weyl_estimate(mass: sp.spmatrix, index: np.ndarray | float) -> np.ndarray:
     numpy.ndarray
         The estimates, same shape as ``index``. Only used to place the shifts: a
         wrong estimate costs time (the slice's shift is moved, see
-        :func:`place_shift`), never correctness, since the inertia gives the indices.
+        :func:`solve_window`), never correctness, since the inertia gives the indices.
     """
     return 4.0 * np.pi * np.asarray(index, dtype=np.float64) / float(mass.sum())
 

@@ -166,7 +166,7 @@ def test_slices_that_do_not_fit_fall_back_to_one_slice(monkeypatch):
 def test_slice_plan(monkeypatch):
     monkeypatch.setenv("OMP_NUM_THREADS", "1")
     assert slice_plan("auto", AUTO_MIN_PAIRS - 1, zero_pairs=1, factorization="auto") == (1, 1)
-    assert slice_plan("auto", AUTO_MIN_PAIRS, zero_pairs=1, factorization="auto") == (2, 1)
+    assert slice_plan("auto", AUTO_MIN_PAIRS, zero_pairs=1, factorization="auto") == (1, 1)
     assert slice_plan("auto", 300, zero_pairs=1, factorization="scipy") == (1, 1)
     assert slice_plan(4, 40, zero_pairs=1, factorization="auto") == (2, 1)  # 16 pairs a slice
     assert slice_plan(2, 100, zero_pairs=50, factorization="auto") == (1, 1)  # zeros in slice 0
@@ -176,8 +176,8 @@ def test_slice_plan(monkeypatch):
     with pytest.raises(ValueError, match="needs CHOLMOD"):
         slice_plan(2, 100, zero_pairs=1, factorization="scipy")
     monkeypatch.delenv("OMP_NUM_THREADS")
-    processes = min(2, usable_cpus()) if can_fork() else 1
-    assert slice_plan("auto", 300, zero_pairs=1, factorization="auto") == (2, processes)
+    two = (2, 2) if usable_cpus() >= 2 and can_fork() else (1, 1)
+    assert slice_plan("auto", 300, zero_pairs=1, factorization="auto") == two
     assert slice_plan("auto", 100, zero_pairs=1, factorization="auto") == (1, 1)
 
 

@@ -70,9 +70,9 @@ MATCH_RTOL = 1e-8
 #: The boundary is moved to a gap of at least this relative width (λ_{i+1} − λ_i)/λ_{i+1}
 #: so that no (near-)multiple eigenvalue is split between two slices.
 SPLIT_RTOL = 1e-6
-#: ``slices="auto"`` uses two slices from this many pairs (on two processes when two CPUs
-#: are usable, else in turn): from there on two slices also take less CPU time in all
-#: than one, so they pay on a loaded machine too (benchmarks/README.md, "Spectrum slicing").
+#: ``slices="auto"`` uses two slices on two processes from this many pairs when two CPUs
+#: are usable (else one slice: two in turn took 13 % less CPU but 15 % more wall time at
+#: michael0 k = 300 on the loaded machine; benchmarks/README.md, "Spectrum slicing").
 AUTO_MIN_PAIRS = 250
 #: How many times a slice's shift is moved when its inertia puts it outside its range.
 SHIFT_MOVES = 3
@@ -132,8 +132,9 @@ def slice_plan(
     Parameters
     ----------
     slices : int or "auto"
-        Requested number of slices. "auto": 2 when k ≥ :data:`AUTO_MIN_PAIRS`, else 1
-        (the same whatever the number of CPUs, so the pairs are too).
+        Requested number of slices. "auto": 2 when k ≥ :data:`AUTO_MIN_PAIRS` and two
+        CPUs are usable, else 1 (so ``OMP_NUM_THREADS=1`` runs exactly the one-slice
+        solver; the pairs of 1 and 2 slices agree to rounding, not bit for bit).
     k : int
         Number of pairs.
     zero_pairs : int
@@ -162,7 +163,7 @@ def slice_plan(
             import sksparse.cholmod  # noqa: F401
         except ImportError:
             return 1, 1
-        wanted = 2 if k >= AUTO_MIN_PAIRS else 1
+        wanted = 2 if k >= AUTO_MIN_PAIRS and cpus >= 2 and can_fork() else 1
         if factorization == "scipy":
             wanted = 1
     elif isinstance(slices, bool) or not isinstance(slices, int | np.integer) or slices < 1:

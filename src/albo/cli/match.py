@@ -1,4 +1,4 @@
-"""``albo match``: a dense correspondence between two shapes by nearest spectral descriptors."""
+"""``albo match``: dense correspondence TARGET → SOURCE by nearest descriptors or functional map."""
 
 from __future__ import annotations
 
@@ -8,39 +8,48 @@ from pathlib import Path
 
 import numpy as np
 
-from albo.cli._common import add_operator_arguments, build_operator, mesh_path
+from albo.cli._common import add_operator_arguments, build_operator, given_options, mesh_path
 from albo.cli.spectrum import Stages, add_eigen_arguments, eigenpairs
 
-HIT_FRACTIONS = (0.0025, 0.005, 0.01)
-"""Fractions of the target's vertices at which the hit ratio is reported (paper Fig. 7)."""
+__all__ = ["read_truth", "register", "run"]
+
+DESCRIPTION = """\
+Match every vertex of TARGET to a vertex of SOURCE, from the eigenpairs of the chosen
+operator on both shapes.
+
+--method nearest (default): the SOURCE vertex with the nearest spectral descriptor (HKS
+with log-L2 distance, or WKS with L2) on SOURCE's times/energies.
+--method fmap: a functional map (Ovsjanikov et al. 2012) from WKS descriptors with
+Laplacian commutativity, descriptor commutativity and orientation terms, refined by
+ZoomOut (Melzi et al. 2019), then nearest neighbours in the aligned spectral embedding
+(docs/matching.md); the map is also written as an .npz file.
+
+Writes a CSV with one row per TARGET vertex (target_vertex, source_vertex, 0-based).
+With --truth, prints the share of exactly matched vertices, the mean Euclidean and
+geodesic errors over √area(SOURCE) (heat-method geodesics on --error-samples farthest-point
+samples of SOURCE, Kim et al. 2011) and for --method nearest the hit ratios at 0.25 %, 0.5 % and
+1 % of the ranks (paper Fig. 7), and writes the cumulative geodesic error curve (CSV).
+"""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``match`` subcommand."""
     parser = subparsers.add_parser(
         "match",
-        help="correspondence TARGET → SOURCE by nearest HKS or WKS descriptors",
-        description=(
-            "Match every vertex of TARGET to the SOURCE vertex with the nearest spectral "
-            "descriptor (HKS with log-L2 distance, or WKS with L2), both computed from the "
-            "same operator and on the same time/energy samples (those of SOURCE). Writes a "
-            "CSV with one row per TARGET vertex (target_vertex, source_vertex, 0-based). "
-            "With --truth, also prints the hit ratio at 0.25 %, 0.5 % and 1 % of the "
-            "ranks (paper Fig. 7, 1000 farthest-point samples of SOURCE), the share of "
-            "exactly matched vertices and the mean Euclidean error over √area(SOURCE)."
-        ),
+        help="correspondence TARGET → SOURCE by nearest descriptors or a functional map",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("source", metavar="SOURCE", help="shape matched to (the null shape X)")
     parser.add_argument("target", metavar="TARGET", help="shape whose vertices are matched (Y)")
     parser.add_argument(
         "--repair",
         action="store_true",
-        help="repair both meshes (see albo info --help); the CSV and PLY then index the "
+        help="repair both meshes (see albo info --help); the outputs then index the "
         "repaired vertices, and --truth (which indexes the files' vertices) is carried over",
     )
-    parser.add_argument("--kind", choices=["hks", "wks"], default="hks", help="descriptor")
     parser.add_argument(
-        "--samples", type=int, default=100, metavar="N", help="HKS times / WKS energies (100)"
+        "--method", choices=["nearest", "fmap"], default="nearest", help="(default nearest)"
     )
     parser.add_argument(
         "--truth",
@@ -48,16 +57,64 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="ground truth TARGET → SOURCE: a SHREC'10 .labels file, a SHREC'16 _ref.txt "
         "file, or 'identity' for shapes with one vertex order (TOSCA poses, KIDS)",
     )
+    nearest = parser.add_argument_group("--method nearest")
+    unset = argparse.SUPPRESS  # only the options given are passed on: the library's defaults
+    nearest.add_argument(
+        "--kind", choices=["hks", "wks"], default=unset, help="descriptor (default hks)"
+    )
+    nearest.add_argument(
+        "--samples", type=int, metavar="N", dest="n_samples", default=unset,
+        help="HKS times / WKS energies (100)",
+    )  # fmt: skip
+    fmap = parser.add_argument_group("--method fmap")
+    fmap.add_argument(
+        "--size", type=int, metavar="K", dest="k_x", default=unset,
+        help="functional map size k (35)",
+    )  # fmt: skip
+    fmap.add_argument(
+        "--refine", choices=["zoomout", "none"], default=unset,
+        help="refinement (default zoomout)",
+    )  # fmt: skip
+    fmap.add_argument(
+        "--steps", type=int, metavar="N", default=unset, help="ZoomOut iterations (15)"
+    )
+    fmap.add_argument(
+        "--orientation-weight", type=float, metavar="W", default=unset,
+        help="weight of the orientation term (1; 0 lets symmetric shapes flip)",
+    )  # fmt: skip
     add_operator_arguments(parser)
     add_eigen_arguments(parser)
     parser.add_argument(
-        "-o", "--output", default="matches.csv", metavar="CSV", help="output file (.csv)"
+        "--error-samples",
+        type=int,
+        metavar="N",
+        dest="samples",
+        default=argparse.SUPPRESS,
+        help="with --truth: farthest-point samples of SOURCE for the geodesic error (1000)",
     )
-    parser.add_argument(
+    outputs = parser.add_argument_group("outputs")
+    outputs.add_argument(
+        "-o", "--output", default="matches.csv", metavar="CSV", help="vertex map (.csv)"
+    )
+    outputs.add_argument(
+        "--fmap", metavar="NPZ", help="functional map file (default: the CSV's name, .npz)"
+    )
+    outputs.add_argument(
         "--ply",
         metavar="PLY",
         help="also write TARGET with the colors of its matched SOURCE positions (a visual "
         "check of the map) and the matched vertex as the 'match' property",
+    )
+    outputs.add_argument(
+        "--png",
+        metavar="PNG",
+        help="render SOURCE coloured by position and TARGET by its matched positions "
+        "(needs albo[viz]); with --truth also the error curve as PNG_errors.png",
+    )
+    outputs.add_argument(
+        "--curve",
+        metavar="CSV",
+        help="with --truth: the error curve (default: the CSV's name + _errors.csv)",
     )
     parser.set_defaults(func=run)
 
@@ -85,45 +142,47 @@ def read_truth(spec: str, n_target: int, n_source: int) -> np.ndarray:
     return labels
 
 
-def descriptors(kind: str, source_spectrum, target_spectrum, samples: int):
-    """Descriptors of both shapes on SOURCE's samples, and the metric to compare them."""
-    from albo import descriptors as signatures
-
-    if samples < 1:
-        raise ValueError(f"--samples must be positive, got {samples}")
-    if kind == "hks":
-        times = signatures.default_times(source_spectrum, samples)
-        pair = (signatures.hks(spectrum, times) for spectrum in (source_spectrum, target_spectrum))
-        return (*pair, "log-l2")
-    energies = signatures.default_energies(source_spectrum, samples)
-    pair = (signatures.wks(spectrum, energies) for spectrum in (source_spectrum, target_spectrum))
-    return (*pair, "l2")
+NEAREST_OPTIONS = {"kind": "--kind", "n_samples": "--samples"}
+FMAP_OPTIONS = {
+    "k_x": "--size",
+    "refine": "--refine",
+    "steps": "--steps",
+    "orientation_weight": "--orientation-weight",
+}
 
 
-def evaluate(source, desc_source, desc_target, matches, truth, metric) -> dict[str, float]:
-    """Hit ratios (paper Fig. 7), exact-match share and mean error of the dense map."""
-    from albo.evaluation.protocols import hit_ratio
-    from albo.matching import farthest_point_sampling
+def _check_options(args: argparse.Namespace) -> None:
+    other = FMAP_OPTIONS if args.method == "nearest" else NEAREST_OPTIONS
+    given = [flag for name, flag in other.items() if hasattr(args, name)]
+    if given:
+        raise ValueError(f"{', '.join(given)} do(es) not apply to --method {args.method}")
+    if args.method == "nearest" and args.fmap is not None:
+        raise ValueError("--fmap needs --method fmap")
 
-    samples = farthest_point_sampling(source, min(1000, source.n_vertices))
-    hits = hit_ratio(desc_source, desc_target, samples, truth, np.array(HIT_FRACTIONS), metric)
-    known = truth >= 0
-    error = np.linalg.norm(source.vertices[matches[known]] - source.vertices[truth[known]], axis=1)
-    summary = {
-        f"hit_ratio_{100 * p:g}%": float(h) for p, h in zip(HIT_FRACTIONS, hits, strict=True)
-    }
-    summary["exact_share"] = float(np.mean(matches[known] == truth[known]))
-    summary["mean_error_over_sqrt_area"] = float(error.mean() / np.sqrt(source.area))
-    return summary
+
+def _correspondence(args: argparse.Namespace, meshes: list, spectra: list, operators: list):
+    from albo.matching import SpectralShape, match_fmap, match_nearest
+
+    if args.method == "nearest":
+        return match_nearest(*spectra, **given_options(args, tuple(NEAREST_OPTIONS)))
+    shapes = [
+        SpectralShape(mesh, spectrum, op.mass)
+        for mesh, spectrum, op in zip(meshes, spectra, operators, strict=True)
+    ]
+    return match_fmap(*shapes, **given_options(args, tuple(FMAP_OPTIONS)))
+
+
+def _sibling(path: str, suffix: str) -> Path:
+    output = Path(path)
+    return output.with_name(output.stem + suffix)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Compute both spectra and descriptors, match, write the CSV (and PLY), report."""
-    from albo.colors import position_colors
+    """Compute both spectra, match, write the outputs, report."""
     from albo.datasets import remap_labels
-    from albo.io import load_mesh, save_mesh
-    from albo.matching import match_descriptors
+    from albo.io import load_mesh, load_repaired
 
+    _check_options(args)
     stages = Stages(
         ["loading meshes", "source spectrum", "target spectrum", "matching", "saving"],
         "albo match",
@@ -131,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with stages.stage("loading meshes"):
             (source, source_map), (target, target_map) = (
-                load_mesh(mesh_path(spec), repair=True)
+                load_repaired(mesh_path(spec))
                 if args.repair
                 else (load_mesh(mesh_path(spec)), None)
                 for spec in (args.source, args.target)
@@ -143,33 +202,75 @@ def run(args: argparse.Namespace) -> int:
                     truth = remap_labels(file_truth, source_map, target_map)
                 else:
                     truth = read_truth(args.truth, target.n_vertices, source.n_vertices)
-        spectra = []
+        spectra, operators = [], []
         for name, mesh in (("source", source), ("target", target)):
             with stages.stage(f"{name} spectrum"):
-                spectra.append(eigenpairs(mesh, build_operator(mesh, args), args))
+                operators.append(build_operator(mesh, args))
+                spectra.append(eigenpairs(mesh, operators[-1], args))
         with stages.stage("matching"):
-            desc_source, desc_target, metric = descriptors(args.kind, *spectra, args.samples)
-            matches = match_descriptors(desc_target, desc_source, metric=metric)
-            summary = None
+            correspondence = _correspondence(args, [source, target], spectra, operators)
+            summary = curve = None
             if truth is not None:
-                summary = evaluate(source, desc_source, desc_target, matches, truth, metric)
+                from albo.evaluation.geodesic import correspondence_summary
+
+                samples = given_options(args, ("samples",))
+                summary, curve = correspondence_summary(source, correspondence, truth, **samples)
         with stages.stage("saving"):
-            table = np.column_stack([np.arange(target.n_vertices), matches])
-            np.savetxt(
-                args.output, table, fmt="%d", delimiter=",",
-                header="target_vertex,source_vertex", comments="",
-            )  # fmt: skip
-            if args.ply:
-                colors = position_colors(source.vertices)[matches]
-                save_mesh(args.ply, target, vertex_colors=colors, vertex_data={"match": matches})
+            written = _save(args, source, target, correspondence, curve)
     finally:
         stages.close()
+    operator = spectra[0].params["operator"].get("kind", "?")
     print(
         f"{target.name or args.target} → {source.name or args.source}: "
-        f"{target.n_vertices} vertices matched by {args.kind} "
-        f"({args.eigenpairs} eigenpairs, {spectra[0].params['operator'].get('kind', '?')})"
+        f"{target.n_vertices} vertices matched by {args.method} "
+        f"({args.k} eigenpairs, {operator})"
     )
     if summary is not None:
         print(json.dumps(summary, indent=2))
-    print(f"wrote {args.output}" + (f" and {args.ply}" if args.ply else ""))
+    print("wrote " + ", ".join(str(path) for path in written))
     return 0
+
+
+def _save(args: argparse.Namespace, source, target, correspondence, curve) -> list:
+    """Write the CSV and the requested files; return their paths."""
+    from albo.colors import position_colors
+    from albo.io import save_mesh
+
+    matches = correspondence.p2p
+    table = np.column_stack([np.arange(target.n_vertices), matches])
+    np.savetxt(
+        args.output, table, fmt="%d", delimiter=",",
+        header="target_vertex,source_vertex", comments="",
+    )  # fmt: skip
+    written = [args.output]
+    if correspondence.fmap is not None:
+        path = args.fmap or _sibling(args.output, ".npz")
+        correspondence.fmap.save(path)
+        written.append(path)
+    colors = position_colors(source.vertices)
+    if args.ply:
+        save_mesh(args.ply, target, vertex_colors=colors[matches], vertex_data={"match": matches})
+        written.append(args.ply)
+    if curve is not None:
+        from albo.evaluation.geodesic import ERROR_THRESHOLDS
+
+        path = args.curve or _sibling(args.output, "_errors.csv")
+        np.savetxt(
+            path, np.column_stack([ERROR_THRESHOLDS, curve]), delimiter=",",
+            header="geodesic_error_over_sqrt_area,share_of_vertices", comments="",
+        )  # fmt: skip
+        written.append(path)
+    if args.png:
+        from albo import viz
+
+        titles = [source.name or "SOURCE", f"{target.name or 'TARGET'} (matched colours)"]
+        viz.render_panels([source, target], [colors, colors[matches]], args.png, titles, kind="rgb")
+        written.append(args.png)
+        if curve is not None:
+            path = _sibling(args.png, "_errors.png")
+            viz.plot_curves(
+                ERROR_THRESHOLDS, {args.method: curve}, path,
+                "geodesic error / √area", "share of vertices",
+            )  # fmt: skip
+            written.append(path)
+    return written

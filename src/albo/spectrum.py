@@ -46,6 +46,7 @@ from albo.linalg import (
 from albo.memory import check_memory, dense_eigen_bytes
 from albo.mesh import Immutable, MeshLike, as_mesh, read_only
 from albo.operators import OperatorLike, as_operator
+from albo.slicing import SlicingError, slice_plan, solve_sliced
 
 __all__ = [
     "CHECK_COLUMNS",
@@ -108,10 +109,11 @@ class Spectrum(Immutable):
     params : dict
         JSON-serializable record of what produced the spectrum: the operator's
         params under ``"operator"``, and ``k``, ``sigma``, ``boundary``,
-        ``solver``, ``factorization``, ``tol``, ``n_components``, ``n_zero``,
-        ``n_unconverged`` (pairs whose residual is above their limit, reported
-        by a :class:`SpectrumWarning`), ``zero_residual_floor`` (the residual of
-        the exact null vectors in floating point, see :data:`ZERO_FLOOR_FACTOR`).
+        ``solver``, ``factorization``, ``slices`` (how many slices were used),
+        ``tol``, ``n_components``, ``n_zero``, ``n_unconverged`` (pairs whose
+        residual is above their limit, reported by a :class:`SpectrumWarning`),
+        ``zero_residual_floor`` (the residual of the exact null vectors in floating
+        point, see :data:`ZERO_FLOOR_FACTOR`).
     """
 
     values: np.ndarray
@@ -385,6 +387,7 @@ def eigen(
     tol: float = 1e-8,
     solver: str = "auto",
     factorization: str = "auto",
+    slices: int | str = "auto",
 ) -> Spectrum:
     """The ``k`` smallest eigenpairs of S φ = λ M φ.
 
@@ -417,6 +420,12 @@ def eigen(
     factorization : {"auto", "cholmod", "scipy"}, default "auto"
         Sparse factorization of S − σM: CHOLMOD if scikit-sparse is installed,
         else SciPy SuperLU in symmetric mode.
+    slices : int or "auto", default "auto"
+        With the block solver: cut the index range into this many slices, each a
+        shift-invert run around its own shift, on up to that many processes
+        (:mod:`albo.slicing`); needs CHOLMOD. "auto": see
+        :func:`albo.slicing.slice_plan`. The pairs are the same to rounding for any
+        number of slices, and bit for bit for any number of processes.
 
     Returns
     -------
@@ -468,6 +477,9 @@ def eigen(
         raise ValueError(f"sigma must be negative (S − σM must be positive definite), got {sigma}")
     if solver == "auto":
         solver = "dense" if len(active) <= max(DENSE_LIMIT, 4 * k) else "block"
+    count, workers = slice_plan(
+        slices, k, zero_pairs=len(free_components), factorization=factorization
+    )
     backend = "lapack"
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
@@ -477,15 +489,34 @@ def eigen(
                 advice="use solver='block' (albo … --solver block) or a smaller mesh",
             )
             reduced = _solve_dense(s_active, m_active, k)
+        elif solver == "arpack":
+            solve, backend = linalg.factorize(s_active - sigma * m_active, factorization)
+            reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
         else:
-            shifted = s_active - sigma * m_active
-            if solver == "block":
+            reduced = None
+            if count > 1:
+                try:
+                    reduced, backend = solve_sliced(
+                        s_active,
+                        m_active,
+                        k,
+                        sigma,
+                        tol,
+                        factorization,
+                        slices=count,
+                        workers=workers,
+                    )
+                except SlicingError:  # slices that do not fit together: one slice instead
+                    count = 1
+            if reduced is None:
                 reduced, backend = block_lanczos(
-                    shifted, m_active, k, sigma=sigma, tol=tol, factorization=factorization
+                    s_active - sigma * m_active,
+                    m_active,
+                    k,
+                    sigma=sigma,
+                    tol=tol,
+                    factorization=factorization,
                 )
-            else:
-                solve, backend = linalg.factorize(shifted, factorization)
-                reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
         values, reduced, residuals = _finalize(s_active, m_active, reduced, sigma)
     if len(active) == n:
         vectors = reduced
@@ -503,6 +534,7 @@ def eigen(
         "boundary": boundary,
         "solver": solver,
         "factorization": backend,
+        "slices": count if solver == "block" else 1,
         "tol": tol,
         "n_components": int(n_components),
         "n_zero": n_zero,

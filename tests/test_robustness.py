@@ -33,7 +33,9 @@ def hide_modules(folder: Path, *names: str) -> dict[str, str]:
     for name in names:
         package = folder / name
         package.mkdir(parents=True, exist_ok=True)
-        (package / "__init__.py").write_text(f"raise ImportError('{name} hidden by the test')\n")
+        # what a missing package raises (pytest.importorskip skips only this kind)
+        hidden = f"raise ModuleNotFoundError('{name} hidden by the test', name='{name}')\n"
+        (package / "__init__.py").write_text(hidden)
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(folder), str(REPO / "src"), env.get("PYTHONPATH", "")])
     return env

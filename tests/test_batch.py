@@ -65,7 +65,7 @@ def assert_only_complete_results(out: Path) -> None:
     """No half-written file: npz/json come in pairs, each loads, temporaries are hidden."""
     for path in out.iterdir():
         if path.name.startswith("."):
-            assert path.name.endswith(".tmp"), path.name
+            assert ".tmp" in path.name, path.name
             continue
         assert path.suffix in {".npz", ".json", ".csv"}, path.name
         if path.suffix == ".npz":

@@ -16,6 +16,12 @@ Ctrl-C waits for the call to return, which can be minutes. Two remedies:
     action, so the kernel ends the process at once whatever holds the GIL. Only
     for blocks that leave nothing to clean up; file writes go through
     :mod:`albo.atomic`, which restores Python's handler (:func:`sigint_raises`).
+:func:`sigint_deferred`
+    For a short block that must not be cut in the middle (writing a result file and
+    its record): Ctrl-C during the block raises ``KeyboardInterrupt`` when it ends.
+    An interrupt inside a zip writer (``numpy.savez``) can otherwise end in
+    zipfile's "Can't close the ZIP file while there is an open writing handle"
+    instead of ``KeyboardInterrupt``.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ import threading
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
-__all__ = ["call_interruptibly", "sigint_raises", "sigint_terminates"]
+__all__ = ["call_interruptibly", "sigint_deferred", "sigint_raises", "sigint_terminates"]
 
 T = TypeVar("T")
 
@@ -110,3 +116,28 @@ def sigint_raises() -> contextlib.AbstractContextManager[None]:
     Undoes :func:`sigint_terminates` for a block that must clean up (a file write).
     """
     return _replaced_sigint(signal.SIG_DFL, signal.default_int_handler)
+
+
+@contextlib.contextmanager
+def sigint_deferred() -> Iterator[None]:
+    """While the block runs, Ctrl-C is held back; it raises ``KeyboardInterrupt`` after it.
+
+    Only when Python's handler or the default action is installed, and only from the
+    main thread; elsewhere the block runs unchanged. An exception of the block itself
+    wins over a held-back interrupt.
+    """
+    current = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or current not in (
+        signal.default_int_handler,
+        signal.SIG_DFL,
+    ):
+        yield
+        return
+    received: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if received:
+        raise KeyboardInterrupt

@@ -10,7 +10,7 @@ Each (shape, parameter set) pair is one task. Its result is stored in the output
 directory under a content-addressed key, the SHA-256 of the input file's bytes, the
 canonical JSON of the fully explicit parameters and the albo version:
 
-- ``<key>.npz``: the arrays (``eigenvalues``, ``eigenvectors``, ``residuals``, one
+- ``<key>.npz`` (compressed): the arrays (``eigenvalues``, ``eigenvectors``, ``residuals``, one
   array per descriptor, regions as ``<step>_vertices`` + ``<step>_offsets`` with their
   per-region values, ``vertex_map`` when loaded with repair),
 - ``<key>.json``: the record (input path and SHA-256, mesh size, parameters, albo
@@ -19,11 +19,14 @@ canonical JSON of the fully explicit parameters and the albo version:
   Linux), warnings, ``status`` ``"ok"`` or ``"error"`` with the error message, the
   failed step and a traceback).
 
-Both are written to a temporary file in the same directory (``.<name>.<pid>.<random>.tmp``),
-flushed to disk and renamed over the final name, the JSON last: a JSON record marks a
-finished task, and no result file is ever half-written. A rerun submits no task whose
-JSON says ``ok``; a changed file or parameter gives a new key and is recomputed;
-``force=True`` recomputes everything. Failed tasks are retried on the next run.
+Both are written atomically (:mod:`albo.atomic`: a hidden temporary in the same directory,
+flushed to disk and renamed over the final name), the JSON last: a JSON record marks a
+finished task, an npz without one is not a result (the next run removes it), and no result
+file is ever half-written. :func:`load_result` reads a result back as a
+:class:`~albo.spectrum.Spectrum`, :class:`~albo.regions.RegionSet` objects and arrays.
+A rerun submits no task whose JSON says ``ok``; a changed file or parameter gives a new
+key and is recomputed; ``force=True`` recomputes everything.
+Failed tasks are retried on the next run.
 
 Execution: a ``distributed.LocalCluster`` of single-threaded worker processes by default,
 any running Dask scheduler given its address, or in the calling process (``scheduler=
@@ -49,7 +52,8 @@ tests use it to inject a step that kills its worker process). The package's modu
 :mod:`~albo.batch.model` (steps, tasks, records, summary), :mod:`~albo.batch.steps` (the
 step registry and pipeline checks), :mod:`~albo.batch.execute` (one task on a worker),
 :mod:`~albo.batch.probes` (peak memory), :mod:`~albo.batch.executors` (serial and Dask),
-:mod:`~albo.batch.store` (atomic result files) and :mod:`~albo.batch.runner` (plan, run).
+:mod:`~albo.batch.store` (atomic result files), :mod:`~albo.batch.results` (reading one
+back) and :mod:`~albo.batch.runner` (plan, run).
 
 Dask is imported only when a batch runs on it (it is the ``batch`` extra).
 """
@@ -68,6 +72,7 @@ from albo.batch.model import (
     pipeline,
     pipeline_label,
 )
+from albo.batch.results import BatchResult, load_result
 from albo.batch.runner import expand_inputs, plan, run
 from albo.batch.steps import (
     DESCRIPTOR_STEPS,
@@ -81,6 +86,7 @@ from albo.batch.store import file_sha256
 from albo.batch.worker import execute
 
 __all__ = [
+    "BatchResult",
     "DESCRIPTOR_STEPS",
     "REGION_FUNCTIONS",
     "STEP_KINDS",
@@ -94,6 +100,7 @@ __all__ = [
     "execute",
     "expand_inputs",
     "file_sha256",
+    "load_result",
     "normalize_pipeline",
     "pipeline",
     "pipeline_label",

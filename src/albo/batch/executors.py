@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 from collections.abc import Iterator
 from typing import Any
@@ -37,6 +38,8 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     import dask
     from distributed import Client, LocalCluster
 
+    from albo.batch.quiet_workers import IgnoreSigint
+
     if scheduler is not None:
         with Client(scheduler, timeout="30s") as client:
             yield client
@@ -44,6 +47,7 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     # a task may kill at most two workers before it is reported as KilledWorker
     with (
         dask.config.set({"distributed.scheduler.allowed-failures": 1}),
+        # the workers' log lines below ERROR (an interrupt's cancelled tasks) are not shown
         LocalCluster(
             n_workers=workers or os.cpu_count() or 1,
             threads_per_worker=1,
@@ -51,9 +55,12 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
             dashboard_address=None,
             # no dashboard; the scheduler's metrics endpoint on any free local port
             scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as client,
     ):
+        # Ctrl-C reaches the workers too (one process group); only the client handles it
+        client.register_plugin(IgnoreSigint())
         yield client
 
 

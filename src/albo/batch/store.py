@@ -7,14 +7,15 @@ import hashlib
 import io
 import json
 import os
-import secrets
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from albo.atomic import atomic_open
 from albo.batch.model import SUMMARY_COLUMNS, TaskRecord
+from albo.interrupt import sigint_deferred
 
 __all__ = [
     "KEY_LENGTH",
@@ -54,57 +55,40 @@ def completed_record(out: Path, key: str) -> dict[str, Any] | None:
 
 
 def remove_incomplete_files(out: Path) -> None:
-    """Delete temporaries of interrupted writes and arrays whose record never got written."""
-    for temporary in out.glob(".*.tmp"):
-        temporary.unlink(missing_ok=True)
+    """Delete temporaries of interrupted writes and arrays whose record never got written.
+
+    Temporaries are :func:`albo.atomic.temporary_name`'s (``.<name>.tmp-<random><suffix>``)
+    and those of albo versions before it (``.<name>.<pid>.<random>.tmp``).
+    """
+    for pattern in (".*.tmp-*", ".*.tmp"):
+        for temporary in out.glob(pattern):
+            temporary.unlink(missing_ok=True)
     for arrays in out.glob("*.npz"):
         if _is_key(arrays.stem) and not arrays.with_suffix(".json").exists():
             arrays.unlink(missing_ok=True)
 
 
-def _write_temporary(final: Path, write: Callable[[io.BufferedWriter], Any]) -> Path:
-    """Write a hidden temporary next to ``final`` and flush it to disk; return its path."""
-    temporary = final.with_name(f".{final.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        with open(temporary, "xb") as stream:
-            write(stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
-    return temporary
-
-
-def _publish(pairs: Sequence[tuple[Path, Path]]) -> None:
-    """Rename temporaries over their final names, in order, then sync the directory."""
-    for temporary, final in pairs:
-        os.replace(temporary, final)
-    directory = os.open(pairs[0][1].parent, os.O_RDONLY)
-    try:
-        os.fsync(directory)
-    finally:
-        os.close(directory)
-
-
 def write_result(out: Path, record: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
-    """Store a task's npz (when it succeeded) and then its JSON record, atomically."""
+    """Store a task's compressed npz (when it succeeded), then its JSON record.
+
+    Each file is written atomically (:mod:`albo.atomic`), the record last: a result
+    whose record is missing (the process died between the two renames) is not
+    :func:`completed_record` and is removed by :func:`remove_incomplete_files`.
+    A failed task's record replaces the record of an earlier success first, then
+    that success's arrays are deleted. Ctrl-C during the write takes effect once
+    both files are written (:func:`albo.interrupt.sigint_deferred`).
+    """
     arrays_path, record_path = out / f"{record['key']}.npz", out / f"{record['key']}.json"
-    document = (json.dumps(record, indent=1, allow_nan=False) + "\n").encode()
+    document = json.dumps(record, indent=1, allow_nan=False) + "\n"
     ok = record["status"] == "ok"
-    pairs: list[tuple[Path, Path]] = []  # (temporary, final), the record last
-    try:
+    with sigint_deferred():
         if ok:
-            temporary = _write_temporary(arrays_path, lambda s: np.savez(s, **arrays))
-            pairs.append((temporary, arrays_path))
-        pairs.append((_write_temporary(record_path, lambda s: s.write(document)), record_path))
-        _publish(pairs)
+            with atomic_open(arrays_path, "wb") as stream:
+                np.savez_compressed(stream, **arrays)
+        with atomic_open(record_path) as stream:
+            stream.write(document)
         if not ok:
             arrays_path.unlink(missing_ok=True)
-    except BaseException:
-        for temporary, _ in pairs:
-            temporary.unlink(missing_ok=True)
-        raise
 
 
 def write_summary_csv(path: Path, records: Sequence[TaskRecord]) -> None:
@@ -113,4 +97,5 @@ def write_summary_csv(path: Path, records: Sequence[TaskRecord]) -> None:
     writer = csv.DictWriter(text, fieldnames=SUMMARY_COLUMNS)
     writer.writeheader()
     writer.writerows(record.csv_row() for record in records)
-    _publish([(_write_temporary(path, lambda s: s.write(text.getvalue().encode())), path)])
+    with atomic_open(path, newline="") as stream:
+        stream.write(text.getvalue())

@@ -7,6 +7,7 @@ before the fix (no backend line, exit 0 on unconverged pairs, half-written files
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import resource
@@ -475,3 +476,52 @@ def test_spectral_heat_with_negative_temperatures_warns(tmp_path, capsys):
     assert "albo: warning: the spectral solution with 50 eigenpairs has negative" in (
         capsys.readouterr().err
     )
+
+
+def test_reproduce_report_names_every_dropped_pair_and_undecided_claim(wolf, tmp_path):
+    """A pair above the plan's size limit is named in report.md with the reason."""
+    pytest.importorskip("pyvista")
+    from dataclasses import replace
+
+    from albo.evaluation import reproduction
+    from albo.evaluation.claims import FIG1_CLAIM, FIG4_CLAIM
+    from albo.evaluation.deformations import sampling
+
+    small = sampling(wolf, strength=5).mesh
+    data = tmp_path / "data"
+    save_mesh(data / "wolf0.off", small)
+    save_mesh(data / "wolf1.off", small.with_vertices(small.vertices[:, [1, 0, 2]]))
+    limit = small.n_vertices - 1
+    plan = replace(
+        reproduction.PLANS["quick"],
+        k=12,
+        k_regions=12,
+        max_vertices=limit,
+        synthetic_strengths=(2,),
+        synthetic_kinds=("noise",),
+        figure_poses=("wolf0", "wolf1"),
+        horse="wolf0",
+        curvature_shapes=("wolf0",),
+    )
+    text = reproduction.run_reproduction(str(data), tmp_path / "out", plan).read_text()
+    assert (
+        f"1 real pair(s) not used in Fig. 7 middle/right and the Fig. 1/4 measures "
+        f"({small.n_vertices:,} vertices, above the plan's {limit:,}): wolf0 → wolf1 (tosca)"
+    ) in text
+    for claim in (FIG1_CLAIM, FIG4_CLAIM):
+        assert f"claim not decided, no near-isometric real pair measured: {claim}" in text
+
+
+def test_pose_scores_name_the_pairs_fig1_was_not_measured_on(wolf, monkeypatch):
+    from albo.evaluation import experiments, reproduction
+
+    monkeypatch.setattr(experiments, "pose_scores", lambda *a, **k: {"fig4": {"LB": [1.0]}})
+    pair = experiments.DeformationPair(wolf, wolf, np.arange(wolf.n_vertices), "pose", 0, False, "")
+    plan = dataclasses.replace(reproduction.QUICK, consensus_max_vertices=100)
+    scores = reproduction.PoseScores(experiments.SpectrumCache(12), plan)
+    scores(pair)
+    assert len(scores.fig4) == 1 and not scores.fig1
+    assert scores.skipped == [
+        f"Fig. 1 (consensus) not measured on {wolf.name} → {wolf.name}: "
+        f"{wolf.n_vertices:,} vertices, above the plan's 100"
+    ]

@@ -42,6 +42,8 @@ __all__ = [
     "pose_pair",
     "render_figure",
     "run_reproduction",
+    "dropped_notes",
+    "real_selection",
     "run_sensitivity",
     "select_real",
     "write_hit_ratio_outputs",
@@ -247,26 +249,55 @@ def write_repeatability_outputs(rep: dict[str, Any], out: Path) -> list[tuple[st
     return plots
 
 
-def select_real(entries: Sequence[Any], plan: Plan) -> list[Any]:
-    """Real pairs of Fig. 7 middle/right under the plan's size and strength limits."""
+def real_selection(entries: Sequence[Any], plan: Plan) -> tuple[list[Any], list[tuple[Any, str]]]:
+    """Real pairs of Fig. 7 middle/right under the plan's limits, and those left out.
+
+    Returns
+    -------
+    chosen : list
+        The entries used, in the order given.
+    dropped : list of (entry, str)
+        Every other entry with the reason, e.g. ``"25,010 vertices, above the plan's
+        20,000"``, for the report.
+    """
     from albo.datasets import off_vertex_count
 
-    chosen, per_class = [], {}
+    chosen, dropped, per_class = [], [], {}
     for entry in entries:
-        if max(off_vertex_count(entry.null_path), off_vertex_count(entry.deformed_path)) > (
-            plan.max_vertices
-        ):
-            continue
-        if plan.real_strengths is not None and entry.strength not in (0, *plan.real_strengths):
-            continue
-        if plan.real_datasets is not None and entry.dataset not in plan.real_datasets:
-            continue
+        size = max(off_vertex_count(entry.null_path), off_vertex_count(entry.deformed_path))
         key = (entry.dataset, entry.shape_class)
-        per_class[key] = per_class.get(key, 0) + 1
-        if plan.real_per_dataset is not None and per_class[key] > plan.real_per_dataset:
+        if size > plan.max_vertices:
+            reason = f"{size:,} vertices, above the plan's {plan.max_vertices:,}"
+        elif plan.real_strengths is not None and entry.strength not in (0, *plan.real_strengths):
+            reason = f"strength {entry.strength}, not among the plan's {plan.real_strengths}"
+        elif plan.real_datasets is not None and entry.dataset not in plan.real_datasets:
+            reason = f"dataset {entry.dataset}, not among the plan's {plan.real_datasets}"
+        elif plan.real_per_dataset is not None and per_class.get(key, 0) >= plan.real_per_dataset:
+            reason = f"the plan keeps {plan.real_per_dataset} pair(s) per class"
+        else:
+            per_class[key] = per_class.get(key, 0) + 1
+            chosen.append(entry)
             continue
-        chosen.append(entry)
-    return chosen
+        dropped.append((entry, reason))
+    return chosen, dropped
+
+
+def select_real(entries: Sequence[Any], plan: Plan) -> list[Any]:
+    """Real pairs of Fig. 7 middle/right under the plan's size and strength limits."""
+    return real_selection(entries, plan)[0]
+
+
+def dropped_notes(dropped: Sequence[tuple[Any, str]]) -> list[str]:
+    """One report note per reason, naming every real pair left out for it."""
+    by_reason: dict[str, list[str]] = {}
+    for entry, reason in dropped:
+        name = f"{entry.null_path.stem} → {entry.deformed_path.stem} ({entry.dataset})"
+        by_reason.setdefault(reason, []).append(name)
+    return [
+        f"{len(names)} real pair(s) not used in Fig. 7 middle/right and the Fig. 1/4 measures "
+        f"({reason}): {', '.join(names)}"
+        for reason, names in by_reason.items()
+    ]
 
 
 BUNDLED = {"horse0": "horse", "wolf0": "wolf"}
@@ -335,6 +366,8 @@ class PoseScores:
         self.cache, self.plan = cache, plan
         self.fig1: list[Any] = []
         self.fig4: list[Any] = []
+        #: report notes: the pairs Fig. 1 was not measured on, and why
+        self.skipped: list[str] = []
 
     def __call__(self, pair: ex.DeformationPair) -> None:
         """Measure Figs. 1 and 4 on ``pair`` if it is a near-isometric real pair."""
@@ -354,6 +387,11 @@ class PoseScores:
         self.fig4.append(PairScores(name, pair.row, pair.kind, False, scores["fig4"]))
         if "fig1" in scores:
             self.fig1.append(PairScores(name, pair.row, pair.kind, False, scores["fig1"]))
+        else:
+            self.skipped.append(
+                f"Fig. 1 (consensus) not measured on {pair.null.name} → {name}: {size:,} "
+                f"vertices, above the plan's {self.plan.consensus_max_vertices:,}"
+            )
 
 
 class _Stages:
@@ -404,7 +442,14 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
         The ``report.md`` written.
     """
     from albo.datasets import data_root, discover
-    from albo.evaluation.claims import hit_ratio_decisions, pose_decisions, repeatability_decisions
+    from albo.evaluation.claims import (
+        FIG1_CLAIM,
+        FIG4_CLAIM,
+        HIT_RATIO_CLAIM,
+        hit_ratio_decisions,
+        pose_decisions,
+        repeatability_decisions,
+    )
     from albo.evaluation.deformations import KINDS
     from albo.report import write_report
 
@@ -429,7 +474,7 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
             )
 
         hit = stages.run("Fig. 7 left", hit_ratio)
-        real = select_real(entries, plan)
+        real, dropped = real_selection(entries, plan)
         hit_pairs = [] if hit is None else [_hit_scores(hit, "pose (TOSCA)", "pose")]
         hit_pairs += _partial_hit_scores(real, cache, plan)
         horse = find_shape(entries, plan.horse)
@@ -491,6 +536,16 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
         claims += repeatability_decisions(rep["pairs"])
     claims += hit_ratio_decisions(hit_pairs) if hit_pairs else []
     claims += pose_decisions(poses_measured.fig1, poses_measured.fig4)
+    undecided = [
+        f"claim not decided, no near-isometric real pair measured: {claim}"
+        for claim, measured in (
+            (FIG1_CLAIM, poses_measured.fig1),
+            (FIG4_CLAIM, poses_measured.fig4),
+        )
+        if not measured
+    ]
+    if not hit_pairs:
+        undecided.append(f"claim not decided, no hit-ratio pair measured: {HIT_RATIO_CLAIM}")
     plots = []
     if hit is not None:
         plots += write_hit_ratio_outputs(hit, out)
@@ -521,7 +576,13 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
         plots=plots,
         repeatability=rep,
         hit=hit,
-        notes=[*stages.skipped, *NOTES],
+        notes=[
+            *stages.skipped,
+            *dropped_notes(dropped),
+            *poses_measured.skipped,
+            *undecided,
+            *NOTES,
+        ],
         claims=claims,
         hit_pairs=hit_pairs,
     )

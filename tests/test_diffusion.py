@@ -145,6 +145,7 @@ def test_cli_heat_writes_colored_ply_with_the_temperature(tmp_path, wolf, wolf_o
 
     output = tmp_path / "heat.ply"
     argv = ["heat", "sample:wolf", "--source", "100", "--time", "5", "--operator", "lb"]
+    argv += ["--method", "implicit"]
     assert main([*argv, "--steps", "4", "-o", str(output)]) == 0
     header = output.read_bytes()[:400].decode("latin-1")
     assert "property uchar red" in header and "property double heat" in header

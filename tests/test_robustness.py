@@ -16,6 +16,7 @@ import subprocess
 import sys
 import textwrap
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -525,3 +526,45 @@ def test_pose_scores_name_the_pairs_fig1_was_not_measured_on(wolf, monkeypatch):
         f"Fig. 1 (consensus) not measured on {wolf.name} → {wolf.name}: "
         f"{wolf.n_vertices:,} vertices, above the plan's 100"
     ]
+
+
+def test_heat_cli_and_library_share_one_default():
+    import inspect
+
+    from albo.cli import build_parser
+    from albo.diffusion import heat_diffusion
+
+    args = build_parser().parse_args(["heat", "m.off", "--source", "0", "--time", "1"])
+    defaults = inspect.signature(heat_diffusion).parameters
+    assert (args.method, args.steps) == (defaults["method"].default, defaults["steps"].default)
+
+
+def test_unconverged_implicit_heat_warns_and_converged_does_not(wolf):
+    from albo.diffusion import DiffusionWarning, heat_diffusion
+
+    op = albo.laplacian(wolf)
+    source = np.zeros(wolf.n_vertices)
+    source[100] = 1.0 / op.mass.diagonal()[100]
+    # t = 50 with one step is far from converged (the step-doubling estimate says so)
+    with pytest.warns(DiffusionWarning, match="implicit Euler heat with 1 step"):
+        coarse = heat_diffusion(op, source, 50.0, method="implicit", steps=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DiffusionWarning)
+        fine = heat_diffusion(op, source, 0.05, method="implicit", steps=200)
+    assert np.all(np.isfinite(coarse)) and np.all(np.isfinite(fine))
+
+
+def test_truncated_spectral_heat_warns_at_short_times(wolf):
+    from albo.diffusion import DiffusionWarning, heat_diffusion
+
+    op = albo.laplacian(wolf)
+    spectrum = albo.eigen(op, k=20)
+    source = np.zeros(wolf.n_vertices)
+    source[100] = 1.0 / op.mass.diagonal()[100]
+    with pytest.warns(DiffusionWarning, match="spectral heat with 20 eigenpairs"):
+        heat_diffusion(op, source, 1e-3, spectrum=spectrum)
+    # a smooth start lies in the basis: no warning
+    smooth = spectrum.vectors[:, 3]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DiffusionWarning)
+        heat_diffusion(op, smooth, 1e-3, spectrum=spectrum)

@@ -9,6 +9,7 @@ because 1ᵀS = 0. Time has units of length² (for a mesh in metres: m²).
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,14 @@ from albo.linalg import factorize
 from albo.operators import OperatorLike, as_operator
 from albo.spectrum import Spectrum, eigen
 
-__all__ = ["heat_diffusion", "heat_kernel"]
+__all__ = ["HEAT_RTOL", "DiffusionWarning", "heat_diffusion", "heat_kernel"]
+
+#: Relative error (M-norm) of a heat solution above which :func:`heat_diffusion` warns.
+HEAT_RTOL = 0.02
+
+
+class DiffusionWarning(UserWarning):
+    """A heat solution whose estimated error is above :data:`HEAT_RTOL`."""
 
 
 def _times(t: Any) -> tuple[np.ndarray, bool]:
@@ -71,6 +79,16 @@ def heat_diffusion(
     -------
     numpy.ndarray
         u(t), shape of ``u0`` for scalar ``t``, else (T, *u0.shape).
+
+    Warns
+    -----
+    DiffusionWarning
+        When the estimated relative error (M-norm, over all times and columns) is above
+        :data:`HEAT_RTOL`. Spectral: the bound e^{−λ_k t} ‖u₀ − ΦΦᵀMu₀‖_M on the
+        dropped components (no extra solve). Implicit: the difference from the same
+        integration with half as many steps of twice the size (two steps of half the
+        size when ``steps`` is 1), the first-order error estimate of backward Euler
+        (one more factorization and at most ``steps`` / 2 solves per time).
     """
     op = as_operator(op)
     stiffness, mass = op.stiffness, op.mass
@@ -92,15 +110,51 @@ def heat_diffusion(
             result = (decay * coefficients) @ spectrum.vectors.T
         else:
             result = np.einsum("nk,tk,kc->tnc", spectrum.vectors, decay, coefficients)
+        # ‖u₀‖²_M − ‖Φᵀ M u₀‖²: the M-energy of the components beyond the basis
+        dropped = max(float(np.sum(initial * (mass @ initial)) - np.sum(coefficients**2)), 0.0)
+        bound = np.exp(-times * spectrum.values[-1]) * np.sqrt(dropped)
+        _warn_if_inaccurate(
+            float(np.sqrt(np.sum(bound**2))),
+            _m_norm(mass, result),
+            f"spectral heat with {spectrum.k} eigenpairs (dropped components up to",
+            "use more eigenpairs (k) or method='implicit'",
+        )
     elif method == "implicit":
         if isinstance(steps, bool) or int(steps) != steps or steps < 1:
             raise ValueError(f"steps must be a positive integer, got {steps!r}")
+        steps = int(steps)
         result = np.stack(
-            [_implicit_euler(stiffness, mass, initial, time, int(steps)) for time in times]
+            [_implicit_euler(stiffness, mass, initial, time, steps) for time in times]
+        )
+        # backward Euler's error is ≈ C/steps, so error(steps) ≈ |u_steps − u_other| ·
+        # other / |steps − other|
+        other = steps // 2 if steps > 1 else 2
+        check = np.stack([_implicit_euler(stiffness, mass, initial, time, other) for time in times])
+        _warn_if_inaccurate(
+            _m_norm(mass, result - check) * other / abs(steps - other),
+            _m_norm(mass, result),
+            f"implicit Euler heat with {steps} step(s) is not converged (estimated error",
+            "use more steps or method='spectral'",
         )
     else:
         raise ValueError(f"method must be 'spectral' or 'implicit', got {method!r}")
     return result[0] if scalar else result
+
+
+def _m_norm(mass: Any, values: np.ndarray) -> float:
+    """‖values‖_M over all leading (time) and trailing (column) axes."""
+    rows = np.moveaxis(values, -2 if values.ndim == 3 else -1, 0).reshape(mass.shape[0], -1)
+    return float(np.sqrt(max(float(np.sum(rows * (mass @ rows))), 0.0)))
+
+
+def _warn_if_inaccurate(error: float, norm: float, what: str, remedy: str) -> None:
+    """Warn (DiffusionWarning) when error / norm is above HEAT_RTOL."""
+    if norm > 0 and error > HEAT_RTOL * norm:
+        warnings.warn(
+            f"{what} {100 * error / norm:.0f} % of the solution's M-norm); {remedy}",
+            DiffusionWarning,
+            stacklevel=4,  # the caller of heat_diffusion (past its keyword-only wrapper)
+        )
 
 
 def _implicit_euler(

@@ -44,12 +44,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--time", type=float, required=True, metavar="T", help="diffusion time (length²)"
     )
-    parser.add_argument(
-        "--method", choices=["implicit", "spectral"], default="implicit", help="(implicit)"
-    )
-    parser.add_argument("--steps", type=int, default=10, help="implicit Euler steps (10)")
     from albo.diffusion import heat_diffusion
 
+    method, steps = (
+        library_default(heat_diffusion, "method"),
+        library_default(heat_diffusion, "steps"),
+    )
+    parser.add_argument(
+        "--method", choices=["implicit", "spectral"], default=method, help=f"({method})"
+    )
+    parser.add_argument("--steps", type=int, default=steps, help=f"implicit Euler steps ({steps})")
     k = library_default(heat_diffusion, "k")
     parser.add_argument(
         "-k", type=int, default=k, metavar="K", help=f"eigenpairs of the spectral method ({k})"

@@ -334,11 +334,10 @@ def test_commands_are_registered():
 
 def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
     pytest.importorskip("pyvista")
-    from dataclasses import replace
-
     from albo.evaluation import reproduction
     from albo.evaluation.deformations import sampling
     from albo.io import save_mesh
+    from tiny_reproduction import tiny_plan
 
     small = sampling(wolf, strength=5).mesh  # wolf0 decimated to under 1000 vertices
     data = tmp_path / "data"
@@ -348,17 +347,7 @@ def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
     )
     save_mesh(data / "wolf0.off", small)
     save_mesh(data / "wolf1.off", small.with_vertices(small.vertices @ rotation.T))
-    plan = replace(
-        reproduction.PLANS["quick"],
-        k=12,  # the least Fig. 1 (10 GPS dimensions) and Fig. 4 (φ10) need
-        k_regions=12,
-        synthetic_strengths=(2,),
-        synthetic_kinds=("noise",),
-        figure_poses=("wolf0", "wolf1"),
-        horse="wolf0",
-        curvature_shapes=("wolf0",),
-    )
-    text = reproduction.run_reproduction(str(data), tmp_path / "out", plan).read_text()
+    text = reproduction.run_reproduction(str(data), tmp_path / "out", tiny_plan()).read_text()
     assert "Fig. 7 left skipped: no ground-truth pair michael0 → michael1" in text
     # one real pair: inconclusive by rule, however the operators compare
     assert "- **INCONCLUSIVE** (real shapes, all pairs; 1 pairs)" in text

@@ -482,28 +482,17 @@ def test_spectral_heat_with_negative_temperatures_warns(tmp_path, capsys):
 def test_reproduce_report_names_every_dropped_pair_and_undecided_claim(wolf, tmp_path):
     """A pair above the plan's size limit is named in report.md with the reason."""
     pytest.importorskip("pyvista")
-    from dataclasses import replace
-
     from albo.evaluation import reproduction
     from albo.evaluation.claims import FIG1_CLAIM, FIG4_CLAIM
     from albo.evaluation.deformations import sampling
+    from tiny_reproduction import tiny_plan
 
     small = sampling(wolf, strength=5).mesh
     data = tmp_path / "data"
     save_mesh(data / "wolf0.off", small)
     save_mesh(data / "wolf1.off", small.with_vertices(small.vertices[:, [1, 0, 2]]))
     limit = small.n_vertices - 1
-    plan = replace(
-        reproduction.PLANS["quick"],
-        k=12,
-        k_regions=12,
-        max_vertices=limit,
-        synthetic_strengths=(2,),
-        synthetic_kinds=("noise",),
-        figure_poses=("wolf0", "wolf1"),
-        horse="wolf0",
-        curvature_shapes=("wolf0",),
-    )
+    plan = tiny_plan(max_vertices=limit)
     text = reproduction.run_reproduction(str(data), tmp_path / "out", plan).read_text()
     assert (
         f"1 real pair(s) not used in Fig. 7 middle/right and the Fig. 1/4 measures "

@@ -16,7 +16,7 @@ from albo.spectrum import Spectrum
 
 __all__ = ["BatchResult", "load_result"]
 
-_SPECTRUM_KEYS = ("eigenvalues", "eigenvectors", "residuals")
+_EIGEN_KEYS = ("eigenvalues", "eigenvectors", "residuals")
 
 
 @dataclass(frozen=True)
@@ -91,8 +91,8 @@ def load_result(path: str | os.PathLike) -> BatchResult:
             f"{arrays_path} is not a batch result (.npz; {type(exc).__name__})"
         ) from None
     spectrum = None
-    if all(name in arrays for name in _SPECTRUM_KEYS):
-        values, vectors, residuals = (arrays.pop(name) for name in _SPECTRUM_KEYS)
+    if all(name in arrays for name in _EIGEN_KEYS):
+        values, vectors, residuals = (arrays.pop(name) for name in _EIGEN_KEYS)
         params = record.get("result_params", {}).get("spectrum", {})
         spectrum = Spectrum(values, vectors, residuals, params)
     prefixes = [

@@ -7,6 +7,7 @@ before the fix (no backend line, exit 0 on unconverged pairs, half-written files
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import resource
@@ -15,6 +16,7 @@ import subprocess
 import sys
 import textwrap
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -477,3 +479,83 @@ def test_spectral_heat_with_negative_temperatures_warns(tmp_path, capsys):
     assert "albo: warning: the spectral solution with 50 eigenpairs has negative" in (
         capsys.readouterr().err
     )
+
+
+def test_reproduce_report_names_every_dropped_pair_and_undecided_claim(wolf, tmp_path):
+    """A pair above the plan's size limit is named in report.md with the reason."""
+    pytest.importorskip("pyvista")
+    from albo.evaluation import reproduction
+    from albo.evaluation.claims import FIG1_CLAIM, FIG4_CLAIM
+    from albo.evaluation.deformations import sampling
+    from tiny_reproduction import tiny_plan
+
+    small = sampling(wolf, strength=5).mesh
+    data = tmp_path / "data"
+    save_mesh(data / "wolf0.off", small)
+    save_mesh(data / "wolf1.off", small.with_vertices(small.vertices[:, [1, 0, 2]]))
+    limit = small.n_vertices - 1
+    plan = tiny_plan(max_vertices=limit)
+    text = reproduction.run_reproduction(str(data), tmp_path / "out", plan).read_text()
+    assert (
+        f"1 real pair(s) not used in Fig. 7 middle/right and the Fig. 1/4 measures "
+        f"({small.n_vertices:,} vertices, above the plan's {limit:,}): wolf0 → wolf1 (tosca)"
+    ) in text
+    for claim in (FIG1_CLAIM, FIG4_CLAIM):
+        assert f"claim not decided, no near-isometric real pair measured: {claim}" in text
+
+
+def test_pose_scores_name_the_pairs_fig1_was_not_measured_on(wolf, monkeypatch):
+    from albo.evaluation import experiments, reproduction
+
+    monkeypatch.setattr(experiments, "pose_scores", lambda *a, **k: {"fig4": {"LB": [1.0]}})
+    pair = experiments.DeformationPair(wolf, wolf, np.arange(wolf.n_vertices), "pose", 0, False, "")
+    plan = dataclasses.replace(reproduction.QUICK, consensus_max_vertices=100)
+    scores = reproduction.PoseScores(experiments.SpectrumCache(12), plan)
+    scores(pair)
+    assert len(scores.fig4) == 1 and not scores.fig1
+    assert scores.skipped == [
+        f"Fig. 1 (consensus) not measured on {wolf.name} → {wolf.name}: "
+        f"{wolf.n_vertices:,} vertices, above the plan's 100"
+    ]
+
+
+def test_heat_cli_and_library_share_one_default():
+    import inspect
+
+    from albo.cli import build_parser
+    from albo.diffusion import heat_diffusion
+
+    args = build_parser().parse_args(["heat", "m.off", "--source", "0", "--time", "1"])
+    defaults = inspect.signature(heat_diffusion).parameters
+    assert (args.method, args.steps) == (defaults["method"].default, defaults["steps"].default)
+
+
+def test_unconverged_implicit_heat_warns_and_converged_does_not(wolf):
+    from albo.diffusion import DiffusionWarning, heat_diffusion
+
+    op = albo.laplacian(wolf)
+    source = np.zeros(wolf.n_vertices)
+    source[100] = 1.0 / op.mass.diagonal()[100]
+    # t = 50 with one step is far from converged (the step-doubling estimate says so)
+    with pytest.warns(DiffusionWarning, match="implicit Euler heat with 1 step"):
+        coarse = heat_diffusion(op, source, 50.0, method="implicit", steps=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DiffusionWarning)
+        fine = heat_diffusion(op, source, 0.05, method="implicit", steps=200)
+    assert np.all(np.isfinite(coarse)) and np.all(np.isfinite(fine))
+
+
+def test_truncated_spectral_heat_warns_at_short_times(wolf):
+    from albo.diffusion import DiffusionWarning, heat_diffusion
+
+    op = albo.laplacian(wolf)
+    spectrum = albo.eigen(op, k=20)
+    source = np.zeros(wolf.n_vertices)
+    source[100] = 1.0 / op.mass.diagonal()[100]
+    with pytest.warns(DiffusionWarning, match="spectral heat with 20 eigenpairs"):
+        heat_diffusion(op, source, 1e-3, spectrum=spectrum)
+    # a smooth start lies in the basis: no warning
+    smooth = spectrum.vectors[:, 3]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DiffusionWarning)
+        heat_diffusion(op, smooth, 1e-3, spectrum=spectrum)

@@ -9,7 +9,6 @@ import signal
 import subprocess
 import sys
 import time
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -36,13 +35,6 @@ def run_once(ico: Path, out: Path, *, regions: tuple[str, ...] = ()) -> batch.Ta
     (record,) = summary.records
     assert record.status == "ok", record.error
     return record
-
-
-def test_batch_results_are_compressed(ico, tmp_path):
-    record = run_once(ico, tmp_path)
-    with zipfile.ZipFile(tmp_path / f"{record.task.key}.npz") as archive:
-        kinds = {info.filename: info.compress_type for info in archive.infolist()}
-    assert kinds and set(kinds.values()) == {zipfile.ZIP_DEFLATED}, kinds
 
 
 def test_result_whose_record_write_fails_is_absent_and_removed(ico, tmp_path, monkeypatch):

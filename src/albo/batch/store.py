@@ -69,7 +69,11 @@ def remove_incomplete_files(out: Path) -> None:
 
 
 def write_result(out: Path, record: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
-    """Store a task's compressed npz (when it succeeded), then its JSON record.
+    """Store a task's npz (when it succeeded), then its JSON record.
+
+    The npz is not compressed: float64 eigenvectors and descriptors barely compress
+    (6 % smaller on wolf0, k = 50, HKS + WKS) and zlib made the write about 40 times
+    slower (benchmarks/README.md, "Batch").
 
     Each file is written atomically (:mod:`albo.atomic`), the record last: a result
     whose record is missing (the process died between the two renames) is not
@@ -84,7 +88,7 @@ def write_result(out: Path, record: dict[str, Any], arrays: dict[str, np.ndarray
     with sigint_deferred():
         if ok:
             with atomic_open(arrays_path, "wb") as stream:
-                np.savez_compressed(stream, **arrays)
+                np.savez(stream, **arrays)
         with atomic_open(record_path) as stream:
             stream.write(document)
         if not ok:

@@ -34,6 +34,7 @@ def _m_norm(op, u: np.ndarray) -> float:
     return float(np.sqrt(u @ (op.mass @ u)))
 
 
+@pytest.mark.filterwarnings("ignore::albo.diffusion.DiffusionWarning")  # few steps on purpose
 @pytest.mark.parametrize("method", ["spectral", "implicit"])
 def test_total_heat_is_conserved(wolf_op, wolf_spectrum, method):
     u0 = np.random.default_rng(1).random((wolf_op.n, 2))
@@ -108,6 +109,7 @@ def _principal_moments(mesh: albo.Mesh, op, u: np.ndarray) -> tuple[np.ndarray, 
     return moments[::-1], axes[:, ::-1]
 
 
+@pytest.mark.filterwarnings("ignore::albo.diffusion.DiffusionWarning")  # few steps on purpose
 def test_anisotropic_heat_spreads_along_the_horse_leg(horse):
     source = _leg_source(horse)
     ratios = {}
@@ -140,6 +142,7 @@ def test_bad_input_is_rejected(wolf_op, wolf_spectrum):
         heat_diffusion(u0, u0, 1.0)
 
 
+@pytest.mark.filterwarnings("ignore::albo.diffusion.DiffusionWarning")  # few steps on purpose
 def test_cli_heat_writes_colored_ply_with_the_temperature(tmp_path, wolf, wolf_op):
     from albo.cli import main
 

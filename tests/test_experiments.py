@@ -102,6 +102,7 @@ def test_fig4_eigenfunction_is_preserved_under_vertex_permutation(wolf, permuted
         ex.fig4_eigenfunction(wolf, mesh_b, cache, index=30)
 
 
+@pytest.mark.filterwarnings("ignore::albo.diffusion.DiffusionWarning")  # few steps on purpose
 def test_fig3_matches_an_independent_implicit_euler(wolf, cache):
     pytest.importorskip("albo.diffusion")
     panels = ex.fig3_heat(wolf, cache, steps=4)

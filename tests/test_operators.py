@@ -414,6 +414,7 @@ def test_build_goes_through_the_registry(wolf):
         build("lb", wolf, alpha=1.0)
 
 
+@pytest.mark.filterwarnings("ignore::albo.diffusion.DiffusionWarning")  # few steps on purpose
 def test_as_operator_is_the_one_conversion(wolf):
     from albo.operators import as_operator
 

@@ -328,7 +328,7 @@ def fig3_heat(
     alpha: float = 10.0,
     unit_area_time: float = PAPER_HEAT_TIME,
     source: int | None = None,
-    steps: int = 10,
+    steps: int = 40,
 ) -> Panels:
     """Fig. 3: heat diffusion from a peaked Gaussian, anisotropic (both pairings) vs isotropic.
 

@@ -138,15 +138,9 @@ def _face_gradient_weights(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarr
     J_c is A_f ∇φ_c, the area-weighted gradient of corner c's hat function; zero-area faces
     get n = 0 and so J = 0 (they carry no gradient).
     """
-    corners = mesh.vertices[mesh.faces]  # (m, 3 corners, 3)
-    normals = cross_rows(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    lengths = np.linalg.norm(normals, axis=1)
-    normals = np.divide(
-        normals, lengths[:, None], out=np.zeros_like(normals), where=lengths[:, None] > 0
-    )
-    opposite = corners[:, [2, 0, 1]] - corners[:, [1, 2, 0]]  # e_c = x_{c+2} − x_{c+1}
-    weights = np.stack([cross_rows(normals, opposite[:, c]) for c in range(3)], axis=1) / 2
-    return normals, lengths / 2, weights
+    normals, edges = mesh.face_normals, mesh.face_edges  # edges[:, c] = e_c, opposite c
+    weights = np.stack([cross_rows(normals, edges[:, c]) for c in range(3)], axis=1) / 2
+    return normals, mesh.face_areas, weights
 
 
 def orientation_operators(

@@ -681,7 +681,22 @@ def anisotropic_laplacian(
         ``stiffness`` (n, n) symmetric PSD with S·1 = 0, ``mass`` (n, n),
         ``params["kind"] == "alb"``, and the curvature used.
     """
-    return _curvature_operator("alb", **locals())  # every parameter, by keyword
+    return _curvature_operator(
+        "alb",
+        mesh,
+        alpha=alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        curvature=curvature,
+        curvature_method=curvature_method,
+        mass=mass,
+        normalize_area=normalize_area,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
+        rings=rings,
+        smoothing=smoothing,
+    )
 
 
 @keyword_only_after(2)
@@ -721,7 +736,22 @@ def kim_laplacian(
     Operator
         ``params["kind"] == "kim"``; α = 0 gives the cotangent Laplacian.
     """
-    return _curvature_operator("kim", **locals())  # every parameter, by keyword
+    return _curvature_operator(
+        "kim",
+        mesh,
+        alpha=alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        curvature=curvature,
+        curvature_method=curvature_method,
+        mass=mass,
+        normalize_area=normalize_area,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
+        rings=rings,
+        smoothing=smoothing,
+    )
 
 
 OPERATOR_KINDS: Mapping[str, Callable[..., Operator]] = MappingProxyType(

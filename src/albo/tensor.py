@@ -449,4 +449,13 @@ def anisotropy_tensor(
         Symmetric positive semi-definite tensors acting on the face plane
         (D n_f = 0). Zero on zero-area faces.
     """
-    return face_tensors(**locals()).full()  # every parameter, by keyword
+    return face_tensors(
+        mesh,
+        curvature,
+        alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
+    ).full()

@@ -333,23 +333,33 @@ def _hit_scores(hit: dict[str, Any], row: str, kind: str) -> Any:
     return PairScores(hit["deformed"], row, kind, False, hit["scores"])
 
 
+def _plan_hit_ratio(
+    pair: ex.DeformationPair, cache: ex.SpectrumCache, plan: Plan, *, progress: bool = False
+) -> dict[str, Any]:
+    """Fig. 7 left's hit ratio of one pair with the plan's α values, samples and seed."""
+    return ex.fig7_hit_ratio(
+        pair.null,
+        pair.deformed,
+        pair.labels,
+        cache,
+        alphas=plan.hks_alphas,
+        n_samples=plan.hit_samples,
+        seed=plan.seed,
+        progress=progress,
+    )
+
+
 def _partial_hit_scores(real: Sequence[Any], cache: ex.SpectrumCache, plan: Plan) -> list[Any]:
     """Fig. 7 left's hit ratio on the real pairs of the plan's ``hit_kinds``."""
     from tqdm.auto import tqdm
 
     chosen = [entry for entry in real if entry.kind in plan.hit_kinds]
     scores = []
-    for entry in tqdm(chosen, desc="Fig. 7 left, partial shapes", file=sys.stderr, leave=False):
+    for entry in tqdm(
+        chosen, desc="Fig. 7 left, partial shapes", file=sys.stderr, leave=False, disable=None
+    ):
         pair = ex.load_pair(entry)
-        hit = ex.fig7_hit_ratio(
-            pair.null,
-            pair.deformed,
-            pair.labels,
-            cache,
-            alphas=plan.hks_alphas,
-            n_samples=plan.hit_samples,
-            seed=plan.seed,
-        )
+        hit = _plan_hit_ratio(pair, cache, plan)
         scores.append(_hit_scores(hit, pair.row, pair.kind))
         cache.forget(pair.deformed)
     return scores
@@ -400,7 +410,9 @@ class _Stages:
     def __init__(self, total: int) -> None:
         from tqdm.auto import tqdm
 
-        self.bar = tqdm(total=total, desc="albo reproduce", unit="stage", file=sys.stderr)
+        self.bar = tqdm(
+            total=total, desc="albo reproduce", unit="stage", file=sys.stderr, disable=None
+        )  # disable=None: no bar when stderr is not a terminal
         self.skipped: list[str] = []
 
     def __enter__(self) -> _Stages:
@@ -461,17 +473,7 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
     with _Stages(total=8) as stages:  # hit ratio, poses, five figures, repeatability
 
         def hit_ratio() -> dict[str, Any]:
-            pair = pose_pair(entries, *plan.hit_poses)
-            return ex.fig7_hit_ratio(
-                pair.null,
-                pair.deformed,
-                pair.labels,
-                cache,
-                alphas=plan.hks_alphas,
-                n_samples=plan.hit_samples,
-                seed=plan.seed,
-                progress=True,
-            )
+            return _plan_hit_ratio(pose_pair(entries, *plan.hit_poses), cache, plan, progress=True)
 
         hit = stages.run("Fig. 7 left", hit_ratio)
         real, dropped = real_selection(entries, plan)

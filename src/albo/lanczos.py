@@ -1,8 +1,9 @@
 """Thick-restart block Lanczos for the smallest eigenpairs of S φ = λ M φ.
 
 The iteration runs on the shift-inverted operator (S − σM)⁻¹M with one sparse Cholesky
-factor (:func:`albo.linalg.factorize`); :func:`block_lanczos` returns the Ritz vectors,
-which :func:`albo.spectrum.eigen` then finalizes and checks. ``docs/design.md`` describes
+factor (:func:`albo.linalg.factorize`), known null vectors deflated and the basis kept
+semi-orthogonal by partial re-orthogonalization; :func:`block_lanczos` returns the Ritz
+vectors, which :func:`albo.spectrum.eigen` then finalizes and checks. ``docs/design.md`` describes
 where it sits; ``benchmarks/README.md`` holds the measurements behind the block widths.
 """
 
@@ -27,15 +28,19 @@ __all__ = [
     "ACCEPT_FRACTION",
     "BASIS_GROWTH",
     "BLOCK_SIZE",
+    "EPSILON",
     "KRYLOV_RTOL",
     "MAX_BLOCK_SIZE",
     "MAX_RESTARTS",
+    "NOISE",
+    "OMEGA_TOL",
     "PAIRS_PER_WIDTH_STEP",
     "RANK_RTOL",
     "ROTATION_ROWS",
     "START_SEED",
     "block_lanczos",
     "block_width",
+    "in_working_units",
     "window_lanczos",
     "working_pencil",
 ]
@@ -57,6 +62,13 @@ KRYLOV_RTOL = 1e-2
 ACCEPT_FRACTION = 0.5
 #: Rows per chunk when the basis is rotated onto Ritz vectors in place at a restart.
 ROTATION_ROWS = 2048
+#: Partial re-orthogonalization: a block is orthogonalized against the whole basis when an
+#: estimated M-inner product with an earlier column exceeds OMEGA_TOL = √ε
+#: (semi-orthogonality); the rounding a step adds to every estimate is NOISE·ε (after the
+#: two local passes, the new block's inner products with the last two blocks are a few ε).
+EPSILON = float(np.finfo(np.float64).eps)
+OMEGA_TOL = float(np.sqrt(EPSILON))
+NOISE = 4.0
 
 
 def _unit(block: np.ndarray) -> np.ndarray:
@@ -85,47 +97,50 @@ def working_pencil(
     return scaled, _unit, weights
 
 
-def _m_orthonormalize(
-    block: np.ndarray,
-    times_mass: MassProduct,
-    basis: np.ndarray,
-    rng: np.random.Generator,
-    recent: int = 0,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Split ``block`` (n, b) as ``basis @ h + q @ r``, q M-orthonormal and M-orthogonal to basis.
+def in_working_units(vectors: np.ndarray, weights: np.ndarray | None) -> np.ndarray:
+    """Vectors (n, c) of the original pencil in the units of :func:`working_pencil` (y = Wφ)."""
+    return vectors if weights is None else np.asfortranarray(weights[:, None] * vectors)
 
-    Block classical Gram-Schmidt against the M-orthonormal ``basis`` (n, j):
-    with ``recent`` > 0, first against its last ``recent`` columns (the
-    three-term block Lanczos recurrence), then one full pass; otherwise two
-    full passes ("twice is enough"). Then an eigen-decomposition of the
-    block's Gram matrix (which detects lost rank) and a Cholesky
-    re-orthonormalization: skipping the second normalization leaves ‖QᵀMQ − I‖
-    at a few ε instead of one, which the zero eigenvalue's residual amplifies by
-    λ_max/|σ| (KIDS 0001: 4e-9 → 1.3e-8). Directions lost to rank deficiency are
-    replaced by fresh random directions with zero coupling (rows of r are zero).
-    ``block`` is overwritten when it is Fortran-ordered.
+
+def _project_out(remainder: np.ndarray, times_mass: MassProduct, part: np.ndarray) -> np.ndarray:
+    """Classical Gram-Schmidt in place: ``remainder -= part @ h`` with h = partᵀM·remainder.
+
+    ``remainder`` (n, b) must be Fortran-ordered; ``part`` (n, j) M-orthonormal. Returns h (j, b).
     """
-    n, width = block.shape
-    j = basis.shape[1]
-    coefficients = np.zeros((j, width))
-    remainder = np.asfortranarray(block)
-    mass_remainder = times_mass(remainder)
-    scale = float(np.einsum("ij,ij->j", remainder, mass_remainder).max())
-    for index, start in enumerate((j - recent, 0) if recent else (0, 0)):
-        part = basis[:, start:]
-        if index:
-            mass_remainder = times_mass(remainder)
-        projection = (mass_remainder.T @ part).T
-        remainder = blas.dgemm(-1.0, part, projection, 1.0, remainder, overwrite_c=True)
-        coefficients[start:] += projection
-    gram = remainder.T @ times_mass(remainder)
+    if not part.shape[1]:
+        return np.zeros((0, remainder.shape[1]))
+    projection = (times_mass(remainder).T @ part).T
+    blas.dgemm(-1.0, part, projection, 1.0, remainder, overwrite_c=True)
+    return projection
+
+
+def _normalize(
+    remainder: np.ndarray,
+    times_mass: MassProduct,
+    against: tuple[np.ndarray, ...],
+    rng: np.random.Generator,
+    scale: float,
+    gram: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split ``remainder`` (n, b) as ``q @ r``, q M-orthonormal (fresh directions for lost rank).
+
+    An eigen-decomposition of the Gram matrix (given, or computed) detects lost rank
+    (eigenvalues ≤ :data:`RANK_RTOL`·``scale``); a Cholesky re-orthonormalization follows:
+    skipping it leaves ‖QᵀMQ − I‖ at a few ε instead of one, which the zero eigenvalue's
+    residual amplifies by λ_max/|σ| (KIDS 0001: 4e-9 → 1.3e-8). Directions lost to rank
+    deficiency are replaced by fresh random directions M-orthogonal to the M-orthonormal
+    blocks ``against`` (each (n, j)), with zero coupling (rows of r are zero).
+    """
+    n, width = remainder.shape
+    if gram is None:
+        gram = remainder.T @ times_mass(remainder)
     spread, directions = scipy.linalg.eigh(0.5 * (gram + gram.T))
     kept = spread > RANK_RTOL * scale
     q = blas.dgemm(1.0, remainder, directions[:, kept] / np.sqrt(spread[kept]))
     r = np.sqrt(spread[kept])[:, None] * directions[:, kept].T
     if not np.all(kept):
         fresh = rng.standard_normal((n, width - q.shape[1]))
-        span = np.hstack([basis, q])
+        span = np.hstack([*against, q])
         for _ in range(2):
             fresh -= span @ (span.T @ times_mass(fresh))
         q = np.hstack([q, fresh])
@@ -133,7 +148,33 @@ def _m_orthonormalize(
     gram = q.T @ times_mass(q)
     lower = scipy.linalg.cholesky(0.5 * (gram + gram.T), lower=True)
     q = blas.dtrsm(1.0, lower, q, side=1, lower=1, trans_a=1, overwrite_b=True)
-    return coefficients, q, lower.T @ r
+    return q, lower.T @ r
+
+
+def _squared_scale(block: np.ndarray, times_mass: MassProduct) -> float:
+    """The largest squared M-norm of a column of ``block`` (the reference for lost rank)."""
+    return float(np.einsum("ij,ij->j", block, times_mass(block)).max())
+
+
+def _m_orthonormalize(
+    block: np.ndarray,
+    times_mass: MassProduct,
+    basis: np.ndarray,
+    rng: np.random.Generator,
+    locked: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split ``block`` (n, b) as ``basis @ h + q @ r``, q M-orthonormal and M-orthogonal to basis.
+
+    Two full passes of block classical Gram-Schmidt against the M-orthonormal ``basis``
+    (n, j) ("twice is enough"), then :func:`_normalize` (fresh directions also
+    M-orthogonal to ``locked``). ``block`` is overwritten when it is Fortran-ordered.
+    """
+    remainder = np.asfortranarray(block)
+    scale = _squared_scale(remainder, times_mass)
+    coefficients = _project_out(remainder, times_mass, basis)
+    coefficients += _project_out(remainder, times_mass, basis)
+    q, r = _normalize(remainder, times_mass, (locked, basis), rng, scale)
+    return coefficients, q, r
 
 
 def _rotate_in_place(basis: np.ndarray, size: int, rotation: np.ndarray) -> None:
@@ -169,19 +210,25 @@ def block_lanczos(
     sigma: float,
     tol: float,
     factorization: str,
+    null: np.ndarray | None = None,
 ) -> tuple[np.ndarray, str]:
     """Thick-restart block Lanczos on the shift-inverted operator (S − σM)⁻¹M.
 
     The operator is self-adjoint in the M-inner product, so an M-orthonormal
     block Krylov basis V gives the projected matrix T = VᵀM(S − σM)⁻¹MV.
-    Each expansion is one block solve with the Cholesky factor, the block
-    three-term recurrence and one full BLAS-3 re-orthogonalization pass; when
-    the basis is full, the ``keep`` Ritz vectors of largest Ritz value θ
-    (smallest λ = σ + 1/θ) are kept with the next Krylov block (Krylov-Schur
-    restart; the first block after a restart couples to all of them and is
-    orthogonalized twice in full). Blocks find multiple eigenvalues
-    (symmetric shapes) that single-vector Lanczos can miss, and BLAS-3 passes
-    read the basis once per block instead of once per vector.
+    Each expansion is one block solve with the Cholesky factor and the block
+    three-term recurrence (two local Gram-Schmidt passes); a full BLAS-3
+    re-orthogonalization pass against the whole basis runs only when the
+    ω-recurrence of :class:`_Semiorthogonality` says the basis would lose
+    semi-orthogonality (partial re-orthogonalization, Simon 1984). Known null
+    vectors (``null``) are deflated: their θ = 1/|σ| is by far the largest, and
+    the basis would lose orthogonality against them first. When the basis is full,
+    the ``keep`` Ritz vectors of largest Ritz value θ (smallest λ = σ + 1/θ) are
+    kept with the next Krylov block (Krylov-Schur restart; the first block after a
+    restart couples to all of them and is orthogonalized twice in full). Blocks
+    find multiple eigenvalues (symmetric shapes) that single-vector Lanczos can
+    miss, and BLAS-3 passes read the basis once per block instead of once per
+    vector.
 
     Convergence, at a full basis: a cheap pre-test on the Krylov residual
     ‖(S − σM)⁻¹My − θy‖_M ≤ :data:`KRYLOV_RTOL`·tol·θ, then the relative
@@ -210,22 +257,37 @@ def block_lanczos(
         Largest acceptable relative residual of a returned pair.
     factorization : {"auto", "cholmod", "scipy"}
         Passed to :func:`factorize`.
+    null : numpy.ndarray, shape (n, z), optional
+        Known M-orthonormal null vectors of S (z < k; the indicators of the connected
+        components). They are deflated: every Krylov block is kept M-orthogonal to them,
+        and they are returned as the first z vectors. Their θ = 1/|σ| is far above the
+        others', so without deflation a basis loses orthogonality against them fastest;
+        deflated, the largest θ is 1/(λ₁ − σ).
 
     Returns
     -------
     vectors : numpy.ndarray, shape (n, k)
-        Ritz vectors of the eigenvalues λ = σ + 1/θ in ascending order, M-orthonormal
-        to rounding. After :data:`MAX_RESTARTS` restarts without convergence, the
-        current (unconverged) pairs.
+        The null vectors (if given), then Ritz vectors of the eigenvalues λ = σ + 1/θ in
+        ascending order, M-orthonormal to rounding. After :data:`MAX_RESTARTS` restarts
+        without convergence, the current (unconverged) pairs.
     backend : str
         The factorization used ("cholmod" or "superlu").
     """
     working, times_mass, weights = working_pencil(shifted, mass)
     solve, backend = factorize(working, factorization)
-    storage, theta = _thick_restart(
-        working, times_mass, weights, solve, sigma, below=0, above=k, tol=tol
-    )
     n = mass.shape[0]
+    z = 0 if null is None else null.shape[1]
+    locked = np.zeros((n, 0)) if null is None else in_working_units(null, weights)
+    storage, theta = _thick_restart(
+        working, times_mass, weights, solve, sigma, below=0, above=k - z, tol=tol, locked=locked
+    )
+    if z:
+        vectors = np.empty((n, k), order="F")
+        vectors[:, :z] = null
+        vectors[:, z:] = storage[: n * (k - z)].reshape((n, k - z), order="F")
+        if weights is not None:
+            vectors[:, z:] /= weights[:, None]
+        return vectors, backend
     # The Ritz vectors are basis[:, :k], the head of ``storage``: shrinking it in place
     # (a realloc) needs neither a copy nor fresh memory, whose first touch can cost more
     # than the copy itself. While any view of ``storage`` is alive, resize refuses, and
@@ -286,7 +348,15 @@ def window_lanczos(
         The Ritz values λ = τ + 1/θ, ascending.
     """
     storage, theta = _thick_restart(
-        working, times_mass, weights, solve, tau, below=below, above=above, tol=tol
+        working,
+        times_mass,
+        weights,
+        solve,
+        tau,
+        below=below,
+        above=above,
+        tol=tol,
+        locked=np.zeros((working.shape[0], 0)),
     )
     values = tau + 1.0 / theta
     ascending = np.argsort(values, kind="stable")
@@ -308,8 +378,13 @@ def _thick_restart(
     below: int,
     above: int,
     tol: float,
+    locked: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The iteration of :func:`block_lanczos` and :func:`window_lanczos`.
+
+    ``locked`` (n, z) are B-orthonormal eigenvectors of the working pencil kept out of
+    the Krylov space (deflated): the start block and every solved block are
+    B-orthogonalized against them.
 
     Returns the flat F-ordered (n, columns) basis buffer whose first
     ``below + above`` columns are the wanted Ritz vectors (the ``above`` largest θ,
@@ -343,22 +418,24 @@ def _thick_restart(
     storage = np.empty(n * (size + width))
     basis = storage.reshape((n, size + width), order="F")
     projected = np.zeros((size, size))
-    _, basis[:, :width], _ = _m_orthonormalize(
-        rng.standard_normal((n, width)), times_mass, basis[:, :0], rng
-    )
+    start = np.asfortranarray(rng.standard_normal((n, width)))
+    _project_out(start, times_mass, locked)
+    _, basis[:, :width], _ = _m_orthonormalize(start, times_mass, basis[:, :0], rng, locked)
     # Kept Ritz vectors: the kept_above largest θ, largest first, then the kept_below
     # smallest, smallest first; the wanted ones lead each group.
     wanted = np.r_[:above, kept_above : kept_above + below]
     filled, recent = width, 0
+    orthogonality = _Semiorthogonality(size + width, locked)
     for _ in range(MAX_RESTARTS):
         while True:
             current = slice(filled - width, filled)
-            expanded = solve(times_mass(basis[:, current]))
-            coefficients, basis[:, filled : filled + width], coupling = _m_orthonormalize(
-                expanded, times_mass, basis[:, :filled], rng, recent
+            expanded = np.asfortranarray(solve(times_mass(basis[:, current])))
+            _project_out(expanded, times_mass, locked)
+            coefficients, basis[:, filled : filled + width], coupling = orthogonality.extend(
+                expanded, times_mass, basis, projected, filled, recent, rng, final=filled == size
             )
             projected[:filled, current] = coefficients
-            recent = min(filled, 2 * width)
+            recent = 2 * width
             if filled == size:
                 break
             projected[filled : filled + width, current] = coupling
@@ -392,6 +469,103 @@ def _thick_restart(
     if below:  # the wanted columns first: the below group follows the extra above ones
         basis[:, above:k] = basis[:, kept_above : kept_above + below]
     return storage, theta[wanted]
+
+
+class _Semiorthogonality:
+    """Partial re-orthogonalization of the block Lanczos basis (Simon 1984, block form).
+
+    ``omega[i, c]`` estimates the M-inner product of basis column i with a later column c
+    (column blocks are written when their block is made; a block's diagonal is I). From
+    the Lanczos relation Op·V = V·P (P the projected matrix as built, column by column),
+    the M-inner products of a new block N (with N·R = Op·Q − V_L·h, V_L the last two blocks
+    of the three-term recurrence, Q the current block) with the earlier columns satisfy
+    ``V_iᵀM N R = (P[:, i]ᵀ Ω[:, Q] − Ω[i, L] h)`` up to rounding, which is added as
+    ε·‖P‖·‖R⁻¹‖. N is orthogonalized against the whole basis only when an estimate
+    exceeds :data:`OMEGA_TOL` (semi-orthogonality), and then the next block is too; the
+    coefficients of that pass are not entered in P (they are of the order of the
+    estimate). The last block of a cycle, which starts the next cycle, is always
+    orthogonalized in full.
+    """
+
+    def __init__(self, columns: int, locked: np.ndarray) -> None:
+        self.locked = locked
+        self.omega = np.zeros((columns, columns))
+        self.full_passes = 0
+
+    def extend(
+        self,
+        expanded: np.ndarray,
+        times_mass: MassProduct,
+        basis: np.ndarray,
+        projected: np.ndarray,
+        filled: int,
+        recent: int,
+        rng: np.random.Generator,
+        *,
+        final: bool,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The next block of the basis from ``expanded`` = Op·(current block).
+
+        Returns the coefficients (filled, b) entered in column Q of P, the new block
+        (n, b) and its coupling R (b, b).
+        """
+        width = expanded.shape[1]
+        new = slice(filled, filled + width)
+        self.omega[new, new] = np.eye(width)
+        if not recent:
+            coefficients, q, r = _m_orthonormalize(
+                expanded, times_mass, basis[:, :filled], rng, self.locked
+            )
+            self._orthogonal(filled, new)
+            return coefficients, q, r
+        remainder = np.asfortranarray(expanded)
+        scale = _squared_scale(remainder, times_mass)
+        coefficients = np.zeros((filled, width))
+        local = filled - recent
+        for _ in range(2):
+            coefficients[local:] += _project_out(remainder, times_mass, basis[:, local:filled])
+        gram = remainder.T @ times_mass(remainder)
+        if final or self._estimate(projected, filled, recent, coefficients, gram):
+            start = filled - width
+            both = np.asfortranarray(np.hstack([basis[:, start:filled], remainder]))
+            _project_out(both, times_mass, basis[:, :start])
+            basis[:, start:filled], remainder = both[:, :width], both[:, width:]
+            self._orthogonal(start, slice(start, filled))
+            self._orthogonal(filled, new)
+            self.full_passes += 1
+            gram = None
+        q, r = _normalize(remainder, times_mass, (self.locked, basis[:, :filled]), rng, scale, gram)
+        return coefficients, q, r
+
+    def _orthogonal(self, filled: int, new: slice) -> None:
+        self.omega[:filled, new] = EPSILON
+
+    def _estimate(
+        self,
+        projected: np.ndarray,
+        filled: int,
+        recent: int,
+        coefficients: np.ndarray,
+        gram: np.ndarray,
+    ) -> bool:
+        """Write the estimates of the new block's column and say whether they exceed OMEGA_TOL."""
+        width = gram.shape[0]
+        current, local = slice(filled - width, filled), filled - recent
+        new = slice(filled, filled + width)
+        try:
+            upper = scipy.linalg.cholesky(0.5 * (gram + gram.T))
+        except np.linalg.LinAlgError:
+            return True
+        noise = NOISE * EPSILON
+        self.omega[local:filled, new] = noise
+        if not local:
+            return False
+        inner = projected[:filled, :local].T @ self.omega[:filled, current]
+        inner -= self.omega[:local, local:filled] @ coefficients[local:]
+        estimate = scipy.linalg.solve_triangular(upper, inner.T, trans="T").T
+        estimate += np.where(estimate < 0, -noise, noise)
+        self.omega[:local, new] = estimate
+        return bool(np.abs(estimate).max() > OMEGA_TOL)
 
 
 def _refine_null_vectors(

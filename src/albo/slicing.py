@@ -440,6 +440,7 @@ def solve_sliced(
     *,
     slices: int,
     workers: int,
+    null: np.ndarray | None = None,
 ) -> tuple[np.ndarray, str]:
     """The k smallest eigenvectors of S φ = λ M φ by ``slices`` slices on ``workers`` processes.
 
@@ -457,6 +458,8 @@ def solve_sliced(
         Factorization of the lowest slice, passed to :func:`albo.spectrum.factorize`.
     slices, workers : int
         Number of slices, and of processes that compute them (this one included).
+    null : numpy.ndarray, shape (n, z), optional
+        Known null vectors, deflated in the lowest slice (see :func:`block_lanczos`).
 
     Returns
     -------
@@ -490,6 +493,7 @@ def solve_sliced(
                     sigma=sigma,
                     tol=tol,
                     factorization=factorization,
+                    null=null,
                 )
                 out[:] = vectors
                 backend.append(name)

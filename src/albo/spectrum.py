@@ -264,24 +264,42 @@ def _finalize(
     mass: sp.csr_matrix,
     vectors: np.ndarray,
     sigma: float,
+    tol: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """M-orthonormalize, take Rayleigh quotients, sort, fix signs and measure residuals.
 
-    If ‖ΦᵀMΦ − I‖_max exceeds :data:`ORTHONORMALITY_TOL`, a Rayleigh-Ritz step
-    on span(Φ) restores M-orthonormality. Eigenvalues are returned as the
-    Rayleigh quotients φᵀSφ, and each vector's largest-magnitude entry is made
-    positive (on a tie between +a and −a, +a stays). Residuals are
+    If ‖ΦᵀMΦ − I‖_max exceeds :data:`ORTHONORMALITY_TOL`, Φ is M-orthonormalized
+    (Cholesky); if a relative residual then exceeds ``tol`` (the columns were mixed by
+    the size of the deviation), a Rayleigh-Ritz step on span(Φ) follows. Eigenvalues
+    are returned as the Rayleigh quotients φᵀSφ, and each vector's largest-magnitude
+    entry is made positive (on a tie between +a and −a, +a stays). Residuals are
     ‖Sφ − λMφ‖ / (‖Sφ‖ + (|λ| + |σ|)‖Mφ‖) per column. ``vectors`` (n, k) is
     overwritten; the products with S and M are taken :data:`CHECK_COLUMNS`
     columns at a time, so no (n, k) temporary is made.
     """
-    times_mass = mass_product(mass)
     gram = _mass_gram(vectors, mass)
     if np.abs(gram - np.eye(len(gram))).max() > ORTHONORMALITY_TOL:
         upper = scipy.linalg.cholesky(0.5 * (gram + gram.T))
         vectors = scipy.linalg.solve_triangular(upper, vectors.T, trans="T").T
-        projected = vectors.T @ (stiffness @ vectors)
-        vectors = vectors @ scipy.linalg.eigh(0.5 * (projected + projected.T))[1]
+        values, residuals = _rayleigh(stiffness, mass, vectors, sigma)
+        if residuals.max() > tol:
+            projected = vectors.T @ (stiffness @ vectors)
+            vectors = vectors @ scipy.linalg.eigh(0.5 * (projected + projected.T))[1]
+            values, residuals = _rayleigh(stiffness, mass, vectors, sigma)
+    else:
+        values, residuals = _rayleigh(stiffness, mass, vectors, sigma)
+    order = np.argsort(values, kind="stable")
+    if np.any(order != np.arange(len(values))):
+        values, vectors, residuals = values[order], vectors[:, order], residuals[order]
+    vectors *= np.where(vectors.max(axis=0) >= -vectors.min(axis=0), 1.0, -1.0)
+    return values, vectors, residuals
+
+
+def _rayleigh(
+    stiffness: sp.csr_matrix, mass: sp.csr_matrix, vectors: np.ndarray, sigma: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rayleigh quotients φᵀSφ (k,) and relative residuals (k,) of M-normalized columns."""
+    times_mass = mass_product(mass)
     k = vectors.shape[1]
     values, s_norms, m_norms, r_norms = np.empty((4, k))
     for start in range(0, k, CHECK_COLUMNS):
@@ -293,12 +311,7 @@ def _finalize(
         m_block *= values[columns]
         s_block -= m_block
         r_norms[columns] = column_norms(s_block)
-    order = np.argsort(values, kind="stable")
-    if np.any(order != np.arange(k)):
-        values, vectors = values[order], vectors[:, order]
-        s_norms, m_norms, r_norms = s_norms[order], m_norms[order], r_norms[order]
-    vectors *= np.where(vectors.max(axis=0) >= -vectors.min(axis=0), 1.0, -1.0)
-    return values, vectors, r_norms / (s_norms + (np.abs(values) + abs(sigma)) * m_norms)
+    return values, r_norms / (s_norms + (np.abs(values) + abs(sigma)) * m_norms)
 
 
 def _mass_gram(vectors: np.ndarray, mass: sp.csr_matrix) -> np.ndarray:
@@ -494,6 +507,9 @@ def eigen(
             reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
         else:
             reduced = None
+            null = _null_vectors(s_active, m_active, labels[active], free_components, sigma)
+            if null is not None and null.shape[1] >= k:
+                null = None
             if count > 1:
                 try:
                     reduced, backend = solve_sliced(
@@ -505,6 +521,7 @@ def eigen(
                         factorization,
                         slices=count,
                         workers=workers,
+                        null=null,
                     )
                 except SlicingError:  # slices that do not fit together: one slice instead
                     count = 1
@@ -516,8 +533,9 @@ def eigen(
                     sigma=sigma,
                     tol=tol,
                     factorization=factorization,
+                    null=null,
                 )
-        values, reduced, residuals = _finalize(s_active, m_active, reduced, sigma)
+        values, reduced, residuals = _finalize(s_active, m_active, reduced, sigma, tol)
     if len(active) == n:
         vectors = reduced
     else:
@@ -561,11 +579,43 @@ def _null_vector_floor(
     """
     if components.size == 0:
         return 0.0
+    floors = _indicator_residuals(stiffness, mass, _indicators(mass, labels, components), sigma)
+    return float(floors.max()) if floors.max() <= NULL_VECTOR_RTOL else 0.0
+
+
+def _indicators(mass: sp.csr_matrix, labels: np.ndarray, components: np.ndarray) -> np.ndarray:
+    """The M-normalized indicator vectors (n, c) of the ``components`` (labels (n,))."""
     indicators = (labels[:, None] == components[None, :]).astype(np.float64)
     indicators /= np.sqrt(np.einsum("ij,ij->j", indicators, mass @ indicators))
+    return indicators
+
+
+def _indicator_residuals(
+    stiffness: sp.csr_matrix, mass: sp.csr_matrix, indicators: np.ndarray, sigma: float
+) -> np.ndarray:
+    """Relative residuals ‖Sv‖ / (‖Sv‖ + |σ|‖Mv‖) of the indicators as null vectors (c,)."""
     s_norms = column_norms(stiffness @ indicators)
-    floors = s_norms / (s_norms + abs(sigma) * column_norms(mass @ indicators))
-    return float(floors.max()) if floors.max() <= NULL_VECTOR_RTOL else 0.0
+    return s_norms / (s_norms + abs(sigma) * column_norms(mass @ indicators))
+
+
+def _null_vectors(
+    stiffness: sp.csr_matrix,
+    mass: sp.csr_matrix,
+    labels: np.ndarray,
+    components: np.ndarray,
+    sigma: float,
+) -> np.ndarray | None:
+    """The known null vectors (n, c) the block solver deflates, or None.
+
+    The M-normalized component indicators (mutually M-orthogonal: disjoint supports),
+    when S annihilates every one of them to :data:`NULL_VECTOR_RTOL`; None when there
+    are no free components or S does not annihilate constants.
+    """
+    if components.size == 0:
+        return None
+    indicators = np.asfortranarray(_indicators(mass, labels, components))
+    residuals = _indicator_residuals(stiffness, mass, indicators, sigma)
+    return indicators if residuals.max() <= NULL_VECTOR_RTOL else None
 
 
 def _check(

@@ -29,9 +29,8 @@ timed runs ≈ 15 % slower (michael0, k = 100: 4.1 vs 3.5 s wall). The forked sl
 processes are included: memory is the proportional set size (PSS) of this process and
 its children, so pages shared between them after the fork are counted once in all.
 
-Meshes are paths under ``--data``, or ``icosphere:S`` for a unit icosphere with S
-subdivisions (10·4^S + 2 vertices; S = 7: 163,842) whose vertices are moved by 0.1 × the
-mean edge length of seeded Gaussian noise (so no eigenvalue is exactly multiple).
+Meshes are paths under ``--data``, or ``icosphere:S`` for a jittered icosphere (see
+``benchmarks/meshes.py``).
 
 BLAS threads are fixed (default 1, ``--threads``) before NumPy loads, for every method;
 ``--threads default`` leaves the environment alone (what a user gets: OpenBLAS uses every
@@ -70,7 +69,6 @@ if ARGS.threads != "default":
 import statistics  # noqa: E402
 import threading  # noqa: E402
 import time  # noqa: E402
-import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 import psutil  # noqa: E402
@@ -78,6 +76,7 @@ import scipy.sparse as sp  # noqa: E402
 import scipy.sparse.linalg as sla  # noqa: E402
 
 import albo  # noqa: E402
+import meshes  # noqa: E402
 
 
 class PeakMemory:
@@ -132,20 +131,6 @@ def _eigsh_cholmod(op, k):
     return values[order], vectors[:, order]
 
 
-def _mesh(relative):
-    if relative.startswith("icosphere:"):
-        import trimesh
-
-        sphere = trimesh.creation.icosphere(subdivisions=int(relative.split(":")[1]))
-        edges = sphere.vertices[sphere.edges_unique]
-        scale = 0.1 * np.linalg.norm(edges[:, 0] - edges[:, 1], axis=1).mean()
-        noise = np.random.default_rng(20261216).standard_normal(sphere.vertices.shape)
-        return albo.Mesh(sphere.vertices + scale * noise, sphere.faces, name=relative)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return albo.load_mesh(os.path.join(ARGS.data, relative))
-
-
 def _scipy(op, k):
     values, vectors = sla.eigsh(op.stiffness, k=k, M=op.mass, sigma=-0.01)
     order = np.argsort(values)
@@ -177,7 +162,7 @@ def main() -> int:
     sizes = [int(k) for k in ARGS.k.split(",")]
     rows = []
     for relative in ARGS.meshes.split(","):
-        mesh = _mesh(relative)
+        mesh = meshes.load(relative, ARGS.data)
         op = albo.laplacian(mesh)
         runners = {
             "albo": lambda k, op=op: _albo(op, k),

@@ -479,12 +479,15 @@ class _Semiorthogonality:
     the Lanczos relation Op·V = V·P (P the projected matrix as built, column by column),
     the M-inner products of a new block N (with N·R = Op·Q − V_L·h, V_L the last two blocks
     of the three-term recurrence, Q the current block) with the earlier columns satisfy
-    ``V_iᵀM N R = (P[:, i]ᵀ Ω[:, Q] − Ω[i, L] h)`` up to rounding, which is added as
-    ε·‖P‖·‖R⁻¹‖. N is orthogonalized against the whole basis only when an estimate
-    exceeds :data:`OMEGA_TOL` (semi-orthogonality), and then the next block is too; the
-    coefficients of that pass are not entered in P (they are of the order of the
-    estimate). The last block of a cycle, which starts the next cycle, is always
-    orthogonalized in full.
+    ``V_iᵀM N R = P[:, i]ᵀ Ω[:, Q] − Ω[i, L] h`` up to rounding, which is added as
+    :data:`NOISE`·ε to every estimate (two local passes leave N's inner products with
+    V_L at that level). When an estimate exceeds :data:`OMEGA_TOL` (semi-orthogonality),
+    N and Q are orthogonalized against the earlier basis together, in one pass that
+    reads it once: Q's inner products feed the next estimate, and in shift-invert mode
+    they grow ≈ 100× per block. As in Simon's scheme, Q is corrected after Op·Q was
+    taken and the coefficients of that pass are not entered in P (both are of the
+    order of the estimate). The last block of a cycle, which starts the next cycle, is
+    always orthogonalized in full.
     """
 
     def __init__(self, columns: int, locked: np.ndarray) -> None:

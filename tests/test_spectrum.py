@@ -306,6 +306,17 @@ def test_head_keeps_the_first_pairs(wolf_spectra):
         wolf_spectra[0.0].head(0)
 
 
+def test_head_recounts_the_unconverged_pairs(wolf_spectra):
+    spectrum = wolf_spectra[0.0]
+    residuals = np.array(spectrum.residuals)
+    residuals[40] = 1.0  # one pair beyond the head misses tol
+    params = dict(spectrum.params, n_unconverged=1)
+    damaged = Spectrum(spectrum.values, spectrum.vectors, residuals, params)
+    assert damaged.head(40).params["n_unconverged"] == 0
+    assert damaged.head(41).params["n_unconverged"] == 1
+    assert damaged.head(1).params["n_expected_zero"] == 1
+
+
 def test_pairs_are_the_same_when_the_basis_cannot_shrink_in_place(wolf_operators, wolf_spectra):
     """The solver returns its Ritz vectors by shrinking the basis buffer in place, which
     NumPy refuses while anything else references the buffer (a debugger, a profiler):
@@ -402,3 +413,12 @@ def test_factorize_moved_to_linalg_with_a_deprecated_alias():
     assert albo.spectrum.shift_for is albo.linalg.shift_for
     with pytest.raises(AttributeError, match="no attribute 'nothing'"):
         albo.spectrum.nothing  # noqa: B018
+
+
+def test_loading_a_batch_result_as_a_spectrum_points_to_load_result(tmp_path):
+    np.savez(tmp_path / "wolf0.npz", values=np.arange(3.0))
+    with pytest.raises(ValueError, match=r"missing \['params'.*\]$"):
+        Spectrum.load(tmp_path / "wolf0.npz")
+    (tmp_path / "wolf0.json").write_text("{}")
+    with pytest.raises(ValueError, match="albo.batch.load_result"):
+        Spectrum.load(tmp_path / "wolf0.npz")

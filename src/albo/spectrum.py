@@ -110,8 +110,10 @@ class Spectrum(Immutable):
         JSON-serializable record of what produced the spectrum: the operator's
         params under ``"operator"``, and ``k``, ``sigma``, ``boundary``,
         ``solver``, ``factorization``, ``slices`` (how many slices were used),
-        ``tol``, ``n_components``, ``n_zero``, ``n_unconverged`` (pairs whose
-        residual is above their limit, reported by a :class:`SpectrumWarning`),
+        ``tol``, ``n_components``, ``n_zero``, ``n_expected_zero`` (zero pairs the
+        connected components call for), ``n_unconverged`` (pairs whose residual is
+        above their limit, reported by a :class:`SpectrumWarning`; :meth:`head`
+        recounts it),
         ``zero_residual_floor`` (the residual of the exact null vectors in floating
         point, see :data:`ZERO_FLOOR_FACTOR`).
     """
@@ -169,6 +171,16 @@ class Spectrum(Immutable):
         params = dict(self.params, k=k)
         if "n_zero" in params:
             params["n_zero"] = min(int(params["n_zero"]), k)
+        if {"tol", "n_zero", "n_expected_zero", "zero_residual_floor"} <= params.keys():
+            params["n_expected_zero"] = min(int(params["n_expected_zero"]), k)
+            limits = _pair_limits(
+                k,
+                params["tol"],
+                params["n_zero"],
+                params["n_expected_zero"],
+                params["zero_residual_floor"],
+            )
+            params["n_unconverged"] = int(np.count_nonzero(self.residuals[:k] > limits))
         return Spectrum(self.values[:k], self.vectors[:, :k], self.residuals[:k], params)
 
     def save(self, path: str | os.PathLike) -> None:
@@ -210,7 +222,11 @@ class Spectrum(Immutable):
         with archive as data:
             missing = {"values", "vectors", "residuals", "params"} - set(data.files)
             if missing:
-                raise ValueError(f"{path} is not an albo spectrum file: missing {sorted(missing)}")
+                batch = os.path.isfile(os.path.splitext(os.fspath(path))[0] + ".json")
+                hint = " (a batch result? read it with albo.batch.load_result)" if batch else ""
+                raise ValueError(
+                    f"{path} is not an albo spectrum file: missing {sorted(missing)}{hint}"
+                )
             return cls(
                 data["values"],
                 data["vectors"],
@@ -557,6 +573,7 @@ def eigen(
         "n_components": int(n_components),
         "n_zero": n_zero,
         "n_unconverged": n_unconverged,
+        "n_expected_zero": min(len(free_components), k),
         "zero_residual_floor": floor,
         "n_boundary_vertices": int(n - len(active)),
     }
@@ -652,10 +669,9 @@ def _check(
             SpectrumWarning,
             stacklevel=3,
         )
-    limits = np.full(len(residuals), tol)
-    if n_zero == expected_zero:
-        limits[:n_zero] = max(tol, ZERO_FLOOR_FACTOR * floor)
-    bad = np.flatnonzero(residuals > limits)
+    bad = np.flatnonzero(
+        residuals > _pair_limits(len(residuals), tol, n_zero, expected_zero, floor)
+    )
     if bad.size:
         worst = int(bad[residuals[bad].argmax()])
         warnings.warn(
@@ -665,6 +681,18 @@ def _check(
             stacklevel=3,
         )
     return int(bad.size)
+
+
+def _pair_limits(k: int, tol: float, n_zero: int, expected_zero: int, floor: float) -> np.ndarray:
+    """The residual each of k pairs is held to (k,).
+
+    ``tol``, and for the zero pairs, when their number is the expected one,
+    max(tol, :data:`ZERO_FLOOR_FACTOR` · ``floor``).
+    """
+    limits = np.full(k, tol)
+    if n_zero == expected_zero:
+        limits[:n_zero] = max(tol, ZERO_FLOOR_FACTOR * floor)
+    return limits
 
 
 def __getattr__(name: str) -> object:

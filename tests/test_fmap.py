@@ -7,12 +7,14 @@ import pytest
 
 import albo
 from albo.matching import (
+    farthest_point_sampling,
     fmap_from_pointwise,
     functional_map,
     map_energy,
     pointwise_map,
     spectral_shape,
     zoomout,
+    zoomout_samples,
 )
 from albo.matching.terms import normalize_descriptors
 
@@ -190,7 +192,50 @@ def test_zoomout_equals_pyfm_zoomout(wolf_pair):
         A2=y.mass,
     )  # fmt: skip
     np.testing.assert_allclose(refined.matrix, theirs, atol=1e-10)
-    assert refined.params["zoomout"] == {"steps": 10, "step": 1}
+    assert refined.params["zoomout"] == {"steps": 10, "step": 1, "samples": None}
+
+
+def test_subsampled_zoomout_equals_pyfm_on_the_same_samples(wolf_pair):
+    from pyFM.refine.zoomout import zoomout_refine
+
+    x, y, desc_x, desc_y = wolf_pair
+    initial = functional_map(x, y, desc_x, desc_y, k_x=K, **albo_weights(BENCHMARK))
+    refined = zoomout(initial, x, y, steps=10, samples=500)
+    subsample = zoomout_samples(x.mesh, y.mesh, 500)
+    assert [len(s) for s in subsample] == [500, 500]
+    assert all(len(np.unique(s)) == 500 for s in subsample)
+    theirs = zoomout_refine(
+        initial.matrix, np.array(x.spectrum.vectors), np.array(y.spectrum.vectors), nit=10,
+        subsample=subsample,
+    )  # fmt: skip
+    np.testing.assert_allclose(refined.matrix, theirs, atol=1e-10)
+    assert not np.allclose(refined.matrix, zoomout(initial, x, y, steps=10).matrix, atol=1e-3)
+    assert refined.params["zoomout"] == {"steps": 10, "step": 1, "samples": 500}
+
+
+def test_zoomout_samples_are_deterministic_farthest_points(wolf):
+    first = zoomout_samples(wolf, wolf, 300)
+    again = zoomout_samples(wolf, wolf, 300)
+    assert all(np.array_equal(a, b) for a, b in zip(first, again, strict=True))
+    # farthest point sampling: every vertex is nearer a sample than the samples are apart
+    samples = wolf.vertices[first[0]]
+    gaps = np.linalg.norm(samples[:, None] - samples[None], axis=-1)
+    np.fill_diagonal(gaps, np.inf)
+    from scipy.spatial import cKDTree
+
+    covering = cKDTree(samples).query(wolf.vertices)[0].max()
+    assert covering <= gaps.min(axis=1).max() + 1e-12
+    # the same points on a reordered copy (new vertex i = old order[i])
+    shuffled, order = permuted(wolf, seed=3)
+    _, on_copy = zoomout_samples(wolf, shuffled, 300)
+    assert np.array_equal(np.sort(order[on_copy]), np.sort(first[0]))
+    every = zoomout_samples(wolf, wolf, wolf.n_vertices + 1)[0]
+    assert np.array_equal(every, np.arange(wolf.n_vertices))
+    with pytest.raises(ValueError, match="samples"):
+        zoomout_samples(wolf, wolf, 0)
+    assert farthest_point_sampling(wolf, 3, first=17)[0] == 17
+    with pytest.raises(ValueError, match="not a vertex of a face"):
+        farthest_point_sampling(wolf, 3, first=wolf.n_vertices)
 
 
 @pytest.mark.parametrize("kind", ["lb", "alb"])
@@ -203,6 +248,9 @@ def test_zoomout_recovers_a_vertex_permutation_exactly(wolf, kind):
     initial = functional_map(x, y, desc_x, desc_y, k_x=K)
     refined = zoomout(initial, x, y, steps=15)
     assert np.array_equal(pointwise_map(refined, x, y), order)
+    # on farthest-point samples the iterations see no exact pairs, the final map is exact
+    subsampled = zoomout(initial, x, y, steps=15, samples=800)
+    assert np.array_equal(pointwise_map(subsampled, x, y), order)
 
 
 def test_pointwise_and_functional_maps_round_trip(wolf):

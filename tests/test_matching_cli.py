@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -43,7 +44,8 @@ def test_fmap_recovers_a_vertex_permutation_and_writes_every_output(
     with np.load(tmp_path / "map.npz") as saved:
         assert saved["matrix"].shape == (50, 50)  # k = 35, 15 ZoomOut steps
         params = json.loads(str(saved["params"]))
-    assert params["zoomout"] == {"steps": 15, "step": 1} and params["k_x"] == 50
+    assert params["zoomout"] == {"steps": 15, "step": 1, "samples": None}  # below 15,000²
+    assert params["k_x"] == 50
     curve = np.loadtxt(tmp_path / "map_errors.csv", delimiter=",", skiprows=1)
     assert np.all(curve[:, 1] == 1.0)  # every error is 0
     assert albo.load_mesh(tmp_path / "map.ply").n_vertices == wolf.n_vertices
@@ -68,6 +70,21 @@ def test_fmap_forwards_only_the_options_given_and_renders(tmp_path, wolf, capsys
     assert png.stat().st_size > 0 and (tmp_path / "map_errors.png").stat().st_size > 0
 
 
+def test_subsampled_zoomout_option(tmp_path, wolf, capsys):
+    permutation, truth = shuffled_wolf(tmp_path, wolf)
+    argv = ["match", "sample:wolf", str(tmp_path / "shuffled.off"), "--method", "fmap"]
+    argv += ["--operator", "lb", "-k", "60", "--zoomout-samples", "600"]
+    assert main(argv + ["-o", str(tmp_path / "m.csv")]) == 0
+    table = np.loadtxt(tmp_path / "m.csv", delimiter=",", skiprows=1, dtype=np.int64)
+    assert np.array_equal(table[:, 1], permutation)
+    with np.load(tmp_path / "m.npz") as saved:
+        assert json.loads(str(saved["params"]))["zoomout"]["samples"] == 600
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(argv[:-1] + ["some", "-o", str(tmp_path / "m.csv")])
+    assert "expected a positive integer, 'auto' or 'all'" in capsys.readouterr().err
+
+
 def test_options_of_the_other_method_are_refused(tmp_path, capsys):
     argv = ["match", "sample:wolf", "sample:wolf", "--method", "fmap", "--kind", "wks"]
     assert main(argv + ["-o", str(tmp_path / "m.csv")]) == 1
@@ -86,7 +103,7 @@ def test_too_few_eigenpairs_for_zoomout_is_a_clear_error(tmp_path, capsys):
 def test_help_states_the_library_defaults(capsys):
     from albo.descriptors import N_SAMPLES
     from albo.evaluation.geodesic import DEFAULT_SAMPLES
-    from albo.matching import DEFAULT_WEIGHTS, ZOOMOUT_STEPS
+    from albo.matching import DEFAULT_WEIGHTS, FULL_ZOOMOUT_UP_TO, ZOOMOUT_SAMPLES, ZOOMOUT_STEPS
     from albo.matching.fmap import DEFAULT_SIZE
 
     with pytest.raises(SystemExit):
@@ -94,6 +111,8 @@ def test_help_states_the_library_defaults(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert f"functional map size k ({DEFAULT_SIZE})" in text
     assert f"ZoomOut iterations ({ZOOMOUT_STEPS})" in text
+    pairs = math.isqrt(FULL_ZOOMOUT_UP_TO)
+    assert f"all up to {pairs:,}² vertex pairs, {ZOOMOUT_SAMPLES} above" in text
     assert f"orientation term ({DEFAULT_WEIGHTS['orientation']:g};" in text
     assert f"geodesic error ({DEFAULT_SAMPLES})" in text
     assert f"WKS energies ({N_SAMPLES})" in text

@@ -12,7 +12,7 @@ from albo.atomic import atomic_open
 from albo.cli._common import add_operator_arguments, build_operator, given_options, mesh_path
 from albo.cli.spectrum import Stages, add_eigen_arguments, eigenpairs
 
-__all__ = ["read_truth", "register", "run"]
+__all__ = ["read_truth", "register", "run", "zoomout_samples_option"]
 
 DESCRIPTION = """\
 Match every vertex of TARGET to a vertex of SOURCE, from the eigenpairs of the chosen
@@ -80,6 +80,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--steps", type=int, metavar="N", default=unset, help="ZoomOut iterations (15)"
     )
     fmap.add_argument(
+        "--zoomout-samples", type=zoomout_samples_option, metavar="N|auto|all",
+        dest="samples_zoomout", default=unset,
+        help="farthest-point samples per shape for ZoomOut's iterations, 'all' for every "
+        "vertex (default auto: all up to 15,000² vertex pairs, 2000 above; docs/matching.md)",
+    )  # fmt: skip
+    fmap.add_argument(
         "--orientation-weight", type=float, metavar="W", default=unset,
         help="weight of the orientation term (1; 0 lets symmetric shapes flip)",
     )  # fmt: skip
@@ -129,6 +135,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
 
 
+def zoomout_samples_option(text: str) -> int | str | None:
+    """``--zoomout-samples``: a positive count, 'auto' or 'all' (None: every vertex)."""
+    if text in ("auto", "all"):
+        return None if text == "all" else text
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(
+            f"expected a positive integer, 'auto' or 'all', got {text!r}"
+        )
+    return value
+
+
 def read_truth(spec: str, n_target: int, n_source: int) -> np.ndarray:
     """Ground-truth labels TARGET → SOURCE, shape (n_target,), −1 = no correspondent.
 
@@ -157,6 +178,7 @@ FMAP_OPTIONS = {
     "k_x": "--size",
     "refine": "--refine",
     "steps": "--steps",
+    "samples_zoomout": "--zoomout-samples",
     "orientation_weight": "--orientation-weight",
 }
 
@@ -179,7 +201,10 @@ def _correspondence(args: argparse.Namespace, meshes: list, spectra: list, opera
         SpectralShape(mesh, spectrum, op.mass)
         for mesh, spectrum, op in zip(meshes, spectra, operators, strict=True)
     ]
-    return match_fmap(*shapes, **given_options(args, tuple(FMAP_OPTIONS)))
+    options = given_options(args, tuple(FMAP_OPTIONS))
+    if "samples_zoomout" in options:
+        options["samples"] = options.pop("samples_zoomout")
+    return match_fmap(*shapes, **options)
 
 
 def _sibling(path: str, suffix: str) -> Path:

@@ -29,19 +29,29 @@ from albo.matching.nearest import (
     match_descriptors,
 )
 from albo.matching.pipeline import (
+    FULL_ZOOMOUT_UP_TO,
+    ZOOMOUT_SAMPLES,
     Correspondence,
     descriptor_pair,
     fmap_wks,
     match_fmap,
     match_nearest,
 )
-from albo.matching.pointwise import ZOOMOUT_STEPS, fmap_from_pointwise, pointwise_map, zoomout
+from albo.matching.pointwise import (
+    ZOOMOUT_STEPS,
+    fmap_from_pointwise,
+    pointwise_map,
+    zoomout,
+    zoomout_samples,
+)
 from albo.matching.shape import SpectralShape, spectral_shape
 
 __all__ = [
     "DEFAULT_CHUNK",
     "DEFAULT_WEIGHTS",
+    "FULL_ZOOMOUT_UP_TO",
     "METRICS",
+    "ZOOMOUT_SAMPLES",
     "ZOOMOUT_STEPS",
     "Correspondence",
     "FunctionalMap",
@@ -61,4 +71,5 @@ __all__ = [
     "pointwise_map",
     "spectral_shape",
     "zoomout",
+    "zoomout_samples",
 ]

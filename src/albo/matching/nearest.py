@@ -49,7 +49,9 @@ DEFAULT_CHUNK = 1 << 22
 """Default number of distance-matrix entries held in memory at once (≈ 32 MB of float64)."""
 
 
-def farthest_point_sampling(mesh: MeshLike, n: int, seed: int = 0) -> np.ndarray:
+def farthest_point_sampling(
+    mesh: MeshLike, n: int, seed: int = 0, *, first: int | None = None
+) -> np.ndarray:
     """Euclidean farthest point sampling of the vertices of a mesh.
 
     Parameters
@@ -61,6 +63,9 @@ def farthest_point_sampling(mesh: MeshLike, n: int, seed: int = 0) -> np.ndarray
     seed : int, optional
         Seeds the choice of the first sample (a uniformly random referenced vertex), which
         makes the whole sampling deterministic.
+    first : int, optional
+        The first sample (a referenced vertex) instead of a random one; ``seed`` is then
+        unused.
 
     Returns
     -------
@@ -78,7 +83,13 @@ def farthest_point_sampling(mesh: MeshLike, n: int, seed: int = 0) -> np.ndarray
         )
     coordinates = np.ascontiguousarray(mesh.vertices[candidates].T)  # (3, c): fast row ops
     picked = np.empty(n, dtype=np.int64)
-    picked[0] = np.random.default_rng(seed).integers(len(candidates))
+    if first is None:
+        picked[0] = np.random.default_rng(seed).integers(len(candidates))
+    else:
+        position = np.searchsorted(candidates, first)
+        if position == len(candidates) or candidates[position] != first:
+            raise ValueError(f"farthest_point_sampling: first={first} is not a vertex of a face")
+        picked[0] = position
     squared_distance = np.full(len(candidates), np.inf)
     new_distance, term = np.empty(len(candidates)), np.empty(len(candidates))
     for k in range(n):

@@ -20,8 +20,10 @@ from albo.spectrum import Spectrum
 
 __all__ = [
     "DESCRIPTOR_KINDS",
+    "FULL_ZOOMOUT_UP_TO",
     "REFINEMENTS",
     "WKS_EVERY",
+    "ZOOMOUT_SAMPLES",
     "Correspondence",
     "descriptor_pair",
     "fmap_wks",
@@ -37,6 +39,17 @@ REFINEMENTS = ("zoomout", "none")
 
 WKS_EVERY = 5
 """Every WKS_EVERY-th energy of :func:`fmap_wks` is kept (20 of 100 by default)."""
+
+ZOOMOUT_SAMPLES = 2000
+"""Farthest-point samples per shape of :func:`match_fmap`'s subsampled ZoomOut."""
+
+FULL_ZOOMOUT_UP_TO = 15_000**2
+"""Largest n_x·n_y for which :func:`match_fmap` runs ZoomOut on all vertices by default.
+
+Above it, ZoomOut's exhaustive searches (cost n_x·n_y·k each) dominate the pipeline and the
+subsample keeps the error; below it, the full ZoomOut takes seconds and the subsample's
+coarser maps showed (measurements in ``docs/matching.md``).
+"""
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,6 +171,7 @@ def match_fmap(
     desc_y: np.ndarray | None = None,
     refine: str = "zoomout",
     steps: int = ZOOMOUT_STEPS,
+    samples: int | str | None = "auto",
     **fmap_options: Any,
 ) -> Correspondence:
     """Functional map (:func:`~albo.matching.functional_map`), ZoomOut, point map.
@@ -172,6 +186,10 @@ def match_fmap(
     refine : {"zoomout", "none"}, default "zoomout"
     steps : int, default 15
         ZoomOut iterations.
+    samples : int, "auto" or None, default "auto"
+        Farthest-point samples per shape for ZoomOut's iterations
+        (:func:`~albo.matching.zoomout`), None for all vertices; "auto" is None up to
+        n_x·n_y = :data:`FULL_ZOOMOUT_UP_TO` and :data:`ZOOMOUT_SAMPLES` above.
     **fmap_options
         Keyword options of :func:`~albo.matching.functional_map` (``k_x``, weights, ...).
 
@@ -184,11 +202,16 @@ def match_fmap(
         raise ValueError(f"unknown refinement {refine!r}; choose one of {REFINEMENTS}")
     if (desc_x is None) != (desc_y is None):
         raise ValueError("give descriptors for both shapes, or for neither")
+    if samples == "auto":
+        size = x.mesh.n_vertices * y.mesh.n_vertices
+        samples = ZOOMOUT_SAMPLES if size > FULL_ZOOMOUT_UP_TO else None
+    elif samples is not None and (isinstance(samples, str) or samples < 1):
+        raise ValueError(f"samples must be a positive int, 'auto' or None, got {samples!r}")
     if desc_x is None:
         desc_x, desc_y = fmap_wks(x.spectrum), fmap_wks(y.spectrum)
     fmap = functional_map(x, y, desc_x, desc_y, **fmap_options)
     if refine == "zoomout":
-        fmap = zoomout(fmap, x, y, steps=steps)
+        fmap = zoomout(fmap, x, y, steps=steps, samples=samples)
     p2p = pointwise_map(fmap, x, y)
     params = {"method": "fmap", "refine": refine, **fmap.params}
     return Correspondence(p2p, fmap, desc_x, desc_y, None, params)

@@ -8,11 +8,20 @@ from __future__ import annotations
 
 import numpy as np
 from sklearn.neighbors import NearestNeighbors
+from threadpoolctl import threadpool_limits
 
 from albo.matching.fmap import FunctionalMap
+from albo.matching.nearest import farthest_point_sampling
 from albo.matching.shape import SpectralShape
+from albo.mesh import MeshLike, as_mesh
 
-__all__ = ["ZOOMOUT_STEPS", "fmap_from_pointwise", "pointwise_map", "zoomout"]
+__all__ = [
+    "ZOOMOUT_STEPS",
+    "fmap_from_pointwise",
+    "pointwise_map",
+    "zoomout",
+    "zoomout_samples",
+]
 
 ZOOMOUT_STEPS = 15
 """Default number of ZoomOut iterations (one basis function more on each side per step)."""
@@ -23,6 +32,12 @@ def _matrix(fmap: FunctionalMap | np.ndarray) -> np.ndarray:
     if matrix.ndim != 2 or not np.all(np.isfinite(matrix)):
         raise ValueError(f"a functional map is a finite (k_y, k_x) matrix, got {matrix.shape}")
     return matrix
+
+
+def _nearest_rows(reference: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """Index of the nearest row of ``reference`` for each row of ``query`` (exhaustive L2)."""
+    search = NearestNeighbors(n_neighbors=1, algorithm="brute").fit(reference)
+    return search.kneighbors(np.ascontiguousarray(query), return_distance=False)[:, 0]
 
 
 def pointwise_map(
@@ -49,9 +64,7 @@ def pointwise_map(
     """
     matrix = _matrix(fmap)
     k_y, k_x = matrix.shape
-    search = NearestNeighbors(n_neighbors=1, algorithm="brute").fit(x.basis(k_x) @ matrix.T)
-    nearest = search.kneighbors(np.ascontiguousarray(y.basis(k_y)), return_distance=False)
-    return nearest[:, 0].astype(np.int64)
+    return _nearest_rows(x.basis(k_x) @ matrix.T, y.basis(k_y)).astype(np.int64)
 
 
 def fmap_from_pointwise(
@@ -88,6 +101,38 @@ def fmap_from_pointwise(
     return FunctionalMap(matrix, {"k_x": k_x, "k_y": k_y, "from": "pointwise"})
 
 
+def zoomout_samples(x: MeshLike, y: MeshLike, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices a subsampled ZoomOut iterates on: farthest-point samples of X and of Y.
+
+    Parameters
+    ----------
+    x, y : Mesh-like
+        Source and target meshes.
+    samples : int
+        Samples per shape (≥ 1); a shape with at most that many referenced vertices keeps
+        them all.
+
+    Returns
+    -------
+    sub_x, sub_y : ndarray of int64, shapes (s_x,), (s_y,)
+        :func:`~albo.matching.farthest_point_sampling` from the vertex farthest from the
+        centroid of the referenced vertices: the same points whatever the vertex order, so
+        that a shape and a reordered copy of it get the same samples.
+    """
+    if samples < 1:
+        raise ValueError(f"zoomout needs samples ≥ 1 (vertices per shape), got {samples}")
+    chosen = []
+    for mesh in (as_mesh(x), as_mesh(y)):
+        referenced = np.unique(mesh.faces)
+        if samples >= len(referenced):
+            chosen.append(referenced.astype(np.int64))
+        else:
+            points = mesh.vertices[referenced]
+            outermost = np.argmax(np.sum((points - points.mean(axis=0)) ** 2, axis=1))
+            chosen.append(farthest_point_sampling(mesh, samples, first=referenced[outermost]))
+    return chosen[0], chosen[1]
+
+
 def zoomout(
     fmap: FunctionalMap | np.ndarray,
     x: SpectralShape,
@@ -95,12 +140,20 @@ def zoomout(
     *,
     steps: int = ZOOMOUT_STEPS,
     step: int = 1,
+    samples: int | None = None,
 ) -> FunctionalMap:
     """ZoomOut: alternate point map and functional map while the bases grow by ``step``.
 
     Each iteration takes the point map of the current C (:func:`pointwise_map`) and
     converts it back (:func:`fmap_from_pointwise`) with ``step`` more functions on each
     side, so a (k_y, k_x) map becomes (k_y + steps·step, k_x + steps·step).
+
+    With ``samples``, the iterations run on farthest-point samples of both shapes
+    (:func:`zoomout_samples`; the speed-up of Melzi et al. 2019): each sample of Y is matched to the
+    nearest sample of X in the aligned embedding, and C is the least-squares solution of
+    Φ_y[sub_y] C = Φₓ[sub_x][matches] (the mass matrix does not apply to a subsample). Each
+    search then costs samples² instead of n_x·n_y; the accuracy it keeps is measured in
+    ``docs/matching.md``.
 
     Parameters
     ----------
@@ -112,22 +165,42 @@ def zoomout(
         Number of iterations (0 returns the initial map).
     step : int, default 1
         Basis growth per iteration.
+    samples : int, optional
+        Iterate on this many farthest-point samples per shape; default all vertices.
 
     Returns
     -------
     FunctionalMap
-        ``params`` add ``zoomout`` (steps, step) to those of the initial map.
+        ``params`` add ``zoomout`` (steps, step, samples) to those of the initial map.
     """
     matrix = _matrix(fmap)
     if steps < 0 or step < 1:
         raise ValueError(f"zoomout needs steps ≥ 0 and step ≥ 1, got {steps} and {step}")
     k_y, k_x = matrix.shape
-    x.basis(k_x + steps * step), y.basis(k_y + steps * step)  # enough eigenpairs, or raise
-    for iteration in range(1, steps + 1):
-        p2p = pointwise_map(matrix, x, y)
-        matrix = fmap_from_pointwise(
-            p2p, x, y, k_x=k_x + iteration * step, k_y=k_y + iteration * step
-        ).matrix
+    basis_x, basis_y = x.basis(k_x + steps * step), y.basis(k_y + steps * step)  # or raise
+    if samples is None:
+        for iteration in range(1, steps + 1):
+            p2p = pointwise_map(matrix, x, y)
+            matrix = fmap_from_pointwise(
+                p2p, x, y, k_x=k_x + iteration * step, k_y=k_y + iteration * step
+            ).matrix
+    elif steps:
+        sub_x, sub_y = zoomout_samples(x.mesh, y.mesh, samples)
+        basis_x, basis_y = basis_x[sub_x], basis_y[sub_y]
+        # problems this small run slower on several threads, much slower on a busy machine
+        with threadpool_limits(limits=1):
+            for iteration in range(1, steps + 1):
+                matches = _nearest_rows(
+                    basis_x[:, : matrix.shape[1]] @ matrix.T, basis_y[:, : matrix.shape[0]]
+                )
+                new_x, new_y = k_x + iteration * step, k_y + iteration * step
+                matrix = np.linalg.lstsq(basis_y[:, :new_y], basis_x[matches, :new_x], rcond=None)[
+                    0
+                ]
     params = dict(fmap.params) if isinstance(fmap, FunctionalMap) else {}
-    params.update(k_x=matrix.shape[1], k_y=matrix.shape[0], zoomout={"steps": steps, "step": step})
+    params.update(
+        k_x=matrix.shape[1],
+        k_y=matrix.shape[0],
+        zoomout={"steps": steps, "step": step, "samples": samples},
+    )
     return FunctionalMap(matrix, params)

@@ -286,3 +286,12 @@ def test_bad_inputs_are_refused(wolf_pair, wolf):
     descriptors = np.ones((two.n_vertices, 2))
     with pytest.raises(ValueError, match="connected"):
         functional_map(split, split, descriptors, descriptors, k_x=5)
+
+
+def test_match_fmap_refuses_a_bad_zoomout_subsample(wolf_pair):
+    from albo.matching import match_fmap
+
+    x, y, _, _ = wolf_pair
+    for samples in ("many", 0):
+        with pytest.raises(ValueError, match="samples must be a positive int, 'auto' or None"):
+            match_fmap(x, y, samples=samples)

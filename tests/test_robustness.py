@@ -559,3 +559,21 @@ def test_truncated_spectral_heat_warns_at_short_times(wolf):
     with warnings.catch_warnings():
         warnings.simplefilter("error", DiffusionWarning)
         heat_diffusion(op, smooth, 1e-3, spectrum=spectrum)
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_reproduce_quiet_turns_its_progress_bars_off(tmp_path, monkeypatch, quiet):
+    from albo.evaluation import reproduction
+
+    seen = {}
+
+    def run_reproduction(data, out, plan, *, progress):
+        seen["progress"] = progress
+        out.mkdir(parents=True)
+        (out / "report.md").write_text("# report\n")
+        return out / "report.md"
+
+    monkeypatch.setattr(reproduction, "run_reproduction", run_reproduction)
+    argv = ["reproduce", "--quick", "--out", str(tmp_path / "r")] + (["--quiet"] if quiet else [])
+    assert main(argv) == 0
+    assert seen["progress"] is not quiet

@@ -61,13 +61,15 @@ def run(args: argparse.Namespace) -> int:
     """Entry point of ``albo reproduce``."""
     from albo.evaluation.reproduction import PLANS, run_reproduction, run_sensitivity
 
+    progress = not args.console.quiet
     if args.sensitivity:
         return write_figures_report(
-            args.command, lambda: run_sensitivity(args.data, Path(args.out))
+            args.command, lambda: run_sensitivity(args.data, Path(args.out), progress=progress)
         )
     plan = PLANS["quick" if args.quick else "full"]
     return write_figures_report(
-        args.command, lambda: run_reproduction(args.data, Path(args.out), plan)
+        args.command,
+        lambda: run_reproduction(args.data, Path(args.out), plan, progress=progress),
     )
 
 

@@ -777,7 +777,7 @@ def fig7_hit_ratio(
     seed : int
         Seed of the farthest point sampling.
     progress : bool
-        Show a progress bar (stderr).
+        Show a progress bar on stderr when it is a terminal.
 
     Returns
     -------
@@ -793,7 +793,9 @@ def fig7_hit_ratio(
     samples = covered_samples(null, labels, n_samples, seed=seed)
     specs = [LB] + [OperatorSpec("alb", float(a)) for a in alphas]
     curves = {}
-    for spec in tqdm(specs, desc="Fig. 7 hit ratio", disable=not progress, leave=False):
+    for spec in tqdm(
+        specs, desc="Fig. 7 hit ratio", disable=None if progress else True, leave=False
+    ):
         spectrum_null = cache.spectrum(null, spec)
         times = default_times(spectrum_null)
         desc_null = hks(spectrum_null, times=times)
@@ -913,7 +915,7 @@ def fig7_repeatability(
     thresholds : ndarray, shape (T,)
         Overlap levels ν.
     progress : bool
-        Show a progress bar (stderr).
+        Show a progress bar on stderr when it is a terminal.
     total : int, optional
         Number of pairs, for the progress bar when ``pairs`` is a generator.
     detector : callable, optional
@@ -940,7 +942,9 @@ def fig7_repeatability(
     null_regions: dict[tuple[str, OperatorSpec], Any] = {}
     scores: list[PairScores] = []
     level = np.array([CLAIM_OVERLAP])
-    for pair in tqdm(pairs, desc="Fig. 7 repeatability", total=total, disable=not progress):
+    for pair in tqdm(
+        pairs, desc="Fig. 7 repeatability", total=total, disable=None if progress else True
+    ):
         row = info.setdefault(
             pair.row, {"synthetic": pair.synthetic, "kind": pair.kind, "pairs": 0}
         )

@@ -349,14 +349,20 @@ def _plan_hit_ratio(
     )
 
 
-def _partial_hit_scores(real: Sequence[Any], cache: ex.SpectrumCache, plan: Plan) -> list[Any]:
+def _partial_hit_scores(
+    real: Sequence[Any], cache: ex.SpectrumCache, plan: Plan, *, progress: bool
+) -> list[Any]:
     """Fig. 7 left's hit ratio on the real pairs of the plan's ``hit_kinds``."""
     from tqdm.auto import tqdm
 
     chosen = [entry for entry in real if entry.kind in plan.hit_kinds]
     scores = []
     for entry in tqdm(
-        chosen, desc="Fig. 7 left, partial shapes", file=sys.stderr, leave=False, disable=None
+        chosen,
+        desc="Fig. 7 left, partial shapes",
+        file=sys.stderr,
+        leave=False,
+        disable=None if progress else True,
     ):
         pair = ex.load_pair(entry)
         hit = _plan_hit_ratio(pair, cache, plan)
@@ -407,12 +413,16 @@ class PoseScores:
 class _Stages:
     """The run's stages: a progress bar, and missing shapes recorded instead of fatal."""
 
-    def __init__(self, total: int) -> None:
+    def __init__(self, total: int, *, progress: bool) -> None:
         from tqdm.auto import tqdm
 
         self.bar = tqdm(
-            total=total, desc="albo reproduce", unit="stage", file=sys.stderr, disable=None
-        )  # disable=None: no bar when stderr is not a terminal
+            total=total,
+            desc="albo reproduce",
+            unit="stage",
+            file=sys.stderr,
+            disable=None if progress else True,  # None: no bar when stderr is not a terminal
+        )
         self.skipped: list[str] = []
 
     def __enter__(self) -> _Stages:
@@ -434,7 +444,7 @@ class _Stages:
             self.bar.update()
 
 
-def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
+def run_reproduction(data: str | None, out: Path, plan: Plan, *, progress: bool = True) -> Path:
     """Run every experiment of ``plan`` on the data under ``data`` and write the outputs.
 
     Experiments whose shapes are not in the data folder are skipped and named in the
@@ -447,6 +457,8 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
     out : Path
         Output folder.
     plan : Plan
+    progress : bool, default True
+        Progress bars on stderr when it is a terminal (``albo reproduce --quiet``: none).
 
     Returns
     -------
@@ -470,15 +482,18 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
     entries = discover(root)
     out.mkdir(parents=True, exist_ok=True)
     cache = ex.SpectrumCache(plan.k)
-    with _Stages(total=8) as stages:  # hit ratio, poses, five figures, repeatability
+    # stages: hit ratio, poses, five figures, repeatability
+    with _Stages(total=8, progress=progress) as stages:
 
         def hit_ratio() -> dict[str, Any]:
-            return _plan_hit_ratio(pose_pair(entries, *plan.hit_poses), cache, plan, progress=True)
+            return _plan_hit_ratio(
+                pose_pair(entries, *plan.hit_poses), cache, plan, progress=progress
+            )
 
         hit = stages.run("Fig. 7 left", hit_ratio)
         real, dropped = real_selection(entries, plan)
         hit_pairs = [] if hit is None else [_hit_scores(hit, "pose (TOSCA)", "pose")]
-        hit_pairs += _partial_hit_scores(real, cache, plan)
+        hit_pairs += _partial_hit_scores(real, cache, plan, progress=progress)
         horse = find_shape(entries, plan.horse)
         poses = stages.run("loading poses", lambda: pose_pair(entries, *plan.figure_poses))
         figure_work = [
@@ -527,7 +542,7 @@ def run_reproduction(data: str | None, out: Path, plan: Plan) -> Path:
             lambda: ex.fig7_repeatability(
                 pairs(),
                 cache,
-                progress=True,
+                progress=progress,
                 total=len(real) + len(kinds) * len(plan.synthetic_strengths),
                 detector=partial(ex.detect_regions, k=plan.k_regions),
                 on_pair=poses_measured,
@@ -616,6 +631,7 @@ def run_sensitivity(
     *,
     settings: Sequence[Any] | None = None,
     alphas: Sequence[float] | None = None,
+    progress: bool = True,
 ) -> Path:
     """The MSER-settings grid of :mod:`albo.evaluation.sensitivity` on the real pairs.
 
@@ -633,6 +649,8 @@ def run_sensitivity(
         Default :func:`albo.evaluation.sensitivity.grid_settings` ().
     alphas : sequence of float, optional
         Default :data:`albo.evaluation.sensitivity.ALPHAS`.
+    progress : bool, default True
+        Progress bars on stderr when it is a terminal (``albo reproduce --quiet``: none).
 
     Returns
     -------
@@ -664,7 +682,7 @@ def run_sensitivity(
         cache,
         settings,
         alphas=sensitivity.ALPHAS if alphas is None else alphas,
-        progress=True,
+        progress=progress,
         total=len(entries),
     )
     out.mkdir(parents=True, exist_ok=True)

@@ -120,7 +120,7 @@ def repeatability_grid(
     overlap : float
         Overlap level ν.
     progress : bool
-        Show a progress bar (stderr).
+        Show a progress bar on stderr when it is a terminal.
     total : int, optional
         Number of pairs, for the progress bar.
 
@@ -143,7 +143,7 @@ def repeatability_grid(
     }
     null_regions: dict[tuple[str, OperatorSpec, MserSetting], list[np.ndarray]] = {}
     rows, names = [], []
-    for pair in tqdm(pairs, desc="sensitivity", total=total, disable=not progress):
+    for pair in tqdm(pairs, desc="sensitivity", total=total, disable=None if progress else True):
         rows.append(pair.row)
         names.append(pair.deformed.name)
         null_key = cache.key(pair.null)

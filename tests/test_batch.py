@@ -609,3 +609,27 @@ def test_whole_shared_collection_on_two_workers_then_rerun_executes_nothing(
     assert f"{n_meshes} ok ({n_meshes} cached), 0 failed; 0 executed" in rerun
     assert result_files(out) == before
     assert {row["cached"] for row in read_summary_csv(out)} == {"yes"}
+
+
+def test_a_ctrl_c_inside_a_lock_wait_stays_a_keyboard_interrupt():
+    from albo.batch.executors import interruptible
+
+    def interrupted_wait():
+        yield 1
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise RuntimeError("cannot release un-acquired lock")  # noqa: B904 (the context)
+
+    iterator = interruptible(interrupted_wait())
+    assert next(iterator) == 1
+    with pytest.raises(KeyboardInterrupt):
+        next(iterator)
+
+    def broken():
+        raise RuntimeError("something else")
+        yield
+
+    with pytest.raises(RuntimeError, match="something else"):
+        list(interruptible(broken()))
+    assert list(interruptible(iter([1, 2]))) == [1, 2]

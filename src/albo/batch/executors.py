@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 import numpy as np
@@ -13,7 +13,7 @@ import numpy as np
 from albo.batch.model import Task
 from albo.batch.worker import execute, lost_task_record
 
-__all__ = ["Results", "dask_results", "progress_bar", "serial_results"]
+__all__ = ["Results", "dask_results", "interruptible", "progress_bar", "serial_results"]
 
 Results = Iterator[tuple[Task, dict[str, Any], dict[str, np.ndarray]]]
 
@@ -86,7 +86,7 @@ def dask_results(tasks: list[Task], scheduler: str | None, workers: int | None) 
                 completions.add(future)
 
         submit_while_idle_threads()
-        for future in completions:
+        for future in interruptible(completions):
             task = running.pop(future)
             # result(), not status: a finished result held by a worker that then dies is
             # recomputed, and result() waits for it; execute() itself never raises, so an
@@ -98,6 +98,27 @@ def dask_results(tasks: list[Task], scheduler: str | None, workers: int | None) 
             future.release()
             submit_while_idle_threads()
             yield task, record, arrays
+
+
+def interruptible(iterable: Iterable[Any]) -> Iterator[Any]:
+    """Iterate ``iterable``; a Ctrl-C inside a lock wait stays a KeyboardInterrupt.
+
+    distributed's ``as_completed`` waits on a ``threading.Condition``; a SIGINT that lands
+    inside that wait can leave the condition's lock released, and leaving its ``with``
+    block then raises ``RuntimeError("cannot release un-acquired lock")`` with the
+    KeyboardInterrupt as its context, which ``albo batch`` would report as a crash.
+    """
+    iterator = iter(iterable)
+    while True:
+        try:
+            item = next(iterator)
+        except StopIteration:
+            return
+        except RuntimeError as exc:
+            if isinstance(exc.__context__, KeyboardInterrupt):
+                raise KeyboardInterrupt from None
+            raise
+        yield item
 
 
 def progress_bar(total: int, enabled: bool) -> Any:

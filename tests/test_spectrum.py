@@ -136,16 +136,17 @@ def test_zero_pair_at_its_floating_point_floor_is_not_reported(horse, monkeypatc
 
 
 def test_null_vector_floor_is_only_taken_from_true_null_vectors(wolf_operators):
-    from albo.spectrum import _null_vector_floor
+    from albo.spectrum import _null_space
 
     op = wolf_operators[0.0]
     labels, components = np.zeros(op.stiffness.shape[0], dtype=int), np.array([0])
     sigma = albo.spectrum.shift_for(op.stiffness, op.mass)
-    floor = _null_vector_floor(op.stiffness, op.mass, labels, components, sigma)
+    null, floor = _null_space(op.stiffness, op.mass, labels, components, sigma)
     assert 0 < floor < 1e-9  # wolf0: 3.5e-11
+    assert null.shape == (op.stiffness.shape[0], 1)
     shifted = op.stiffness + 1e-3 * op.mass  # constants are no longer in the null space
-    assert _null_vector_floor(shifted, op.mass, labels, components, sigma) == 0.0
-    assert _null_vector_floor(op.stiffness, op.mass, labels, components[:0], sigma) == 0.0
+    assert _null_space(shifted, op.mass, labels, components, sigma) == (None, 0.0)
+    assert _null_space(op.stiffness, op.mass, labels, components[:0], sigma) == (None, 0.0)
 
 
 def test_many_pairs_use_a_wider_block_and_match_scipy(wolf_operators):

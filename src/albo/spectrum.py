@@ -509,6 +509,7 @@ def eigen(
     count, workers = slice_plan(
         slices, k, zero_pairs=len(free_components), factorization=factorization
     )
+    null, floor = _null_space(s_active, m_active, labels[active], free_components, sigma)
     backend = "lapack"
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
@@ -523,9 +524,7 @@ def eigen(
             reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
         else:
             reduced = None
-            null = _null_vectors(s_active, m_active, labels[active], free_components, sigma)
-            if null is not None and null.shape[1] >= k:
-                null = None
+            deflated = null if null is not None and null.shape[1] < k else None
             if count > 1:
                 try:
                     reduced, backend = solve_sliced(
@@ -537,7 +536,7 @@ def eigen(
                         factorization,
                         slices=count,
                         workers=workers,
-                        null=null,
+                        null=deflated,
                     )
                 except SlicingError:  # slices that do not fit together: one slice instead
                     count = 1
@@ -549,7 +548,7 @@ def eigen(
                     sigma=sigma,
                     tol=tol,
                     factorization=factorization,
-                    null=null,
+                    null=deflated,
                 )
         values, reduced, residuals = _finalize(s_active, m_active, reduced, sigma, tol)
     if len(active) == n:
@@ -559,7 +558,6 @@ def eigen(
         vectors[active] = reduced
     read_only(vectors)  # the Spectrum shares it
     n_zero = zero_count(values, sigma)
-    floor = _null_vector_floor(s_active, m_active, labels[active], free_components, sigma)
     n_unconverged = _check(values, residuals, tol, n_zero, labels, free_components, boundary, floor)
     params = {
         "operator": operator_params,
@@ -580,59 +578,32 @@ def eigen(
     return Spectrum(values, vectors, residuals, params)
 
 
-def _null_vector_floor(
+def _null_space(
     stiffness: sp.csr_matrix,
     mass: sp.csr_matrix,
     labels: np.ndarray,
     components: np.ndarray,
     sigma: float,
-) -> float:
-    """Largest relative residual of the exact null vectors in floating point (0 if none).
+) -> tuple[np.ndarray | None, float]:
+    """The exact null vectors (n, c) and their residual floor, or (None, 0.0).
 
-    The null vectors are the M-normalized indicators of the ``components`` (labels (n,)
-    of the free vertices); their residual ‖Sv‖ / (‖Sv‖ + |σ|‖Mv‖) is what rounding leaves
-    of S·v = 0. Returns 0 when some indicator is not a null vector to
-    :data:`NULL_VECTOR_RTOL` (S does not annihilate constants).
+    The candidates are the M-normalized indicators of the ``components`` (labels (n,) of
+    the free vertices; mutually M-orthogonal, their supports are disjoint). Their
+    residual ‖Sv‖ / (‖Sv‖ + |σ|‖Mv‖) is what rounding leaves of S·v = 0; the largest one
+    is the floor a computed zero pair is held to (:data:`ZERO_FLOOR_FACTOR`), and the
+    block solver deflates the indicators. (None, 0.0) when there are no free components
+    or some indicator is not a null vector to :data:`NULL_VECTOR_RTOL` (S does not
+    annihilate constants).
     """
     if components.size == 0:
-        return 0.0
-    floors = _indicator_residuals(stiffness, mass, _indicators(mass, labels, components), sigma)
-    return float(floors.max()) if floors.max() <= NULL_VECTOR_RTOL else 0.0
-
-
-def _indicators(mass: sp.csr_matrix, labels: np.ndarray, components: np.ndarray) -> np.ndarray:
-    """The M-normalized indicator vectors (n, c) of the ``components`` (labels (n,))."""
-    indicators = (labels[:, None] == components[None, :]).astype(np.float64)
+        return None, 0.0
+    indicators = np.asfortranarray((labels[:, None] == components[None, :]).astype(np.float64))
     indicators /= np.sqrt(np.einsum("ij,ij->j", indicators, mass @ indicators))
-    return indicators
-
-
-def _indicator_residuals(
-    stiffness: sp.csr_matrix, mass: sp.csr_matrix, indicators: np.ndarray, sigma: float
-) -> np.ndarray:
-    """Relative residuals ‖Sv‖ / (‖Sv‖ + |σ|‖Mv‖) of the indicators as null vectors (c,)."""
     s_norms = column_norms(stiffness @ indicators)
-    return s_norms / (s_norms + abs(sigma) * column_norms(mass @ indicators))
-
-
-def _null_vectors(
-    stiffness: sp.csr_matrix,
-    mass: sp.csr_matrix,
-    labels: np.ndarray,
-    components: np.ndarray,
-    sigma: float,
-) -> np.ndarray | None:
-    """The known null vectors (n, c) the block solver deflates, or None.
-
-    The M-normalized component indicators (mutually M-orthogonal: disjoint supports),
-    when S annihilates every one of them to :data:`NULL_VECTOR_RTOL`; None when there
-    are no free components or S does not annihilate constants.
-    """
-    if components.size == 0:
-        return None
-    indicators = np.asfortranarray(_indicators(mass, labels, components))
-    residuals = _indicator_residuals(stiffness, mass, indicators, sigma)
-    return indicators if residuals.max() <= NULL_VECTOR_RTOL else None
+    floors = s_norms / (s_norms + abs(sigma) * column_norms(mass @ indicators))
+    if floors.max() > NULL_VECTOR_RTOL:
+        return None, 0.0
+    return indicators, float(floors.max())
 
 
 def _check(
@@ -648,7 +619,7 @@ def _check(
     """Warn about several components, unexpected zero eigenvalues and large residuals.
 
     The zero pairs (when their number is the expected one) are held to
-    max(tol, :data:`ZERO_FLOOR_FACTOR` · ``floor``), see :func:`_null_vector_floor`.
+    max(tol, :data:`ZERO_FLOOR_FACTOR` · ``floor``), see :func:`_null_space`.
     Returns the number of pairs above their limit (``params["n_unconverged"]``).
     """
     expected_zero = min(len(free_components), len(values))

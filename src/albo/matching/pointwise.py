@@ -194,9 +194,8 @@ def zoomout(
                     basis_x[:, : matrix.shape[1]] @ matrix.T, basis_y[:, : matrix.shape[0]]
                 )
                 new_x, new_y = k_x + iteration * step, k_y + iteration * step
-                matrix = np.linalg.lstsq(basis_y[:, :new_y], basis_x[matches, :new_x], rcond=None)[
-                    0
-                ]
+                solution = np.linalg.lstsq(basis_y[:, :new_y], basis_x[matches, :new_x], rcond=None)
+                matrix = solution[0]
     params = dict(fmap.params) if isinstance(fmap, FunctionalMap) else {}
     params.update(
         k_x=matrix.shape[1],

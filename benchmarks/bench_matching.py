@@ -73,9 +73,9 @@ import warnings  # noqa: E402
 import numpy as np  # noqa: E402
 
 import albo  # noqa: E402
-from albo.datasets import read_correspondence, remap_labels  # noqa: E402
 from albo.descriptors import multi_angle  # noqa: E402
 from albo.evaluation.geodesic import geodesic_errors  # noqa: E402
+from albo.io import read_correspondence, remap_labels  # noqa: E402
 from albo.matching import (  # noqa: E402
     FULL_ZOOMOUT_UP_TO,
     ZOOMOUT_SAMPLES,

@@ -156,7 +156,7 @@ def read_truth(spec: str, n_target: int, n_source: int) -> np.ndarray:
     ``n_target`` and ``n_source`` are the vertex counts of the files, as the truth
     file refers to them.
     """
-    from albo.datasets import read_correspondence
+    from albo.io import read_correspondence
     from albo.matching import check_labels
 
     if spec == "identity" and n_target != n_source:
@@ -214,8 +214,7 @@ def _sibling(path: str, suffix: str) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Compute both spectra, match, write the outputs, report."""
-    from albo.datasets import remap_labels
-    from albo.io import load_mesh, load_repaired
+    from albo.io import load_mesh, load_repaired, remap_labels
 
     _check_options(args)
     stages = Stages(

@@ -260,7 +260,7 @@ def real_selection(entries: Sequence[Any], plan: Plan) -> tuple[list[Any], list[
         Every other entry with the reason, e.g. ``"25,010 vertices, above the plan's
         20,000"``, for the report.
     """
-    from albo.datasets import off_vertex_count
+    from albo.io import off_vertex_count
 
     chosen, dropped, per_class = [], [], {}
     for entry in entries:
@@ -657,9 +657,10 @@ def run_sensitivity(
     Path
         The ``sensitivity.md`` written.
     """
-    from albo.datasets import data_root, discover, off_vertex_count
+    from albo.datasets import data_root, discover
     from albo.evaluation import sensitivity
     from albo.evaluation.claims import ISOMETRIC_KINDS, REPEATABILITY_MARGIN
+    from albo.io import off_vertex_count
     from albo.report import sensitivity_section, write_sensitivity_csv
 
     start = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Reading and writing meshes and correspondence files.
+"""Reading and writing meshes.
 
 Formats
 -------
@@ -381,88 +381,35 @@ def _triangulate(groups: list[np.ndarray], name: str) -> list[np.ndarray]:
     return [np.concatenate(triangles).astype(np.int64)]
 
 
-# -- correspondences ---------------------------------------------------------
+# -- headers -----------------------------------------------------------------
 
 
-def load_labels(path: str | Path, n_null: int | None = None) -> np.ndarray:
-    """Read a SHREC'10 ``.labels`` file: one 1-based null-shape vertex per line.
-
-    Parameters
-    ----------
-    path : str or Path
-        The labels file of a transformed shape ``X.T.s.off``.
-    n_null : int, optional
-        Number of vertices of the null shape, to check the range.
-
-    Returns
-    -------
-    ndarray of int64, shape (n_Y,)
-        ``labels[i]`` is the 0-based null vertex corresponding to vertex i.
-
-    """
-    path = Path(path)
-    values = _read_int_table(path, 1, "a .labels file must hold one integer per line")
-    return _check_indices(values.ravel() - 1, n_null, path)
-
-
-def load_ref(path: str | Path, n_null: int | None = None) -> np.ndarray:
-    """Read a SHREC'16 ``kidNN_ref.txt`` file of 1-based ``i j`` pairs.
+def off_vertex_count(path: str | Path) -> int:
+    """Number of vertices declared in an OFF file's header, read without parsing the mesh.
 
     Parameters
     ----------
     path : str or Path
-        Pairs of (vertex of kidNN, vertex of the null shape kid00), both 1-based.
-    n_null : int, optional
-        Number of vertices of the null shape, to check the range.
+        An OFF file (standard or the SHREC'10 variant; ``#`` comments are skipped).
 
     Returns
     -------
-    ndarray of int64, shape (n_Y,)
-        ``labels[i]`` is the 0-based null vertex matched to vertex i of kidNN
-        (−1 where the file gives none).
+    int
 
     """
     path = Path(path)
-    pairs = _read_int_table(path, 2, "a _ref file must hold two integers per line")
-    if pairs.shape[1] != 2:
-        raise MeshError(f"{path.name}: expected two columns 'i j', got {pairs.shape[1]}")
-    if pairs[:, 0].min() < 1:
-        raise MeshError(f"{path.name}: indices are 1-based; found {pairs[:, 0].min()}")
-    labels = np.full(int(pairs[:, 0].max()), -1, dtype=np.int64)
-    labels[pairs[:, 0] - 1] = pairs[:, 1] - 1
-    return _check_indices(labels, n_null, path, allow_missing=True)
-
-
-class CorrespondenceError(MeshError):
-    """A correspondence file (``.labels``, ``_ref.txt``) that cannot be used.
-
-    A :class:`albo.MeshError` for compatibility; the command line reports it as an
-    error about that file, not as an unusable mesh.
-    """
-
-
-def _read_int_table(path: Path, ndmin: int, expectation: str) -> np.ndarray:
-    """Read a whitespace table of integers, turning parse failures into MeshError."""
-    if not path.is_file():
-        raise FileNotFoundError(f"no such correspondence file: {path}")
+    tokens: list[str] = []
+    with path.open() as handle:
+        for line in handle:
+            tokens += line.split("#", 1)[0].split()
+            if len(tokens) >= 2:
+                break
+    if not tokens or not tokens[0].upper().endswith("OFF"):
+        raise ValueError(f"{path.name}: not an OFF file (the header must start with 'OFF')")
     try:
-        return np.loadtxt(path, dtype=np.int64, ndmin=ndmin)
-    except ValueError as exc:
-        raise CorrespondenceError(f"{path.name}: {expectation} ({exc})") from None
-
-
-def _check_indices(
-    labels: np.ndarray, n_null: int | None, path: Path, allow_missing: bool = False
-) -> np.ndarray:
-    low = -1 if allow_missing else 0
-    if labels.size and labels.min() < low:
-        raise CorrespondenceError(f"{path.name}: correspondence indices must be ≥ 1 (1-based)")
-    if n_null is not None and labels.size and labels.max() >= n_null:
-        raise CorrespondenceError(
-            f"{path.name}: correspondence index {labels.max() + 1} exceeds the null shape's "
-            f"{n_null} vertices; is this the right null shape?"
-        )
-    return labels
+        return int(tokens[1])
+    except (ValueError, IndexError):
+        raise ValueError(f"{path.name}: cannot read the vertex count from the OFF header") from None
 
 
 # -- writing -----------------------------------------------------------------
@@ -566,11 +513,11 @@ def _write_ply(
 
 
 __all__ = [
-    "CorrespondenceError",
-    "load_labels",
+    "READ_FORMATS",
+    "WRITE_FORMATS",
     "load_mesh",
-    "load_ref",
     "load_repaired",
+    "off_vertex_count",
     "parse_mesh",
     "save_mesh",
 ]

@@ -1,0 +1,47 @@
+"""Reading and writing every file format albo knows: meshes and ground-truth correspondences.
+
+- :mod:`albo.io.meshes`: OFF (standard and the SHREC'10 variant), OBJ, PLY, STL.
+- :mod:`albo.io.correspondence`: ``.labels``, ``_ref.txt``, ``.baryc_gt``.
+
+:mod:`albo.datasets` discovers collections and builds their pairs from these readers.
+"""
+
+from albo.io.correspondence import (
+    BARYCENTRIC_SUFFIX,
+    WEIGHT_TOLERANCE,
+    Barycentric,
+    CorrespondenceError,
+    load_labels,
+    load_ref,
+    read_barycentric,
+    read_correspondence,
+    remap_labels,
+)
+from albo.io.meshes import (
+    READ_FORMATS,
+    WRITE_FORMATS,
+    load_mesh,
+    load_repaired,
+    off_vertex_count,
+    parse_mesh,
+    save_mesh,
+)
+
+__all__ = [
+    "BARYCENTRIC_SUFFIX",
+    "READ_FORMATS",
+    "WEIGHT_TOLERANCE",
+    "WRITE_FORMATS",
+    "Barycentric",
+    "CorrespondenceError",
+    "load_labels",
+    "load_mesh",
+    "load_ref",
+    "load_repaired",
+    "off_vertex_count",
+    "parse_mesh",
+    "read_barycentric",
+    "read_correspondence",
+    "remap_labels",
+    "save_mesh",
+]

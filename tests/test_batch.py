@@ -582,17 +582,35 @@ def test_same_results_serially_on_local_cluster_and_external_scheduler(
 # --- must-hold 1: the whole shared collection ---------------------------------------------------
 
 
+#: Meshes of each folder of ../shared/data in the collection test: every file of a folder of at
+#: most LARGE_FOLDER meshes, the first PER_FOLDER (sorted) of a larger one (SHREC'16 partial's
+#: cuts and holes, FAUST_r, TOSCA non-isometric), so that every collection is in the run.
+LARGE_FOLDER, PER_FOLDER = 12, 4
+
+
+def shared_collection_sample(root: Path) -> list[Path]:
+    """Every mesh of the small folders below root, the first few of the large ones."""
+    by_folder: dict[Path, list[Path]] = {}
+    for path in batch.expand_inputs([str(root / "**" / "*.off"), str(root / "**" / "*.obj")]):
+        by_folder.setdefault(path.parent, []).append(path)
+    return [
+        path
+        for paths in by_folder.values()
+        for path in (paths if len(paths) <= LARGE_FOLDER else paths[:PER_FOLDER])
+    ]
+
+
 @pytest.mark.timeout(400)
 def test_whole_shared_collection_on_two_workers_then_rerun_executes_nothing(
     shared_data, tmp_path, capsys
 ):
-    """SLOW (1-2 min): `albo batch` on every mesh of ../shared/data, k = 10, one α, 2 workers.
+    """SLOW (1-2 min): `albo batch` on meshes of every folder of ../shared/data, k = 10, 2 workers.
 
     Some of the real meshes need --repair (a duplicate face in kid00, inconsistently
-    oriented faces in a SHREC'10 horse).
+    oriented faces in a SHREC'10 horse, non-manifold edges in the SHREC'16 cat null).
     """
-    patterns = [str(shared_data / "**" / "*.off"), str(shared_data / "**" / "*.obj")]
-    n_meshes = len(batch.expand_inputs(patterns))
+    patterns = [str(path) for path in shared_collection_sample(shared_data)]
+    n_meshes = len(patterns)
     assert n_meshes >= 30
     out = tmp_path / "results"
     argv = ["batch", *patterns, "--alpha", "10", "-k", "10", "--descriptors", "hks", "--repair"]

@@ -335,20 +335,14 @@ def test_commands_are_registered():
 
 def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
     pytest.importorskip("pyvista")
-    from albo.evaluation import reproduction
-    from albo.evaluation.deformations import sampling
-    from albo.io import save_mesh
-    from tiny_reproduction import tiny_plan
+    import json
 
-    small = sampling(wolf, strength=5).mesh  # wolf0 decimated to under 1000 vertices
-    data = tmp_path / "data"
-    angle = 0.3  # wolf1 = wolf0 rotated about z: an exact isometry with identity ground truth
-    rotation = np.array(
-        [[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]]
-    )
-    save_mesh(data / "wolf0.off", small)
-    save_mesh(data / "wolf1.off", small.with_vertices(small.vertices @ rotation.T))
-    text = reproduction.run_reproduction(str(data), tmp_path / "out", tiny_plan()).read_text()
+    from tiny_reproduction import RECORDED, run_tiny
+
+    numbers = run_tiny(wolf, tmp_path)
+    # the numbers recorded from the code before the reproduction was refactored, bit for bit
+    assert numbers == json.loads(RECORDED.read_text(encoding="utf-8"))
+    text = (tmp_path / "out" / "report.md").read_text()
     assert "Fig. 7 left skipped: no ground-truth pair michael0 → michael1" in text
     # one real pair: inconclusive by rule, however the operators compare
     assert "- **INCONCLUSIVE** (real shapes, all pairs; 1 pairs)" in text

@@ -49,7 +49,8 @@ def test_repeatability_is_decided_per_row_and_on_non_isometric_pairs():
     assert main["holes (SHREC'16)"].verdict == "reproduced"
     assert main["real shapes, non-isometric deformations"].verdict == "reproduced"
     assert main["real shapes, non-isometric deformations"].n_pairs == 8
-    assert main["pose (TOSCA)"].verdict == "inconclusive"  # identical: no effect either way
+    # identical on six pairs: the interval [0, 0] excludes the margin
+    assert main["pose (TOSCA)"].verdict == "smaller than claimed"
     assert main["real shapes, all pairs"].n_pairs == 14
     # ALB much worse than LB on the synthetic pairs: the claim needs both, one contradicts
     assert main["SYNTHETIC deformations, all pairs"].verdict == "contradicted"

@@ -68,8 +68,12 @@ def test_report_gives_the_rule_verdicts_and_intervals(tmp_path):
 
 def test_report_names_a_ceiling_and_an_excluded_margin(tmp_path):
     isometries = _pairs("isometry (SHREC'10)", "isometry", 8, 99.0, 0.5)
-    text = report.write_report(
-        tmp_path / "r.md", "t", {}, claims=repeatability_decisions(isometries)
-    ).read_text()
+    decisions = repeatability_decisions(isometries, per_row=False)
+    decisions = [d for d in decisions if d.claim == decisions[0].claim]
+    text = report.write_report(tmp_path / "r.md", "t", {}, claims=decisions).read_text()
     assert "LB is within 10 points of 100 %: no method can beat it by the margin" in text
-    assert "every interval lies below the paper's margin of 10 points" in text
+    # the intervals lie below the margin: rejected as stated, with the bound
+    bound = max(d.comparisons[n].interval[1] for d in decisions for n in d.comparisons)
+    assert "- **NOT REPRODUCED: SMALLER THAN CLAIMED** (real shapes, all pairs; 8 pairs; " in text
+    assert f"≤ {bound:+.1f} points, the claim needs more than +10). Paper:" in text
+    assert "**not reproduced: smaller than claimed** when it lies below +m" in text

@@ -31,9 +31,10 @@ def _at_half(curves: np.ndarray) -> np.ndarray:
     return np.array([np.interp(0.5, OVERLAPS, curve) for curve in curves])
 
 
-def test_known_answers_reproduced_inconclusive_contradicted():
-    """Must-hold 2: anisotropic curves built above LB by more than the margin give
-    "reproduced", identical curves "inconclusive", the reversed margin "contradicted"."""
+def test_known_answers_reproduced_smaller_contradicted():
+    """Anisotropic curves built above LB by more than the margin give "reproduced",
+    identical curves "smaller than claimed" (the interval [0, 0] excludes the margin), the
+    reversed margin "contradicted"."""
     lb = _lb_curves(12)
     gap = MARGIN + np.random.default_rng(2).uniform(0.5, 3.0, 12)[:, None]  # > margin
     above = compare(_at_half(lb + gap), _at_half(lb), MARGIN)
@@ -42,7 +43,7 @@ def test_known_answers_reproduced_inconclusive_contradicted():
     assert above.test.p_value < 0.01
 
     same = compare(_at_half(lb), _at_half(lb), MARGIN)
-    assert same.verdict == "inconclusive"
+    assert same.verdict == "smaller than claimed"
     assert same.interval == (0.0, 0.0) and same.test.p_value == 1.0
     assert same.margin_excluded  # no effect as large as the paper's
 
@@ -58,6 +59,36 @@ def test_exactly_the_margin_or_a_noisy_gain_does_not_clear_it():
     noisy = compare(lb + MARGIN + 2 + noise, lb, MARGIN)
     low, high = noisy.interval
     assert low < MARGIN < high and noisy.verdict == "inconclusive"
+
+
+@pytest.mark.parametrize(
+    ("interval", "p_value", "verdict"),
+    [
+        # the issue's real-data row: ALB − LB on 75 SHREC'16 partial pairs, margin 10
+        ((-1.4, 1.2), 0.8, "smaller than claimed"),
+        ((2.0, 9.9), 1e-4, "smaller than claimed"),  # a real gain, smaller than claimed
+        ((-9.0, -0.5), 0.01, "smaller than claimed"),  # worse, but not by the margin
+        ((-15.0, -11.0), 0.2, "smaller than claimed"),  # below −m without a rejecting test
+        ((-15.0, -11.0), 0.01, "contradicted"),  # better the other way
+        ((-1.4, 10.0), 0.8, "inconclusive"),  # touches +m
+        ((5.0, 12.0), 0.01, "inconclusive"),  # contains +m
+        ((10.5, 12.0), 0.2, "inconclusive"),  # above +m, the test does not reject
+        ((10.5, 12.0), 0.01, "reproduced"),
+    ],
+)
+def test_superiority_verdict_of_a_constructed_interval(interval, p_value, verdict):
+    assert decide(interval, MARGIN, p_value=p_value, n_pairs=75) == verdict
+    # with too few pairs no interval decides anything
+    assert decide(interval, MARGIN, p_value=p_value, n_pairs=MIN_PAIRS - 1) == "inconclusive"
+
+
+def test_smaller_than_claimed_is_for_superiority_only():
+    interval = (-1.4, 1.2)  # below +m: agrees with "at most m", inside ±m for equivalence
+    assert decide(interval, MARGIN, kind="at-most", p_value=0.8, n_pairs=75) == "reproduced"
+    assert decide(interval, MARGIN, kind="equivalence", p_value=0.8, n_pairs=75) == "reproduced"
+    assert decide((-12.0, -11.0), MARGIN, kind="equivalence", p_value=0.8, n_pairs=75) == (
+        "contradicted"
+    )
 
 
 def test_few_pairs_are_inconclusive_however_large_the_gain():
@@ -134,6 +165,10 @@ def test_all_of():
     assert all_of(["reproduced", "reproduced"]) == "reproduced"
     assert all_of(["reproduced", "inconclusive"]) == "inconclusive"
     assert all_of(["inconclusive", "contradicted"]) == "contradicted"
+    # "both beat LB by m" is rejected as stated when one of them is smaller than claimed
+    assert all_of(["reproduced", "smaller than claimed"]) == "smaller than claimed"
+    assert all_of(["inconclusive", "smaller than claimed"]) == "smaller than claimed"
+    assert all_of(["smaller than claimed", "contradicted"]) == "contradicted"
     with pytest.raises(ValueError, match="all_of needs verdicts"):
         all_of(["maybe"])
 

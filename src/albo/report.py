@@ -36,6 +36,8 @@ __all__ = [
     "repeatability_section",
     "rule_text",
     "sensitivity_section",
+    "verdict_text",
+    "verdict_words",
     "write_curve_csv",
     "write_report",
     "write_sensitivity_csv",
@@ -82,39 +84,63 @@ def _hit_at(result: Mapping[str, Any], curve: np.ndarray) -> list[float]:
 
 
 def rule_text() -> str:
-    """The three-way decision rule of :mod:`albo.evaluation.statistics`, in words."""
+    """The decision rule of :mod:`albo.evaluation.statistics` and its four words, once."""
     return (
         "Each claim is decided over pairs of shapes, one score per pair and method. For every "
         "comparison the report gives the per-pair paired difference (treatment − control), "
         f"its mean with a {100 * statistics.CONFIDENCE:g} % percentile-bootstrap interval over "
         f"pairs ({statistics.N_RESAMPLES} resamples, seed {statistics.SEED}) and a two-sided "
         "paired test of no difference (Wilcoxon signed-rank test, exact sign test below "
-        f"{statistics.SIGN_TEST_BELOW} pairs). Against the paper's margin m: a claim that "
+        f"{statistics.SIGN_TEST_BELOW} pairs). Against the paper's margin m, a claim that "
         "the treatment is better by at least m is **reproduced** when the whole interval "
-        f"lies above +m and the test rejects at {statistics.TEST_LEVEL:g}, **contradicted** "
-        "when it lies below −m and the test rejects, **inconclusive** otherwise (an interval "
-        "between −m and +m is inconclusive, and the report says when it excludes an effect as "
-        "large as m); a claim that the advantage is at most m is reproduced when the interval "
-        "lies below +m and contradicted when it lies above +m (test rejecting); a claim of "
-        "equivalence within m is reproduced inside (−m, +m) and contradicted outside. With "
-        f"fewer than {statistics.MIN_PAIRS} pairs every verdict is inconclusive. A claim "
-        "with several comparisons (both anisotropic operators, every α) is reproduced when "
-        "all are, contradicted when any one is."
+        f"lies above +m and the test rejects at {statistics.TEST_LEVEL:g}; **contradicted** "
+        "(better the other way) when it lies below −m and the test rejects; **not reproduced: "
+        "smaller than claimed** when it lies below +m otherwise (the data exclude an effect as "
+        "large as m; the interval's upper end, stated with the verdict, bounds the effect); "
+        "**inconclusive** when it contains +m. A claim that the advantage is at most m is "
+        "reproduced when the interval lies below +m and contradicted when it lies above +m "
+        "(test rejecting); a claim of equivalence within m is reproduced inside (−m, +m) and "
+        f"contradicted outside. With fewer than {statistics.MIN_PAIRS} pairs every verdict is "
+        "inconclusive. A claim with several comparisons (both anisotropic operators, every α) "
+        "is reproduced when all are, contradicted when any one is, else smaller than claimed "
+        "when any one is."
     )
 
 
+def verdict_words(decision: ClaimDecision) -> tuple[str, str]:
+    """The verdict in the report's words, and what bounds it ("" unless smaller than claimed).
+
+    E.g. ``("not reproduced: smaller than claimed", "ALB α=10 − LB ≤ +1.2 points, the claim
+    needs more than +10")``: the upper end of the interval that excludes the margin (the
+    largest such, when several comparisons do).
+    """
+    if decision.verdict != statistics.SMALLER:
+        return decision.verdict, ""
+    name, bounding = max(
+        ((name, c) for name, c in decision.comparisons.items() if c.verdict == statistics.SMALLER),
+        key=lambda item: item[1].interval[1],
+    )
+    unit = " points" if decision.percent else ""
+    digits = 1 if decision.percent else 3
+    return (
+        "not reproduced: smaller than claimed",
+        f"{name} ≤ {bounding.interval[1]:+.{digits}f}{unit}, the claim needs more than "
+        f"{bounding.margin:+g}",
+    )
+
+
+def verdict_text(decision: ClaimDecision) -> str:
+    """:func:`verdict_words` as one phrase, the bound in parentheses."""
+    words, bound = verdict_words(decision)
+    return f"{words} ({bound})" if bound else words
+
+
 def _notes(decision: ClaimDecision) -> list[str]:
-    """Why an interval says what it says: too few pairs, a margin excluded, a ceiling."""
+    """Why an interval says what it says: too few pairs, a ceiling or a floor."""
     first = next(iter(decision.comparisons.values()))
     notes = []
     if first.n_pairs < statistics.MIN_PAIRS:
         notes.append(f"fewer than {statistics.MIN_PAIRS} pairs: inconclusive by rule")
-    elif first.kind == "superiority" and first.margin > 0:
-        if all(c.margin_excluded for c in decision.comparisons.values()):
-            notes.append(
-                f"every interval lies below the paper's margin of {first.margin:g} points: "
-                "any advantage is smaller than claimed"
-            )
     if decision.percent and first.kind == "superiority" and first.margin > 0:
         if decision.control_mean > 100 - first.margin:
             notes.append(
@@ -135,8 +161,10 @@ def claims_section(decisions: Sequence[ClaimDecision]) -> list[str]:
     lines = [rule_text(), ""]
     for decision in (d for d in decisions if d.aggregate):
         unit = " %" if decision.percent else ""
+        words, bound = verdict_words(decision)
+        bound = f"; {bound}" if bound else ""
         lines += [
-            f"- **{decision.verdict.upper()}** ({decision.scope}; {decision.n_pairs} pairs). "
+            f"- **{words.upper()}** ({decision.scope}; {decision.n_pairs} pairs{bound}). "
             f"Paper: “{decision.claim}”",
             f"  - Rule: {decision.rule}.",
             f"  - {decision.control} averages {decision.control_mean:.3g}{unit} over these pairs.",
@@ -162,7 +190,7 @@ def claims_section(decisions: Sequence[ClaimDecision]) -> list[str]:
                     f"{c.test.name} p = {c.test.p_value:.2g}"
                     for c in d.comparisons.values()
                 ),
-                d.verdict,
+                verdict_text(d),
                 "; ".join(_notes(d)),
             ]
             for d in members
@@ -392,7 +420,8 @@ def sensitivity_section(
         f"Repeatability at overlap {grid['overlap']:g} in %: LB's mean over the pairs, and each "
         "anisotropic operator's mean paired difference with LB in points [95 % bootstrap "
         f"interval] and verdict against the margin of {margin:g} points (repro = reproduced, "
-        "contr = contradicted, incon = inconclusive; the rule of the report).",
+        "small = not reproduced: smaller than claimed, contr = contradicted, incon = "
+        "inconclusive; the rule of the report).",
         "",
         *lines,
     ]

@@ -12,15 +12,17 @@ repeatability at overlap 0.5, in %). The evidence is
   :data:`SIGN_TEST_BELOW` pairs on, an exact sign test (``scipy.stats.binomtest`` on the
   non-zero differences) below that.
 
-The three-way verdict against the paper's margin m ≥ 0 (in the units of d) is:
+The verdict against the paper's margin m ≥ 0 (in the units of d) is one of four words
+(:data:`VERDICTS`, defined once here and stated in every report):
 
 ``"superiority"`` claims ("the treatment beats the control by at least m"):
     **reproduced** when the whole interval lies above +m *and* the test rejects "no
     difference" at level :data:`TEST_LEVEL`; **contradicted** when the whole interval lies
-    below −m (the control beats the treatment by the margin) and the test rejects;
-    **inconclusive** otherwise. An interval around 0 is inconclusive, not contradicted:
-    :attr:`Comparison.margin_excluded` says separately whether the interval rules out an
-    effect as large as m.
+    below −m (the control beats the treatment by the margin: better the other way) and the
+    test rejects; **smaller than claimed** (the claim as stated is not reproduced) when
+    the whole interval lies below +m otherwise: the data exclude an effect as large as m,
+    and the interval's upper end bounds the effect; **inconclusive** when the interval
+    contains +m (or touches it).
 ``"equivalence"`` claims ("the treatment differs from the control by at most m"):
     **reproduced** when the whole interval lies inside (−m, +m); **contradicted** when it
     lies entirely outside (above +m or below −m); **inconclusive** otherwise.
@@ -44,10 +46,14 @@ import numpy as np
 
 __all__ = [
     "CONFIDENCE",
+    "CONTRADICTED",
+    "INCONCLUSIVE",
     "KINDS",
     "MIN_PAIRS",
     "N_RESAMPLES",
+    "REPRODUCED",
     "SEED",
+    "SMALLER",
     "SIGN_TEST_BELOW",
     "TEST_LEVEL",
     "VERDICTS",
@@ -63,7 +69,12 @@ __all__ = [
 
 Kind = Literal["superiority", "equivalence", "at-most"]
 KINDS: tuple[str, ...] = ("superiority", "equivalence", "at-most")
-VERDICTS: tuple[str, ...] = ("reproduced", "contradicted", "inconclusive")
+REPRODUCED = "reproduced"
+SMALLER = "smaller than claimed"
+CONTRADICTED = "contradicted"
+INCONCLUSIVE = "inconclusive"
+VERDICTS: tuple[str, ...] = (REPRODUCED, SMALLER, CONTRADICTED, INCONCLUSIVE)
+"""The four verdicts (see the module notes); :data:`SMALLER` exists for superiority only."""
 CONFIDENCE = 0.95
 """Coverage of the bootstrap confidence interval."""
 N_RESAMPLES = 10_000
@@ -207,7 +218,7 @@ def decide(
     p_value: float,
     n_pairs: int,
 ) -> str:
-    """The three-way verdict of the module's rule.
+    """The verdict of the module's rule.
 
     Parameters
     ----------
@@ -225,34 +236,35 @@ def decide(
 
     Returns
     -------
-    {"reproduced", "contradicted", "inconclusive"}
+    {"reproduced", "smaller than claimed", "contradicted", "inconclusive"}
     """
     if kind not in KINDS:
         raise ValueError(f"unknown claim kind {kind!r}; choose one of {KINDS}")
     if margin < 0 or not np.isfinite(margin):
         raise ValueError(f"the margin must be a finite number ≥ 0, got {margin}")
     low, high = interval
+    rejects = p_value < TEST_LEVEL
     if n_pairs < MIN_PAIRS:
-        return "inconclusive"
+        return INCONCLUSIVE
     if kind == "equivalence":
         if -margin < low and high < margin:
-            return "reproduced"
+            return REPRODUCED
         if low > margin or high < -margin:
-            return "contradicted"
-        return "inconclusive"
+            return CONTRADICTED
+        return INCONCLUSIVE
     if kind == "at-most":
         if high < margin:
-            return "reproduced"
-        if low > margin and p_value < TEST_LEVEL:
-            return "contradicted"
-        return "inconclusive"
-    if p_value >= TEST_LEVEL:
-        return "inconclusive"
-    if low > margin:
-        return "reproduced"
-    if high < -margin:
-        return "contradicted"
-    return "inconclusive"
+            return REPRODUCED
+        if low > margin and rejects:
+            return CONTRADICTED
+        return INCONCLUSIVE
+    if low > margin and rejects:
+        return REPRODUCED
+    if high < -margin and rejects:
+        return CONTRADICTED
+    if high < margin:
+        return SMALLER
+    return INCONCLUSIVE
 
 
 @dataclass(frozen=True)
@@ -271,7 +283,7 @@ class Comparison:
     margin : float
         The paper's margin the verdict is decided against.
     kind : {"superiority", "equivalence", "at-most"}
-    verdict : {"reproduced", "contradicted", "inconclusive"}
+    verdict : {"reproduced", "smaller than claimed", "contradicted", "inconclusive"}
     """
 
     differences: np.ndarray
@@ -356,8 +368,9 @@ def compare(
 def all_of(verdicts: Iterable[str]) -> str:
     """Verdict of a claim that needs several comparisons to hold at once.
 
-    "Both anisotropic operators beat LB" is reproduced when every comparison is,
-    contradicted when any one is, and inconclusive otherwise.
+    "Both anisotropic operators beat LB by m" is reproduced when every comparison is,
+    contradicted when any one is, smaller than claimed when any one is (and none is
+    contradicted), and inconclusive otherwise.
 
     Parameters
     ----------
@@ -366,14 +379,15 @@ def all_of(verdicts: Iterable[str]) -> str:
 
     Returns
     -------
-    {"reproduced", "contradicted", "inconclusive"}
+    {"reproduced", "smaller than claimed", "contradicted", "inconclusive"}
     """
     verdicts = list(verdicts)
     unknown = set(verdicts) - set(VERDICTS)
     if not verdicts or unknown:
         raise ValueError(f"all_of needs verdicts among {VERDICTS}, got {verdicts}")
-    if "contradicted" in verdicts:
-        return "contradicted"
-    if all(v == "reproduced" for v in verdicts):
-        return "reproduced"
-    return "inconclusive"
+    for decisive in (CONTRADICTED, SMALLER):
+        if decisive in verdicts:
+            return decisive
+    if all(v == REPRODUCED for v in verdicts):
+        return REPRODUCED
+    return INCONCLUSIVE

@@ -1,10 +1,10 @@
-"""The paper's claims decided over pairs (albo.evaluation.claims)."""
+"""The paper's claims decided over pairs (albo_paper.claims)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from albo.evaluation.claims import (
+from albo_paper.claims import (
     FIG1_CLAIM,
     FIG4_CLAIM,
     MINOR_CLAIM,

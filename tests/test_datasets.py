@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from albo.datasets import ShapePair, data_root, discover, off_vertex_count
+from albo.datasets import PairFiles, data_root, discover, off_vertex_count
 from albo.io import load_mesh, parse_mesh
 from albo.mesh import MeshError
 
@@ -115,7 +115,8 @@ def test_kids_null_shapes_with_one_connectivity_form_cross_kid_pairs(tmp_path: P
         "0002.null.0",
         "identity",
     )
-    null, deformed, labels = cross.load()
+    loaded = cross.load()
+    null, deformed, labels = loaded.null, loaded.deformed, loaded.truth
     np.testing.assert_array_equal(labels, np.arange(6))
     np.testing.assert_array_equal(null.faces, deformed.faces)  # same template mesh
     assert not np.allclose(null.vertices, deformed.vertices)
@@ -214,8 +215,9 @@ def test_discovery_on_shared_data(shared_data: Path):
 def test_shrec10_labels_map_vertices_to_their_null_positions(shared_data: Path):
     """SOURCE.md: V_iso[i] == V_tosca_pose[labels[i]]; isometry.2 is horse5."""
     pair = next(p for p in discover(shared_data) if p.name == "0003.isometry.2")
-    assert isinstance(pair, ShapePair)
-    null, deformed, labels = pair.load()
+    assert isinstance(pair, PairFiles)
+    loaded = pair.load()
+    null, deformed, labels = loaded.null, loaded.deformed, loaded.truth
     np.testing.assert_array_equal(labels, pair.labels())  # repair removed no vertex
     assert null.n_vertices == 19248
     horse5 = load_mesh(shared_data / "tosca" / "horse5.off")
@@ -232,7 +234,8 @@ def test_load_carries_labels_through_repair(layout: Path):
     )
     (folder / "0002.holes.3.labels").write_text("2\n1\n3\n3\n6\n")
     pair = next(p for p in discover(layout) if p.name == "0002.holes.3")
-    null, deformed, labels = pair.load()
+    loaded = pair.load()
+    deformed, labels = loaded.deformed, loaded.truth
     assert deformed.n_vertices == 4
     np.testing.assert_array_equal(labels, [0, 2, 2, 5])
 
@@ -241,10 +244,12 @@ def test_shrec10_sampling_labels_map_to_the_isometry_1_pose(shared_data: Path):
     """SOURCE.md: 0003.sampling.3 is a standard 0-based OFF of 0003.isometry.1, re-sampled
     and uniformly scaled by about 0.00376 (no rotation); its labels index 0003.null.0."""
     pairs = {p.name: p for p in discover(shared_data)}
-    null, sampling, labels = pairs["0003.sampling.3"].load()
+    loaded = pairs["0003.sampling.3"].load()
+    sampling, labels = loaded.deformed, loaded.truth
     assert sampling.n_vertices == 8181 and sampling.n_faces == 16358
     assert sampling.faces.min() == 0  # the 0-based faces were read as such, not shifted
-    _, isometry, isometry_labels = pairs["0003.isometry.1"].load()
+    loaded = pairs["0003.isometry.1"].load()
+    _, isometry, isometry_labels = loaded.null, loaded.deformed, loaded.truth
     pose_of_null = np.empty_like(isometry.vertices)
     pose_of_null[isometry_labels] = isometry.vertices  # a permutation: invert it
     source = pose_of_null[labels] - pose_of_null[labels].mean(axis=0)
@@ -345,7 +350,8 @@ def test_baryc_gt_reader_reproduces_the_constructed_points(partial_layout: dict)
     expected = partial_layout["corners"][np.arange(16), strongest]
     np.testing.assert_array_equal(pair.labels(), expected)
     # through the repair: the unreferenced null vertex 0 goes, every label moves down by 1
-    null, deformed, labels = pair.load()
+    loaded = pair.load()
+    null, deformed, labels = loaded.null, loaded.deformed, loaded.truth
     assert null.n_vertices == null_file.n_vertices - 1
     np.testing.assert_array_equal(labels, expected - 1)
     null, deformed, repaired = pair.load_barycentric()
@@ -388,7 +394,8 @@ def test_shrec16_partial_labels_in_the_null_pose(shared_data: Path, name: str):
     """SOURCE.md: these partial shapes are in the null pose, so a right map puts each
     vertex's null vertex next to it: 99 % within 1 % of the partial shape's bbox diagonal."""
     pair = {p.name: p for p in discover(shared_data)}[name]
-    null, partial, labels = pair.load()
+    loaded = pair.load()
+    null, partial, labels = loaded.null, loaded.deformed, loaded.truth
     assert labels.min() >= 0
     diagonal = np.linalg.norm(np.ptp(partial.vertices, axis=0))
     distance = np.linalg.norm(null.vertices[labels] - partial.vertices, axis=1)
@@ -408,6 +415,7 @@ def test_shrec16_partial_repair_flips_faces_and_keeps_the_labels(shared_data: Pa
     pair = {p.name: p for p in discover(shared_data)}["holes_horse_shape_7"]
     with pytest.raises(MeshError, match="orient"):
         load_mesh(pair.deformed_path)
-    null, partial, labels = pair.load()
+    loaded = pair.load()
+    partial, labels = loaded.deformed, loaded.truth
     assert partial.n_vertices == 6887
     np.testing.assert_array_equal(labels, pair.labels())

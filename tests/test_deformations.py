@@ -30,12 +30,12 @@ STRENGTHS = range(1, 6)
 
 
 def _valid(deformed, null):
-    mesh = deformed.mesh
+    mesh = deformed.deformed
     assert deformed.synthetic and deformed.kind in KINDS
     assert np.all(np.isfinite(mesh.vertices))
     assert [f.code for f in validate(mesh).fatal] == []
     assert np.count_nonzero(mesh.edge_face_count > 2) == 0  # no non-manifold edge created
-    labels = deformed.labels
+    labels = deformed.truth
     assert labels.dtype == np.int64 and labels.shape == (mesh.n_vertices,)
     assert labels.min() >= 0 and labels.max() < null.n_vertices
 
@@ -50,17 +50,17 @@ def test_every_kind_is_valid_and_reproducible(wolf, kind):
         _valid(first, wolf)
         assert first.name == f"wolf0.{kind}.{strength}.synthetic"
     again = deform(wolf, kind, strength, seed=11)
-    np.testing.assert_array_equal(first.mesh.vertices, again.mesh.vertices)
-    np.testing.assert_array_equal(first.mesh.faces, again.mesh.faces)
-    np.testing.assert_array_equal(first.labels, again.labels)
+    np.testing.assert_array_equal(first.deformed.vertices, again.deformed.vertices)
+    np.testing.assert_array_equal(first.deformed.faces, again.deformed.faces)
+    np.testing.assert_array_equal(first.truth, again.truth)
     assert first.params == again.params
 
 
 @pytest.mark.parametrize("kind", ["noise", "shotnoise", "localscale", "holes", "microholes"])
 def test_random_kinds_depend_on_the_seed(wolf, kind):
     one, other = deform(wolf, kind, 3, seed=1), deform(wolf, kind, 3, seed=2)
-    assert one.mesh.n_vertices != other.mesh.n_vertices or not np.array_equal(
-        one.mesh.vertices, other.mesh.vertices
+    assert one.deformed.n_vertices != other.deformed.n_vertices or not np.array_equal(
+        one.deformed.vertices, other.deformed.vertices
     )
 
 
@@ -68,9 +68,9 @@ def test_random_kinds_depend_on_the_seed(wolf, kind):
 def test_noise_keeps_connectivity_and_identity_labels(wolf, make):
     for strength in STRENGTHS:
         deformed = make(wolf, strength, seed=3)
-        np.testing.assert_array_equal(deformed.mesh.faces, wolf.faces)
-        np.testing.assert_array_equal(deformed.labels, np.arange(wolf.n_vertices))
-        displacement = deformed.mesh.vertices - wolf.vertices
+        np.testing.assert_array_equal(deformed.deformed.faces, wolf.faces)
+        np.testing.assert_array_equal(deformed.truth, np.arange(wolf.n_vertices))
+        displacement = deformed.deformed.vertices - wolf.vertices
         # displacements are along the vertex normals
         np.testing.assert_allclose(np.cross(displacement, wolf.vertex_normals), 0, atol=1e-9)
 
@@ -79,7 +79,9 @@ def test_noise_sigma(wolf):
     mean_edge = wolf.edge_lengths.mean()
     for strength in STRENGTHS:
         deformed = noise(wolf, strength, seed=4)
-        offsets = np.einsum("ij,ij->i", deformed.mesh.vertices - wolf.vertices, wolf.vertex_normals)
+        offsets = np.einsum(
+            "ij,ij->i", deformed.deformed.vertices - wolf.vertices, wolf.vertex_normals
+        )
         expected = LEVELS["noise"][strength - 1] * mean_edge
         assert np.std(offsets) == pytest.approx(expected, rel=0.05)
         assert deformed.params["sigma"] == pytest.approx(expected)
@@ -89,7 +91,7 @@ def test_shot_noise_moves_few_vertices_far(wolf):
     amplitude = SHOT_AMPLITUDE * wolf.edge_lengths.mean()
     for strength in STRENGTHS:
         deformed = shot_noise(wolf, strength, seed=5)
-        moved = np.linalg.norm(deformed.mesh.vertices - wolf.vertices, axis=1)
+        moved = np.linalg.norm(deformed.deformed.vertices - wolf.vertices, axis=1)
         hit = moved > 0
         assert np.count_nonzero(hit) == round(LEVELS["shotnoise"][strength - 1] * wolf.n_vertices)
         np.testing.assert_allclose(moved[hit], amplitude)
@@ -99,42 +101,42 @@ def test_scale_multiplies_area_by_s_squared(wolf):
     for strength in STRENGTHS:
         s = LEVELS["scale"][strength - 1]
         deformed = scale(wolf, strength)
-        np.testing.assert_array_equal(deformed.labels, np.arange(wolf.n_vertices))
-        assert deformed.mesh.area == pytest.approx(s**2 * wolf.area, rel=1e-12)
-        np.testing.assert_allclose(deformed.mesh.edge_lengths, s * wolf.edge_lengths)
+        np.testing.assert_array_equal(deformed.truth, np.arange(wolf.n_vertices))
+        assert deformed.deformed.area == pytest.approx(s**2 * wolf.area, rel=1e-12)
+        np.testing.assert_allclose(deformed.deformed.edge_lengths, s * wolf.edge_lengths)
 
 
 def test_local_scale_is_local_and_reaches_the_factor(wolf):
     deformed = local_scale(wolf, 5, seed=6)
     center, radius = deformed.params["center"], deformed.params["radius"]
-    np.testing.assert_array_equal(deformed.mesh.faces, wolf.faces)
-    ratio = deformed.mesh.edge_lengths / wolf.edge_lengths
+    np.testing.assert_array_equal(deformed.deformed.faces, wolf.faces)
+    ratio = deformed.deformed.edge_lengths / wolf.edge_lengths
     at_center = np.any(wolf.edges == center, axis=1)
     np.testing.assert_allclose(ratio[at_center], LEVELS["localscale"][4], rtol=0.05)
     far = np.linalg.norm(wolf.vertices - wolf.vertices[center], axis=1) > radius
-    np.testing.assert_array_equal(deformed.mesh.vertices[far], wolf.vertices[far])
-    assert deformed.mesh.area > wolf.area
+    np.testing.assert_array_equal(deformed.deformed.vertices[far], wolf.vertices[far])
+    assert deformed.deformed.area > wolf.area
 
 
 def test_holes_remove_the_requested_area(wolf):
     for strength in STRENGTHS:
         deformed = holes(wolf, strength, seed=7)
-        removed = 1.0 - deformed.mesh.area / wolf.area
+        removed = 1.0 - deformed.deformed.area / wolf.area
         requested = LEVELS["holes"][strength - 1]
         assert removed == pytest.approx(requested, rel=0.10)
         # each hole is a disk: the closed genus-0 wolf gets one boundary loop per hole
-        assert deformed.mesh.euler_characteristic == 2 - strength
-        assert deformed.mesh.n_components == 1
+        assert deformed.deformed.euler_characteristic == 2 - strength
+        assert deformed.deformed.n_components == 1
         # kept vertices are the null vertices they claim to be (labels survive reindexing)
-        np.testing.assert_array_equal(deformed.mesh.vertices, wolf.vertices[deformed.labels])
-        assert len(np.unique(deformed.labels)) == deformed.mesh.n_vertices
+        np.testing.assert_array_equal(deformed.deformed.vertices, wolf.vertices[deformed.truth])
+        assert len(np.unique(deformed.truth)) == deformed.deformed.n_vertices
 
 
 def test_holes_on_a_fine_sphere_are_accurate():
     sphere = icosphere(5)
     for strength in (1, 5):
         deformed = holes(sphere, strength, seed=8)
-        removed = 1.0 - deformed.mesh.area / sphere.area
+        removed = 1.0 - deformed.deformed.area / sphere.area
         assert removed == pytest.approx(LEVELS["holes"][strength - 1], rel=0.05)
 
 
@@ -143,9 +145,9 @@ def test_micro_holes_are_many_small_disks(horse):
         deformed = micro_holes(horse, strength, seed=9)
         count = int(LEVELS["microholes"][strength - 1])
         # one new boundary loop per hole: the holes are separate disks
-        assert deformed.mesh.euler_characteristic == horse.euler_characteristic - count
-        np.testing.assert_array_equal(deformed.mesh.vertices, horse.vertices[deformed.labels])
-        removed = 1.0 - deformed.mesh.area / horse.area
+        assert deformed.deformed.euler_characteristic == horse.euler_characteristic - count
+        np.testing.assert_array_equal(deformed.deformed.vertices, horse.vertices[deformed.truth])
+        removed = 1.0 - deformed.deformed.area / horse.area
         assert removed == pytest.approx(deformed.params["removed_area_fraction"])
         assert removed == pytest.approx(count * MICRO_HOLE_AREA, rel=0.25)
 
@@ -159,16 +161,16 @@ def test_sampling_labels_are_nearest_null_vertices(wolf):
     for strength in STRENGTHS:
         deformed = sampling(wolf, strength)
         fraction = LEVELS["sampling"][strength - 1]
-        assert deformed.mesh.n_vertices == round(fraction * wolf.n_vertices)
+        assert deformed.deformed.n_vertices == round(fraction * wolf.n_vertices)
         # brute-force oracle for the nearest null vertex (midpoints are often equidistant
         # from two null vertices, so compare the distances, not the indices)
-        distances = cdist(deformed.mesh.vertices, wolf.vertices)
-        labelled = distances[np.arange(len(distances)), deformed.labels]
+        distances = cdist(deformed.deformed.vertices, wolf.vertices)
+        labelled = distances[np.arange(len(distances)), deformed.truth]
         np.testing.assert_allclose(labelled, distances.min(axis=1), rtol=1e-12, atol=1e-12)
         # decimation keeps the topology and the shape
-        assert deformed.mesh.euler_characteristic == wolf.euler_characteristic
-        assert len(deformed.mesh.boundary_edges) == 0
-        assert deformed.mesh.area == pytest.approx(wolf.area, rel=0.1)
+        assert deformed.deformed.euler_characteristic == wolf.euler_characteristic
+        assert len(deformed.deformed.boundary_edges) == 0
+        assert deformed.deformed.area == pytest.approx(wolf.area, rel=0.1)
 
 
 @pytest.mark.parametrize("strength", [1, 3, 5])
@@ -177,12 +179,12 @@ def test_topology_welds_facing_surfaces(strength):
     deformed = topology(spheres, strength)
     welds = deformed.params["welds"]
     assert welds >= 1
-    mesh = deformed.mesh
+    mesh = deformed.deformed
     assert mesh.n_components == 1  # the tube joined the two spheres
     assert mesh.euler_characteristic == 4 - 2 * welds  # one handle per weld
     assert len(mesh.boundary_edges) == 0 and np.all(mesh.edge_face_count == 2)
     assert [f.code for f in validate(mesh).fatal] == []  # tube orientation is consistent
-    np.testing.assert_array_equal(mesh.vertices, spheres.vertices[deformed.labels])
+    np.testing.assert_array_equal(mesh.vertices, spheres.vertices[deformed.truth])
     if strength == 1:  # 1-ring disks: only the two welded vertices go
         assert mesh.n_vertices == spheres.n_vertices - 2 * welds
 
@@ -194,8 +196,8 @@ def test_topology_on_horse_adds_handles(horse):
         _valid(deformed, horse)
         welds = deformed.params["welds"]
         assert welds >= 1
-        assert deformed.mesh.euler_characteristic == horse.euler_characteristic - 2 * welds
-        sizes.append((horse.n_vertices - deformed.mesh.n_vertices) / welds)
+        assert deformed.deformed.euler_characteristic == horse.euler_characteristic - 2 * welds
+        sizes.append((horse.n_vertices - deformed.deformed.n_vertices) / welds)
     assert sizes[1] > sizes[0]  # wider welds at higher strength
 
 
@@ -224,7 +226,7 @@ def test_outputs_build_a_valid_anisotropic_operator(wolf, kind):
     import albo
 
     deformed = deform(wolf, kind, 2, seed=0)
-    op = albo.anisotropic_laplacian(deformed.mesh, alpha=10.0)
+    op = albo.anisotropic_laplacian(deformed.deformed, alpha=10.0)
     stiffness = op.stiffness
     assert np.all(np.isfinite(stiffness.data)) and np.all(np.isfinite(op.mass.data))
     assert abs(stiffness - stiffness.T).max() <= 1e-12 * abs(stiffness).max()

@@ -331,7 +331,7 @@ def test_protocols_on_synthetic_non_bijective_deformations(wolf):
     desc_null = rng.random((wolf.n_vertices, 6)) + 0.1
     samples = farthest_point_sampling(wolf, 200, seed=1)
     for deformed in (holes(wolf, 5, seed=2), sampling(wolf, 3)):
-        labels = deformed.labels
+        labels = deformed.truth
         # perfect descriptors carried by the ground truth: every sample that still has a
         # correspondent on the deformed shape is found first; the others are misses
         curve = hit_ratio(desc_null, desc_null[labels], samples, labels, fractions=[0.0, 0.01])
@@ -340,6 +340,6 @@ def test_protocols_on_synthetic_non_bijective_deformations(wolf):
         # a null region pulled through the labels overlaps its own pull-back perfectly
         region = np.flatnonzero(wolf.vertices[:, 2] > np.median(wolf.vertices[:, 2]))
         pulled = np.flatnonzero(np.isin(labels, region))
-        areas = deformed.mesh.vertex_areas
+        areas = deformed.deformed.vertex_areas
         assert overlap(region, pulled, labels, areas) == pytest.approx(1.0)
     assert surviving < 1.0  # decimation removed some sampled null vertices

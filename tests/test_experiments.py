@@ -11,15 +11,16 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 import albo
-from albo import report
-from albo.evaluation import experiments as ex
+from albo import evaluation
+from albo.pairs import ShapePair
+from albo_paper import fig7, figures, report, spectra
 
 K = 20  # eigenpairs: enough for φ10 and the GPS embedding, fast on wolf (4344 vertices)
 
 
 @pytest.fixture(scope="module")
-def cache() -> ex.SpectrumCache:
-    return ex.SpectrumCache(K)
+def cache() -> spectra.SpectrumCache:
+    return spectra.SpectrumCache(K)
 
 
 @pytest.fixture(scope="module")
@@ -33,56 +34,56 @@ def permuted_wolf(wolf):
 
 def test_mesh_key_follows_content(wolf):
     same = albo.Mesh(wolf.vertices.copy(), wolf.faces.copy(), name="other name")
-    assert ex.mesh_key(same) == ex.mesh_key(wolf)
+    assert spectra.mesh_key(same) == spectra.mesh_key(wolf)
     moved = wolf.vertices.copy()
     moved[0, 0] += 1e-9
-    assert ex.mesh_key(wolf.with_vertices(moved)) != ex.mesh_key(wolf)
+    assert spectra.mesh_key(wolf.with_vertices(moved)) != spectra.mesh_key(wolf)
 
 
 def test_cache_computes_once_and_truncates(wolf):
-    cache = ex.SpectrumCache(K)
-    first = cache.spectrum(wolf, ex.LB)
-    assert cache.spectrum(wolf, ex.LB) is first and cache.eigen_count == 1
-    head = cache.spectrum(wolf, ex.LB, k=8)
+    cache = spectra.SpectrumCache(K)
+    first = cache.spectrum(wolf, spectra.LB)
+    assert cache.spectrum(wolf, spectra.LB) is first and cache.eigen_count == 1
+    head = cache.spectrum(wolf, spectra.LB, k=8)
     assert cache.eigen_count == 1 and head.k == 8
     np.testing.assert_array_equal(head.values, first.values[:8])
     cache.forget(wolf)
-    cache.spectrum(wolf, ex.LB, k=5)
+    cache.spectrum(wolf, spectra.LB, k=5)
     assert cache.eigen_count == 2
 
 
 def test_cache_fingerprints_each_mesh_object_once(wolf, monkeypatch):
     fingerprinted = []
-    original_mesh_key = ex.mesh_key
+    original_mesh_key = spectra.mesh_key
 
     def counting_mesh_key(mesh):
         fingerprinted.append(mesh)
         return original_mesh_key(mesh)
 
-    monkeypatch.setattr(ex, "mesh_key", counting_mesh_key)
-    cache = ex.SpectrumCache(K)
-    first = cache.spectrum(wolf, ex.LB, k=5)  # spectrum → operator: both need the key
-    cache.spectrum(wolf, ex.LB, k=5)
-    cache.operator(wolf, ex.LB)
+    monkeypatch.setattr(spectra, "mesh_key", counting_mesh_key)
+    cache = spectra.SpectrumCache(K)
+    first = cache.spectrum(wolf, spectra.LB, k=5)  # spectrum → operator: both need the key
+    cache.spectrum(wolf, spectra.LB, k=5)
+    cache.operator(wolf, spectra.LB)
     assert len(fingerprinted) == 1
     # a different object with the same content is fingerprinted once and shares the entry
     same = albo.Mesh(wolf.vertices.copy(), wolf.faces.copy(), name="copy")
-    assert cache.spectrum(same, ex.LB, k=5) is first and cache.eigen_count == 1
-    cache.spectrum(same, ex.LB, k=5)
+    assert cache.spectrum(same, spectra.LB, k=5) is first and cache.eigen_count == 1
+    cache.spectrum(same, spectra.LB, k=5)
     assert len(fingerprinted) == 2 and fingerprinted[1] is same
 
 
 def test_operator_spec_labels_and_validation():
-    assert ex.LB.label == "LB"
-    assert ex.ALB.label == "ALB α=10"
-    assert ex.OperatorSpec("alb", 10.0, "cross").label == "ALB α=10 cross"
-    assert ex.KIM.label == "Kim α=10"
+    assert spectra.LB.label == "LB"
+    assert spectra.ALB.label == "ALB α=10"
+    assert spectra.OperatorSpec("alb", 10.0, "cross").label == "ALB α=10 cross"
+    assert spectra.KIM.label == "Kim α=10"
     with pytest.raises(ValueError, match="operator kind"):
-        ex.OperatorSpec("cot")
+        spectra.OperatorSpec("cot")
 
 
 def test_fig2_shows_kmax(wolf, cache):
-    panels = ex.fig2_curvature([wolf], cache)
+    panels = figures.fig2_curvature([wolf], cache)
     np.testing.assert_array_equal(panels.fields[0], albo.principal_curvature(wolf).kmax)
     low, high = panels.clim[0]
     share_inside = np.mean((panels.fields[0] >= low) & (panels.fields[0] <= high))
@@ -91,29 +92,31 @@ def test_fig2_shows_kmax(wolf, cache):
 
 def test_fig4_eigenfunction_is_preserved_under_vertex_permutation(wolf, permuted_wolf, cache):
     mesh_b, order = permuted_wolf
-    panels = ex.fig4_eigenfunction(wolf, mesh_b, cache, labels_b=order, index=10)
+    panels = figures.fig4_eigenfunction(wolf, mesh_b, cache, truth_b=order, index=10)
     assert [m is wolf for m in panels.meshes] == [True, False, True, False]
     for label in ("LB", "ALB α=10"):
-        key = f"{label}: {ex.POSE_CORRELATION}"
+        key = f"{label}: {figures.POSE_CORRELATION}"
         assert panels.numbers[key] == pytest.approx(1.0, abs=1e-6)
     lb_a, lb_b = panels.fields[0], panels.fields[1]
     np.testing.assert_allclose(lb_b, lb_a[order], atol=1e-6 * np.abs(lb_a).max())  # sign aligned
     with pytest.raises(ValueError, match="needs k > 30"):
-        ex.fig4_eigenfunction(wolf, mesh_b, cache, index=30)
+        figures.fig4_eigenfunction(wolf, mesh_b, cache, index=30)
 
 
 @pytest.mark.filterwarnings("ignore::albo.diffusion.DiffusionWarning")  # few steps on purpose
 def test_fig3_matches_an_independent_implicit_euler(wolf, cache):
     pytest.importorskip("albo.diffusion")
-    panels = ex.fig3_heat(wolf, cache, steps=4)
-    source = ex.top_centre_vertex(wolf)
+    panels = figures.fig3_heat(wolf, cache, steps=4)
+    source = figures.top_centre_vertex(wolf)
     # oracle for the isotropic panel: (M + (t/4) S)^-1 M repeated 4 times, with libigl's operators
     igl = pytest.importorskip("igl")
     stiffness = -igl.cotmatrix(wolf.vertices, wolf.faces)
     mass = igl.massmatrix(wolf.vertices, wolf.faces, igl.MASSMATRIX_TYPE_VORONOI)
     sigma = 2 * wolf.edge_lengths.mean()
     u = np.exp(-0.5 * (np.linalg.norm(wolf.vertices - wolf.vertices[source], axis=1) / sigma) ** 2)
-    step = sla.factorized(sp.csc_matrix(mass + (ex.PAPER_HEAT_TIME * wolf.area / 4) * stiffness))
+    step = sla.factorized(
+        sp.csc_matrix(mass + (figures.PAPER_HEAT_TIME * wolf.area / 4) * stiffness)
+    )
     for _ in range(4):
         u = step(mass @ u)
     np.testing.assert_allclose(panels.fields[1], u / u.max(), atol=1e-6)
@@ -126,7 +129,7 @@ def test_fig3_matches_an_independent_implicit_euler(wolf, cache):
 
 
 def test_top_centre_vertex_is_on_the_back(wolf):
-    vertex = wolf.vertices[ex.top_centre_vertex(wolf)]
+    vertex = wolf.vertices[figures.top_centre_vertex(wolf)]
     low, high = wolf.vertices.min(axis=0), wolf.vertices.max(axis=0)
     assert vertex[2] > low[2] + 0.7 * (high[2] - low[2])
     assert abs(vertex[1] - (low[1] + high[1]) / 2) < 0.25 * (high[1] - low[1])
@@ -134,7 +137,7 @@ def test_top_centre_vertex_is_on_the_back(wolf):
 
 def test_regions_to_labels_paints_smaller_regions_on_top():
     regions = [np.arange(10), np.arange(3, 6), np.array([8])]
-    labels = ex.regions_to_labels(regions, 12)
+    labels = figures.regions_to_labels(regions, 12)
     np.testing.assert_array_equal(labels, [0, 0, 0, 1, 1, 1, 0, 0, 2, 0, -1, -1])
 
 
@@ -145,20 +148,20 @@ def test_match_labels_undoes_a_permutation_of_labels():
     renamed = np.array([3, 0, 4, 1, 2])
     labels_b = renamed[labels_a[correspondence]]
     labels_b[:7] = -1
-    matched = ex.match_labels(labels_a, labels_b, correspondence, np.ones(200))
+    matched = evaluation.match_labels(labels_a, labels_b, correspondence, np.ones(200))
     np.testing.assert_array_equal(matched[7:], labels_a[correspondence][7:])
     assert np.all(matched[:7] == -1)
     # a B label with no counterpart gets a fresh number after A's
     labels_b[7] = 9
-    assert ex.match_labels(labels_a, labels_b, correspondence, np.ones(200))[7] >= 5
+    assert evaluation.match_labels(labels_a, labels_b, correspondence, np.ones(200))[7] >= 5
 
 
 def test_fig1_consensus_on_identical_poses_agrees_everywhere(wolf, cache):
     twin = albo.Mesh(wolf.vertices, wolf.faces, name="twin")
-    panels = ex.fig1_consensus(wolf, twin, np.arange(wolf.n_vertices), cache)
+    panels = figures.fig1_consensus(wolf, twin, np.arange(wolf.n_vertices), cache)
     assert panels.kind == "labels" and len(panels.fields) == 4
     for label in ("LB", "ALB α=10"):
-        share = panels.numbers[f"{label}: {ex.POSE_AGREEMENT}"]
+        share = panels.numbers[f"{label}: {figures.POSE_AGREEMENT}"]
         assert share == pytest.approx(1.0)
     np.testing.assert_array_equal(panels.fields[0], panels.fields[1])
 
@@ -175,42 +178,43 @@ def _stub_detector(offset: int):
 
 
 def _pair(wolf, deformed, labels, kind, synthetic):
-    return ex.DeformationPair(wolf, deformed, labels, kind, 1, synthetic, "TOSCA")
+    return ShapePair(wolf, deformed, labels, kind, 1, synthetic, "TOSCA")
 
 
 def test_fig7_repeatability_rows_real_and_synthetic_apart(wolf, cache):
     twin = albo.Mesh(wolf.vertices, wolf.faces, name="twin")
     identity = np.arange(wolf.n_vertices)
     pairs = [_pair(wolf, twin, identity, "pose", False), _pair(wolf, twin, identity, "noise", True)]
-    result = ex.fig7_repeatability(pairs, cache, specs=(ex.LB,), detector=_stub_detector(0))
-    assert set(result["rows"]) == {"pose (TOSCA)", "noise (synthetic, from TOSCA)"}
-    assert set(result["average"]) == {"real", "synthetic"}
-    for row in result["rows"].values():
-        curve = row["curves"]["LB"]
+    result = fig7.fig7_repeatability(pairs, cache, specs=(spectra.LB,), detector=_stub_detector(0))
+    assert set(result.rows) == {"pose (TOSCA)", "noise (synthetic, from TOSCA)"}
+    assert set(result.average) == {"real", "synthetic"}
+    for row in result.rows.values():
+        curve = row.curves["LB"]
         assert curve[0] == 100.0 and curve[-2] == 100.0  # identical regions: overlap 1 > 0.99
-        assert row["regions"]["LB"] == 2.0
-    disjoint = ex.fig7_repeatability(
-        pairs[:1], cache, specs=(ex.LB,), detector=_stub_detector(2000)
+        assert row.regions["LB"] == 2.0
+    disjoint = fig7.fig7_repeatability(
+        pairs[:1], cache, specs=(spectra.LB,), detector=_stub_detector(2000)
     )
-    assert np.all(disjoint["rows"]["pose (TOSCA)"]["curves"]["LB"] == 0.0)
+    assert np.all(disjoint.rows["pose (TOSCA)"].curves["LB"] == 0.0)
 
 
 def test_fig7_repeatability_with_mser_on_identical_shapes(wolf, cache):
     twin = albo.Mesh(wolf.vertices, wolf.faces, name="twin")
     pairs = [_pair(wolf, twin, np.arange(wolf.n_vertices), "pose", False)]
-    result = ex.fig7_repeatability(pairs, cache, specs=(ex.LB, ex.ALB))
+    result = fig7.fig7_repeatability(pairs, cache, specs=(spectra.LB, spectra.ALB))
     for label in ("LB", "ALB α=10"):
-        row = result["rows"]["pose (TOSCA)"]
-        assert row["regions"][label] > 0
-        assert row["curves"][label][99] == 100.0  # every region overlaps its twin by 1
+        row = result.rows["pose (TOSCA)"]
+        assert row.regions[label] > 0
+        assert row.curves[label][99] == 100.0  # every region overlaps its twin by 1
 
 
 def test_fig7_hit_ratio_perfect_on_a_permuted_copy(wolf, permuted_wolf, cache):
     pytest.importorskip("albo.descriptors")
     mesh_b, order = permuted_wolf
-    hit = ex.fig7_hit_ratio(wolf, mesh_b, order, cache, alphas=(10.0,), n_samples=40)
-    assert set(hit["curves"]) == {"isotropic HKS", "anisotropic HKS α=10"}
-    for curve in hit["curves"].values():
+    pair = ShapePair(wolf, mesh_b, order, "pose")
+    hit = fig7.fig7_hit_ratio(pair, cache, alphas=(10.0,), n_samples=40)
+    assert set(hit.curves) == {"isotropic HKS", "anisotropic HKS α=10"}
+    for curve in hit.curves.values():
         assert curve[0] == pytest.approx(1.0)  # the true match ranks first
         assert np.all(np.diff(curve) >= 0)
 
@@ -219,32 +223,27 @@ def _fake_repeatability(gain_alb: float, gain_kim: float) -> dict:
     thresholds = np.linspace(0, 1, 101)
     base = 100 * (1 - thresholds)
     curves = {"LB": base, "ALB α=10": base + gain_alb, "Kim α=10": base + gain_kim}
-    row = {
-        "synthetic": False,
-        "kind": "isometry",
-        "pairs": 5,
-        "curves": curves,
-        "regions": dict.fromkeys(curves, 12.0),
-    }
-    synthetic = dict(row, synthetic=True, kind="holes")
-    return {
-        "thresholds": thresholds,
-        "rows": {"isometry (SHREC'10)": row, "holes (synthetic, from 0003.null.0)": synthetic},
-        "average": {"real": curves, "synthetic": curves},
-        "operators": list(curves),
-    }
+    row = fig7.RepeatabilityRow(False, "isometry", 5, curves, dict.fromkeys(curves, 12.0))
+    synthetic = dataclasses.replace(row, synthetic=True, kind="holes")
+    return fig7.Repeatability(
+        thresholds,
+        {"isometry (SHREC'10)": row, "holes (synthetic, from 0003.null.0)": synthetic},
+        {"real": curves, "synthetic": curves},
+        tuple(curves),
+        (),
+    )
 
 
-def _fake_hit(gain: float) -> dict:
+def _fake_hit(gain: float) -> fig7.HitRatio:
     fractions = np.linspace(0, 0.01, 41)
     iso = np.linspace(0.2, 0.6, 41)
-    return {
-        "fractions": fractions,
-        "curves": {"isotropic HKS": iso, "anisotropic HKS α=10": iso + gain / 100},
-        "n_samples": 100,
-        "null": "michael0",
-        "deformed": "michael1",
-    }
+    return fig7.HitRatio(
+        fractions,
+        {"isotropic HKS": iso, "anisotropic HKS α=10": iso + gain / 100},
+        100,
+        "michael0",
+        "michael1",
+    )
 
 
 def test_report_states_the_numbers(tmp_path):
@@ -278,20 +277,20 @@ def test_write_curve_csv(tmp_path):
 def test_demo_figures_on_wolf_are_rendered(wolf, cache, tmp_path):
     pytest.importorskip("pyvista")
     image = pytest.importorskip("matplotlib.image")
-    from albo.evaluation.reproduction import render_figure
+    from albo_paper.reproduction import render_figure
 
-    for panels in (ex.fig2_curvature([wolf], cache), ex.fig6_mser(wolf, cache)):
+    for panels in (figures.fig2_curvature([wolf], cache), figures.fig6_mser(wolf, cache)):
         rgb = image.imread(str(render_figure(panels, tmp_path)))[..., :3]
         shape = np.any(rgb < 0.97, axis=-1)
         assert 0.05 < shape.mean() < 0.9
         assert len(np.unique(np.round(rgb[shape] * 255), axis=0)) > 10
 
 
-def test_real_pairs_follow_the_plan_limits_and_the_cli_names_still_work(tmp_path):
+def test_real_pairs_follow_the_plan_limits(tmp_path):
     from types import SimpleNamespace
 
-    from albo.evaluation import reproduction
     from albo.io import save_mesh
+    from albo_paper import plan as reproduction
     from shapes import icosphere
 
     small, large = tmp_path / "small.off", tmp_path / "large.off"
@@ -316,12 +315,6 @@ def test_real_pairs_follow_the_plan_limits_and_the_cli_names_still_work(tmp_path
     only = dataclasses.replace(plan, real_datasets=("shrec10",))
     assert reproduction.select_real(entries, only) == [entries[1]]
     assert set(reproduction.PLANS) == {"full", "quick"}
-    from albo.cli import reproduce
-
-    with pytest.warns(DeprecationWarning, match="run_reproduction"):
-        assert reproduce.run_reproduce is reproduction.run_reproduction
-    with pytest.warns(DeprecationWarning, match="reproduction.QUICK"):
-        assert reproduce.QUICK is reproduction.QUICK
 
 
 def test_commands_are_registered():

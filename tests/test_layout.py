@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-PACKAGE = SRC / "albo"
-MODULES = sorted(PACKAGE.rglob("*.py"))
+PACKAGES = (SRC / "albo", SRC / "albo_paper")  # the library and the paper's reproduction
+MODULES = sorted(path for package in PACKAGES for path in package.rglob("*.py"))
 
 
 def module_name(path: Path) -> str:
@@ -99,7 +99,8 @@ def test_every_module_states_its_public_names(path):
 def test_the_source_cites_no_spec_document():
     citing = [
         f"{path.relative_to(SRC)}:{number}"
-        for path in sorted(p for p in PACKAGE.rglob("*") if p.is_file() and p.suffix != ".pyc")
+        for package in PACKAGES
+        for path in sorted(p for p in package.rglob("*") if p.is_file() and p.suffix != ".pyc")
         for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1)
         if "SPEC" in line
     ]

@@ -8,15 +8,16 @@ import numpy as np
 import pytest
 
 import albo
-from albo.evaluation import experiments as ex
 from albo.matching import farthest_point_sampling
+from albo.pairs import ShapePair
+from albo_paper import fig7, figures, spectra
 
 K = 20
 
 
 @pytest.fixture(scope="module")
-def cache() -> ex.SpectrumCache:
-    return ex.SpectrumCache(K)
+def cache() -> spectra.SpectrumCache:
+    return spectra.SpectrumCache(K)
 
 
 def _shifted_detector(shifts: dict[str, int]):
@@ -35,44 +36,42 @@ def test_repeatability_keeps_each_pairs_own_score(wolf, cache):
     moved = albo.Mesh(wolf.vertices, wolf.faces, name="moved")
     identity = np.arange(wolf.n_vertices)
     pairs = [
-        ex.DeformationPair(wolf, same, identity, "holes", 0, False, "SHREC'16"),
-        ex.DeformationPair(wolf, moved, identity, "holes", 0, False, "SHREC'16"),
+        ShapePair(wolf, same, identity, "holes", 0, False, "SHREC'16"),
+        ShapePair(wolf, moved, identity, "holes", 0, False, "SHREC'16"),
     ]
     seen = []
-    result = ex.fig7_repeatability(
+    result = fig7.fig7_repeatability(
         pairs,
         cache,
-        specs=(ex.LB,),
+        specs=(spectra.LB,),
         detector=_shifted_detector({"moved": 300}),  # overlaps 100/700 and 300/900 < 0.5
         on_pair=seen.append,
     )
     assert seen == pairs
-    scores = result["pairs"]
+    scores = result.pairs
     assert [s.name for s in scores] == ["same", "moved"]
     assert [s.scores["LB"] for s in scores] == [100.0, 0.0]
     assert {s.row for s in scores} == {"holes (SHREC'16)"} and not scores[0].synthetic
-    pooled = result["rows"]["holes (SHREC'16)"]["curves"]["LB"]
-    assert ex.value_at(result["thresholds"], pooled, ex.CLAIM_OVERLAP) == 50.0
+    pooled = result.rows["holes (SHREC'16)"].curves["LB"]
+    assert fig7.value_at(result.thresholds, pooled, fig7.CLAIM_OVERLAP) == 50.0
 
 
 def test_covered_samples_stay_where_the_ground_truth_reaches(wolf):
     labels = np.flatnonzero(wolf.vertices[:, 0] < np.median(wolf.vertices[:, 0]))
-    samples = ex.covered_samples(wolf, labels, 200, seed=1)
+    samples = fig7.covered_samples(wolf, labels, 200, seed=1)
     assert len(samples) == 200 and np.isin(samples, labels).all()
-    full = ex.covered_samples(wolf, np.arange(wolf.n_vertices), 200, seed=1)
+    full = fig7.covered_samples(wolf, np.arange(wolf.n_vertices), 200, seed=1)
     np.testing.assert_array_equal(full, farthest_point_sampling(wolf, 200, seed=1))
     with pytest.raises(ValueError, match="covers no face"):
-        ex.covered_samples(wolf, np.array([0, -1]), 10)
+        fig7.covered_samples(wolf, np.array([0, -1]), 10)
 
 
 def test_pose_scores_on_copies_are_perfect(wolf, cache):
     twin = albo.Mesh(wolf.vertices, wolf.faces, name="twin")
     identity = np.arange(wolf.n_vertices)
-    scores = ex.pose_scores(
-        ex.DeformationPair(wolf, twin, identity, "pose", 0, False, "TOSCA"), cache
-    )
-    assert set(scores) == {"fig1", "fig4"}
-    for measure in scores.values():
+    scores = figures.pose_scores(ShapePair(wolf, twin, identity, "pose", 0, False, "TOSCA"), cache)
+    assert scores.agreement is not None
+    for measure in (scores.correlation, scores.agreement):
         assert set(measure) == {"LB", "ALB α=10"}
         for value in measure.values():
             assert value == pytest.approx(1.0, abs=1e-9)
@@ -80,19 +79,18 @@ def test_pose_scores_on_copies_are_perfect(wolf, cache):
     # they depend on the vertex order, so only Fig. 4 is checked here)
     order = np.random.default_rng(4).permutation(wolf.n_vertices)
     permuted = albo.Mesh(wolf.vertices[order], np.argsort(order)[wolf.faces], name="permuted")
-    pair = ex.DeformationPair(wolf, permuted, order, "pose", 0, False, "TOSCA")
-    scores = ex.pose_scores(pair, cache, consensus=False)
-    assert set(scores) == {"fig4"}
-    assert min(scores["fig4"].values()) == pytest.approx(1.0, abs=1e-6)
+    pair = ShapePair(wolf, permuted, order, "pose", 0, False, "TOSCA")
+    scores = figures.pose_scores(pair, cache, consensus=False)
+    assert scores.agreement is None
+    assert min(scores.correlation.values()) == pytest.approx(1.0, abs=1e-6)
     # a wrong correspondence (reversed order) decorrelates φ10
-    wrong = ex.DeformationPair(wolf, permuted, order[::-1], "pose", 0, False, "TOSCA")
-    assert max(ex.pose_scores(wrong, cache, consensus=False)["fig4"].values()) < 0.5
+    wrong = ShapePair(wolf, permuted, order[::-1], "pose", 0, False, "TOSCA")
+    assert max(figures.pose_scores(wrong, cache, consensus=False).correlation.values()) < 0.5
 
 
 def test_hit_ratio_scores_average_the_reported_fractions(wolf, cache):
     pytest.importorskip("albo.descriptors")
     twin = albo.Mesh(wolf.vertices, wolf.faces, name="twin")
-    hit = ex.fig7_hit_ratio(
-        wolf, twin, np.arange(wolf.n_vertices), cache, alphas=(5.0,), n_samples=40
-    )
-    assert hit["scores"] == {"isotropic HKS": 100.0, "anisotropic HKS α=5": 100.0}
+    pair = ShapePair(wolf, twin, np.arange(wolf.n_vertices), "pose")
+    hit = fig7.fig7_hit_ratio(pair, cache, alphas=(5.0,), n_samples=40)
+    assert hit.scores == {"isotropic HKS": 100.0, "anisotropic HKS α=5": 100.0}

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from albo import report
-from albo.evaluation.claims import (
+from albo_paper import report
+from albo_paper.claims import (
     PairScores,
     hit_ratio_decisions,
     pose_decisions,

@@ -484,18 +484,18 @@ def test_spectral_heat_with_negative_temperatures_warns(tmp_path, capsys):
 def test_reproduce_report_names_every_dropped_pair_and_undecided_claim(wolf, tmp_path):
     """A pair above the plan's size limit is named in report.md with the reason."""
     pytest.importorskip("pyvista")
-    from albo.evaluation import reproduction
-    from albo.evaluation.claims import FIG1_CLAIM, FIG4_CLAIM
     from albo.evaluation.deformations import sampling
+    from albo_paper import reproduction
+    from albo_paper.claims import FIG1_CLAIM, FIG4_CLAIM
     from tiny_reproduction import tiny_plan
 
-    small = sampling(wolf, strength=5).mesh
+    small = sampling(wolf, strength=5).deformed
     data = tmp_path / "data"
     save_mesh(data / "wolf0.off", small)
     save_mesh(data / "wolf1.off", small.with_vertices(small.vertices[:, [1, 0, 2]]))
     limit = small.n_vertices - 1
     plan = tiny_plan(max_vertices=limit)
-    text = reproduction.run_reproduction(str(data), tmp_path / "out", plan).read_text()
+    text = reproduction.run_reproduction(str(data), tmp_path / "out", plan, workers=0).read_text()
     assert (
         f"1 real pair(s) not used in Fig. 7 middle/right and the Fig. 1/4 measures "
         f"({small.n_vertices:,} vertices, above the plan's {limit:,}): wolf0 → wolf1 (tosca)"
@@ -504,17 +504,26 @@ def test_reproduce_report_names_every_dropped_pair_and_undecided_claim(wolf, tmp
         assert f"claim not decided, no near-isometric real pair measured: {claim}" in text
 
 
-def test_pose_scores_name_the_pairs_fig1_was_not_measured_on(wolf, monkeypatch):
-    from albo.evaluation import experiments, reproduction
+def test_pose_scores_name_the_pairs_fig1_was_not_measured_on(wolf, tmp_path):
+    from albo.datasets import PairFiles
+    from albo.io import save_mesh
+    from albo_paper import reproduction
+    from albo_paper.fig7 import PairOverlaps
+    from albo_paper.figures import PoseMeasures
+    from albo_paper.pair_measures import PairMeasures
+    from albo_paper.plan import QUICK
 
-    monkeypatch.setattr(experiments, "pose_scores", lambda *a, **k: {"fig4": {"LB": [1.0]}})
-    pair = experiments.DeformationPair(wolf, wolf, np.arange(wolf.n_vertices), "pose", 0, False, "")
-    plan = dataclasses.replace(reproduction.QUICK, consensus_max_vertices=100)
-    scores = reproduction.PoseScores(experiments.SpectrumCache(12), plan)
-    scores(pair)
-    assert len(scores.fig4) == 1 and not scores.fig1
-    assert scores.skipped == [
-        f"Fig. 1 (consensus) not measured on {wolf.name} → {wolf.name}: "
+    save_mesh(tmp_path / "wolf0.off", wolf)
+    entry = PairFiles(
+        "tosca", "wolf", "wolf0", tmp_path / "wolf0.off", tmp_path / "wolf0.off", "pose", 0, None
+    )
+    overlaps = PairOverlaps("wolf0", "pose (TOSCA)", "pose", False, {"LB": np.ones(3)})
+    measured = PairMeasures(overlaps, PoseMeasures({"LB": 1.0}, None))
+    plan = dataclasses.replace(QUICK, consensus_max_vertices=100)
+    fig1, fig4, skipped = reproduction.pose_claim_scores([entry], [measured], plan)
+    assert len(fig4) == 1 and fig4[0].scores == {"LB": 1.0} and not fig1
+    assert skipped == [
+        f"Fig. 1 (consensus) not measured on wolf0 → wolf0: "
         f"{wolf.n_vertices:,} vertices, above the plan's 100"
     ]
 
@@ -563,7 +572,7 @@ def test_truncated_spectral_heat_warns_at_short_times(wolf):
 
 @pytest.mark.parametrize("quiet", [False, True])
 def test_reproduce_quiet_turns_its_progress_bars_off(tmp_path, monkeypatch, quiet):
-    from albo.evaluation import reproduction
+    from albo_paper import reproduction
 
     seen = {}
 

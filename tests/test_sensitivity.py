@@ -1,4 +1,4 @@
-"""The MSER-settings grid of the repeatability comparison (albo.evaluation.sensitivity)."""
+"""The MSER-settings grid of the repeatability comparison (albo_paper.sensitivity)."""
 
 from __future__ import annotations
 
@@ -6,25 +6,26 @@ import numpy as np
 import pytest
 
 import albo
-from albo.evaluation import experiments as ex
-from albo.evaluation.sensitivity import (
+from albo.pairs import ShapePair
+from albo.regions import diffusion_mser
+from albo_paper import spectra
+from albo_paper.sensitivity import (
     MserSetting,
     grid_comparisons,
     grid_settings,
     repeatability_grid,
 )
-from albo.regions import diffusion_mser
 
 K = 20
 
 
 @pytest.fixture(scope="module")
-def cache() -> ex.SpectrumCache:
-    return ex.SpectrumCache(K)
+def cache() -> spectra.SpectrumCache:
+    return spectra.SpectrumCache(K)
 
 
 def _pair(null, deformed, labels, kind):
-    return ex.DeformationPair(null, deformed, labels, kind, 0, False, "TOSCA")
+    return ShapePair(null, deformed, labels, kind, 0, False, "TOSCA")
 
 
 def test_grid_settings_are_the_product():
@@ -36,15 +37,15 @@ def test_grid_settings_are_the_product():
 
 def test_time_factor_sets_t_from_the_largest_eigenvalue(wolf, cache):
     setting = MserSetting(30.0, "vertex", 15)
-    spectrum = cache.spectrum(wolf, ex.LB, 15)
+    spectrum = cache.spectrum(wolf, spectra.LB, 15)
     expected = diffusion_mser(
-        spectrum, wolf, t=30.0 / spectrum.values[-1], areas=cache.operator(wolf, ex.LB).mass
+        spectrum, wolf, t=30.0 / spectrum.values[-1], areas=cache.operator(wolf, spectra.LB).mass
     ).regions
-    got = setting.detect(wolf, cache, ex.LB)
+    got = setting.detect(wolf, cache, spectra.LB)
     assert len(got) == len(expected) > 0
     for a, b in zip(got, expected, strict=True):
         np.testing.assert_array_equal(a, b)
-    default = MserSetting(None, "vertex", 15).detect(wolf, cache, ex.LB)
+    default = MserSetting(None, "vertex", 15).detect(wolf, cache, spectra.LB)
     assert [len(r) for r in default] != [len(r) for r in got]  # another time, other regions
 
 
@@ -55,10 +56,10 @@ def test_grid_on_twins_and_on_a_wrong_map(wolf, cache):
     pairs = [_pair(wolf, twin, identity, "pose"), _pair(wolf, twin, wrong, "scrambled")]
     settings = grid_settings((None,), ("vertex",), (K,))
     grid = repeatability_grid(pairs, cache, settings, alphas=(10.0,))
-    assert grid["operators"] == ["LB", "ALB α=10", "Kim α=10"]
-    assert grid["rows"] == ["pose (TOSCA)", "scrambled (TOSCA)"]
-    for label in grid["operators"]:
-        values = grid["values"][settings[0], label]
+    assert grid.operators == ("LB", "ALB α=10", "Kim α=10")
+    assert grid.rows == ("pose (TOSCA)", "scrambled (TOSCA)")
+    for label in grid.operators:
+        values = grid.values[settings[0], label]
         assert values[0] == 100.0  # identical regions overlap by 1
         assert values[1] < 50.0  # the scrambled map destroys the overlaps
     comparisons = grid_comparisons(grid, 10.0, rows=["pose (TOSCA)"])
@@ -78,10 +79,10 @@ def test_grid_refuses_a_cache_with_too_few_eigenpairs(wolf, cache):
 def test_reproduce_sensitivity_end_to_end(wolf, tmp_path):
     from albo.cli import build_parser
     from albo.evaluation.deformations import sampling
-    from albo.evaluation.reproduction import run_sensitivity
     from albo.io import save_mesh
+    from albo_paper.reproduction import run_sensitivity
 
-    small = sampling(wolf, strength=5).mesh  # under 1000 vertices
+    small = sampling(wolf, strength=5).deformed  # under 1000 vertices
     data = tmp_path / "data"
     noisy = small.with_vertices(
         small.vertices + np.random.default_rng(0).normal(0, 1e-3, small.vertices.shape)

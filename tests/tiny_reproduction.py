@@ -20,15 +20,16 @@ from typing import Any
 
 import numpy as np
 
-from albo.evaluation import reproduction
+from albo_paper import plan as plans
+from albo_paper import reproduction
 
 RECORDED = Path(__file__).parent / "data" / "tiny_reproduction.json"
 
 
-def tiny_plan(**changes: Any) -> reproduction.Plan:
+def tiny_plan(**changes: Any) -> plans.Plan:
     """The quick plan on a wolf0/wolf1 folder: k = 12, one synthetic noise strength."""
     return replace(
-        reproduction.PLANS["quick"],
+        plans.PLANS["quick"],
         k=12,  # the least Fig. 1 (10 GPS dimensions) and Fig. 4 (φ10) need
         k_regions=12,
         synthetic_strengths=(2,),
@@ -45,7 +46,7 @@ def tiny_collection(wolf: Any, folder: Path) -> Path:
     from albo.evaluation.deformations import sampling
     from albo.io import save_mesh
 
-    small = sampling(wolf, strength=5).mesh
+    small = sampling(wolf, strength=5).deformed
     angle = 0.3  # wolf1 = wolf0 rotated about z: identity ground truth
     rotation = np.array(
         [[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]]
@@ -114,31 +115,25 @@ def tiny_numbers(
 
 
 def run_tiny(wolf: Any, folder: Path) -> dict[str, Any]:
-    """Run the tiny plan on :func:`tiny_collection` under ``folder``; its numbers."""
-    from albo import report
+    """Run the tiny plan on :func:`tiny_collection` under ``folder``; its numbers.
 
-    captured: dict[str, Any] = {}
-    original = report.write_report
-
-    def capture(path, title, run_info, **parts):
-        captured.update(parts)
-        return original(path, title, run_info, **parts)
-
-    report.write_report = capture
-    try:
-        data = tiny_collection(wolf, folder / "data")
-        reproduction.run_reproduction(str(data), folder / "out", tiny_plan(), progress=False)
-    finally:
-        report.write_report = original
-    rep = captured["repeatability"]
+    The report and figures go to ``folder / "out"``, the real pairs' batch cache to
+    ``folder / "out" / "cache"`` (a second call with the same folder reads it back).
+    """
+    data = tiny_collection(wolf, folder / "data")
+    result = reproduction.measure(
+        str(data), tiny_plan(), cache_dir=folder / "out" / "cache", workers=0, progress=False
+    )
+    reproduction.write_outputs(result, folder / "out")
+    rep = result.repeatability
     return tiny_numbers(
-        figures=[(p.name, p.numbers, p.fields) for p, _ in captured["figures"]],
+        figures=[(p.name, p.numbers, p.fields) for p in result.figures],
         repeatability={
-            "thresholds": rep["thresholds"],
-            "rows": {row: value["curves"] for row, value in rep["rows"].items()},
+            "thresholds": rep.thresholds,
+            "rows": {row: value.curves for row, value in rep.rows.items()},
         },
-        pair_scores=[(p.name, p.row, p.scores) for p in rep["pairs"]],
-        claims=[(d.claim, d.scope, d.comparisons) for d in captured["claims"]],
+        pair_scores=[(p.name, p.row, p.scores) for p in rep.pairs],
+        claims=[(d.claim, d.scope, d.comparisons) for d in result.claims],
     )
 
 

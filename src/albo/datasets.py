@@ -15,20 +15,25 @@ from albo.io import (
     BARYCENTRIC_SUFFIX,
     WEIGHT_TOLERANCE,
     Barycentric,
+    load_mesh,
+    load_repaired,
     off_vertex_count,
+    parse_mesh,
     read_barycentric,
     read_correspondence,
     remap_labels,
 )
 from albo.mesh import Mesh
+from albo.pairs import ShapePair
 
 __all__ = [
     "BARYCENTRIC_SUFFIX",
     "DATA_ENV",
+    "DISPLAY_NAMES",
     "SAMPLES",
     "WEIGHT_TOLERANCE",
     "Barycentric",
-    "ShapePair",
+    "PairFiles",
     "data_root",
     "discover",
     "off_vertex_count",
@@ -40,6 +45,8 @@ __all__ = [
 ]
 
 SAMPLES = {"horse": "horse0.off", "wolf": "wolf0.off"}
+DISPLAY_NAMES = {"tosca": "TOSCA", "shrec10": "SHREC'10", "kids": "KIDS", "shrec16": "SHREC'16"}
+"""Display names of the layouts :func:`discover` finds (a pair's ``source``)."""
 """Bundled TOSCA shapes (see ``albo/data/SOURCE.md`` for origin and citation)."""
 
 
@@ -71,8 +78,6 @@ def sample(name: str = "horse") -> Mesh:
         Vertices in the file's order (TOSCA units, roughly centimetres).
 
     """
-    from albo.io import load_mesh
-
     return load_mesh(sample_path(name))
 
 
@@ -87,8 +92,10 @@ _PARTIAL_NAME = re.compile(r"^(?P<kind>[a-z]+)_(?P<cls>[a-z]+)_shape_(?P<number>
 
 
 @dataclass(frozen=True)
-class ShapePair:
-    """A null shape, a deformed shape of the same class and their ground-truth correspondence.
+class PairFiles:
+    """Where a pair lies on disk: a null shape, a deformed shape of its class, their truth.
+
+    :meth:`load` reads it into the one pair type, :class:`albo.pairs.ShapePair`.
 
     Attributes
     ----------
@@ -151,8 +158,6 @@ class ShapePair:
             largest weight of the null triangle the vertex lies in.
 
         """
-        from albo.io import parse_mesh
-
         barycentric = self.correspondence == "barycentric"
         return read_correspondence(
             self.correspondence_path,
@@ -175,8 +180,6 @@ class ShapePair:
         ValueError
             When the pair's ground truth is not a ``.baryc_gt`` file.
         """
-        from albo.io import parse_mesh
-
         if self.correspondence != "barycentric":
             raise ValueError(
                 f"{self.name}: the ground truth is {self.correspondence!r}, not barycentric "
@@ -189,32 +192,39 @@ class ShapePair:
             deformed_name=self.deformed_path.name,
         )
 
-    def load(self, repair: bool = True) -> tuple[Mesh, Mesh, np.ndarray]:
-        """Load both meshes and the ground truth, consistent with each other.
+    def load(self, repair: bool = True) -> ShapePair:
+        """Load both meshes and the truth, consistent with each other.
 
         Parameters
         ----------
         repair : bool, default True
             Load with :func:`albo.io.load_repaired` (real benchmark files have
-            flipped or duplicate faces, e.g. SHREC'10 ``0003.isometry.2``); the labels are
+            flipped or duplicate faces, e.g. SHREC'10 ``0003.isometry.2``); the truth is
             carried through the index maps, a removed null vertex becoming −1.
 
         Returns
         -------
-        null : Mesh
-        deformed : Mesh
-        labels : ndarray of int64, shape (deformed.n_vertices,)
-            0-based null vertex of every deformed vertex (−1 = no correspondent).
+        ShapePair
+            ``truth`` (deformed.n_vertices,): 0-based null vertex of every deformed vertex
+            (−1 = no correspondent); ``source`` the dataset's display name
+            (:data:`DISPLAY_NAMES`), ``synthetic=False``.
 
         """
-        from albo.io import load_mesh, load_repaired
-
-        labels = self.labels()
-        if not repair:
-            return load_mesh(self.null_path), load_mesh(self.deformed_path), labels
-        null, null_map = load_repaired(self.null_path)
-        deformed, deformed_map = load_repaired(self.deformed_path)
-        return null, deformed, remap_labels(labels, null_map, deformed_map)
+        truth = self.labels()
+        if repair:
+            null, null_map = load_repaired(self.null_path)
+            deformed, deformed_map = load_repaired(self.deformed_path)
+            truth = remap_labels(truth, null_map, deformed_map)
+        else:
+            null, deformed = load_mesh(self.null_path), load_mesh(self.deformed_path)
+        return ShapePair(
+            null,
+            deformed,
+            truth,
+            self.kind,
+            self.strength,
+            source=DISPLAY_NAMES.get(self.dataset, self.dataset),
+        )
 
     def load_barycentric(self, repair: bool = True) -> tuple[Mesh, Mesh, Barycentric]:
         """Load both meshes and the ``.baryc_gt`` points, consistent with each other.
@@ -232,8 +242,6 @@ class ShapePair:
         barycentric : Barycentric
             One row per vertex of ``deformed``, corners indexing ``null``'s vertices.
         """
-        from albo.io import load_mesh, load_repaired
-
         points = self.barycentric()
         if not repair:
             return load_mesh(self.null_path), load_mesh(self.deformed_path), points
@@ -278,7 +286,7 @@ def data_root(root: str | Path | None = None) -> Path:
     )
 
 
-def discover(root: str | Path | None = None) -> list[ShapePair]:
+def discover(root: str | Path | None = None) -> list[PairFiles]:
     """Find null/deformed shape pairs with ground truth under a folder (searched recursively).
 
     Recognised layouts, per folder:
@@ -308,7 +316,7 @@ def discover(root: str | Path | None = None) -> list[ShapePair]:
 
     Returns
     -------
-    list of ShapePair
+    list of PairFiles
         Sorted by dataset, class, kind, strength and name.
 
     Raises
@@ -318,7 +326,7 @@ def discover(root: str | Path | None = None) -> list[ShapePair]:
 
     """
     folder = data_root(root)
-    pairs: list[ShapePair] = []
+    pairs: list[PairFiles] = []
     for directory in sorted({p.parent for p in folder.rglob("*.off")}):
         files = sorted(p for p in directory.glob("*.off") if p.is_file())
         pairs += _shrec_pairs(files) + _pose_pairs(files) + _partial_pairs(files)
@@ -332,7 +340,7 @@ def discover(root: str | Path | None = None) -> list[ShapePair]:
     return sorted(pairs, key=lambda p: (p.dataset, p.shape_class, p.kind, p.strength, p.name))
 
 
-def _shrec_pairs(files: list[Path]) -> list[ShapePair]:
+def _shrec_pairs(files: list[Path]) -> list[PairFiles]:
     """Pairs of the SHREC'10 and KIDS naming scheme among the files of one folder."""
     pairs = []
     labelled_classes = set()
@@ -360,7 +368,7 @@ def _shrec_pairs(files: list[Path]) -> list[ShapePair]:
         else:
             continue  # neither labels nor the same vertex order: no ground truth
         pairs.append(
-            ShapePair(
+            PairFiles(
                 dataset=dataset,
                 shape_class=match["cls"],
                 name=path.stem,
@@ -375,7 +383,7 @@ def _shrec_pairs(files: list[Path]) -> list[ShapePair]:
     return pairs + _cross_kid_pairs(kids_nulls)
 
 
-def _cross_kid_pairs(nulls: list[Path]) -> list[ShapePair]:
+def _cross_kid_pairs(nulls: list[Path]) -> list[PairFiles]:
     """KIDS pairs between the null shapes of two kids that share their connectivity.
 
     Parameters
@@ -385,7 +393,7 @@ def _cross_kid_pairs(nulls: list[Path]) -> list[ShapePair]:
 
     Returns
     -------
-    list of ShapePair
+    list of PairFiles
         One pair (lower class → higher class) per two nulls with the same vertex count and
         identical face lists: the vertices of a template mesh, identity correspondence.
     """
@@ -393,7 +401,7 @@ def _cross_kid_pairs(nulls: list[Path]) -> list[ShapePair]:
         return []
     fingerprints = {path: (off_vertex_count(path), _off_faces_digest(path)) for path in nulls}
     return [
-        ShapePair(
+        PairFiles(
             dataset="kids",
             shape_class=f"{null.name.split('.')[0]}-{deformed.name.split('.')[0]}",
             name=deformed.stem,
@@ -421,7 +429,7 @@ def _off_faces_digest(path: Path) -> str:
     return hashlib.blake2b(" ".join(face_tokens).encode(), digest_size=16).hexdigest()
 
 
-def _pose_pairs(files: list[Path]) -> list[ShapePair]:
+def _pose_pairs(files: list[Path]) -> list[PairFiles]:
     """Pairs of the TOSCA and SHREC'16 naming scheme among the files of one folder."""
     classes: dict[str, list[tuple[int, Path]]] = {}
     for path in files:
@@ -438,7 +446,7 @@ def _pose_pairs(files: list[Path]) -> list[ShapePair]:
             if not nulls:
                 continue
             pairs += [
-                ShapePair(
+                PairFiles(
                     "shrec16", shape_class, path.stem, nulls[0], path, "topology", 0, refs[path]
                 )
                 for path in with_ref
@@ -447,14 +455,14 @@ def _pose_pairs(files: list[Path]) -> list[ShapePair]:
         null = members[0][1]
         n_null = off_vertex_count(null)
         pairs += [
-            ShapePair("tosca", shape_class, path.stem, null, path, "pose", 0, None)
+            PairFiles("tosca", shape_class, path.stem, null, path, "pose", 0, None)
             for _, path in members[1:]
             if off_vertex_count(path) == n_null
         ]
     return pairs
 
 
-def _partial_pairs(files: list[Path]) -> list[ShapePair]:
+def _partial_pairs(files: list[Path]) -> list[PairFiles]:
     """Pairs of the SHREC'16 partial-matching layout among the files of one folder."""
     pairs = []
     for path in files:
@@ -465,6 +473,6 @@ def _partial_pairs(files: list[Path]) -> list[ShapePair]:
         null = path.parent.parent / "null" / f"{match['cls']}.off"
         if null.is_file():
             pairs.append(
-                ShapePair("shrec16", match["cls"], path.stem, null, path, match["kind"], 0, truth)
+                PairFiles("shrec16", match["cls"], path.stem, null, path, match["kind"], 0, truth)
             )
     return pairs

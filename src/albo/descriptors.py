@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from albo.curvature import principal_curvature
 from albo.deprecation import keyword_only_after
-from albo.spectrum import Spectrum
+from albo.mesh import as_mesh
+from albo.operators import anisotropic_laplacian
+from albo.spectrum import Spectrum, eigen
 
 __all__ = ["default_energies", "default_times", "gps", "hks", "multi_angle", "sihks", "wks"]
 
@@ -310,11 +313,6 @@ def multi_angle(
     numpy.ndarray, shape (n, len(angles) · n_samples)
         The signatures of angle θ₀ first, then θ₁, ...; units as :func:`wks` / :func:`hks`.
     """
-    from albo.curvature import principal_curvature
-    from albo.mesh import as_mesh
-    from albo.operators import anisotropic_laplacian
-    from albo.spectrum import eigen
-
     if kind not in ("wks", "hks"):
         raise ValueError(f"multi_angle: kind must be 'wks' or 'hks', got {kind!r}")
     angles = np.asarray(angles, dtype=np.float64).reshape(-1)

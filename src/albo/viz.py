@@ -37,6 +37,7 @@ __all__ = [
     "render_labels",
     "render_panels",
     "render_scalar",
+    "require_renderer",
     "shape_camera",
 ]
 
@@ -71,6 +72,15 @@ def _pyvista() -> Any:
     vtk.vtkLogger.SetStderrVerbosity(vtk.vtkLogger.VERBOSITY_ERROR)
     pyvista.OFF_SCREEN = True
     return pyvista
+
+
+def require_renderer() -> None:
+    """Raise the ImportError naming the ``viz`` extra if PyVista, VTK or Matplotlib is missing.
+
+    A command that renders at its end checks this before its long work.
+    """
+    _pyvista()
+    _figure(1.0, 1.0)
 
 
 def _figure(width_in: float, height_in: float) -> Any:

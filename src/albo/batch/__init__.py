@@ -49,7 +49,7 @@ setting (Dask's default: 3).
 
 New steps: :func:`albo.batch.register_step` adds a :class:`albo.batch.StepKind` (the
 tests use it to inject a step that kills its worker process). The package's modules:
-:mod:`~albo.batch.model` (steps, tasks, records, summary), :mod:`~albo.batch.steps` (the
+:mod:`~albo.batch.model` (steps, step kinds, tasks, records, summary), :mod:`~albo.batch.steps` (the
 step registry and pipeline checks), :mod:`~albo.batch.execute` (one task on a worker),
 :mod:`~albo.batch.probes` (peak memory), :mod:`~albo.batch.executors` (serial and Dask),
 :mod:`~albo.batch.store` (atomic result files), :mod:`~albo.batch.results` (reading one
@@ -66,6 +66,7 @@ from albo.batch.model import (
     SUMMARY_COLUMNS,
     SUMMARY_FILE,
     Step,
+    StepKind,
     Summary,
     Task,
     TaskRecord,
@@ -73,12 +74,11 @@ from albo.batch.model import (
     pipeline_label,
 )
 from albo.batch.results import BatchResult, load_result
-from albo.batch.runner import expand_inputs, plan, run
+from albo.batch.runner import expand_inputs, plan, run, run_tasks
 from albo.batch.steps import (
     DESCRIPTOR_STEPS,
     REGION_FUNCTIONS,
     STEP_KINDS,
-    StepKind,
     normalize_pipeline,
     register_step,
 )
@@ -107,6 +107,7 @@ __all__ = [
     "plan",
     "register_step",
     "run",
+    "run_tasks",
 ]
 
 

@@ -2,22 +2,24 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
+
+import numpy as np
 
 from albo.deprecation import keyword_only_after
 
-if TYPE_CHECKING:
-    from albo.batch.steps import StepKind
-
 __all__ = [
+    "CONTEXT_VALUES",
     "SUMMARY_COLUMNS",
     "SUMMARY_FILE",
     "Step",
+    "StepKind",
     "Summary",
     "Task",
     "TaskRecord",
@@ -33,6 +35,74 @@ SUMMARY_COLUMNS = ("shape", "parameters", "status", "cached", "seconds", "error"
 def canonical_json(value: Any) -> str:
     """Compact JSON with sorted keys (the form hashed into result keys)."""
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+CONTEXT_VALUES: dict[str, Callable[[Mapping[str, Any]], Any]] = {
+    "mesh": lambda state: state["mesh"],
+    "areas": lambda state: state["operator"].mass,
+}
+"""Keyword arguments a step may take from the task's earlier results instead of its
+parameters: the mesh (Dirichlet boundaries, region graphs) and the vertex areas (the
+operator's lumped mass)."""
+
+FunctionRef = str | Callable[..., Any]
+
+
+@dataclass(frozen=True)
+class StepKind:
+    """A kind of pipeline step.
+
+    Parameters
+    ----------
+    name : str
+        The name a :class:`Step` uses.
+    needs : str
+        What the function's first argument receives: ``"path"`` (the input file) or the
+        result of an earlier step (``"mesh"``, ``"operator"``, ``"spectrum"``, ...).
+    function : str, callable, or mapping of str to either
+        The function, or ``"module:name"`` imported when first used. A mapping chooses
+        the function by the step's ``kind`` parameter (default: the first key), which is
+        not passed on.
+    provides : str, optional
+        Name of the result for later steps (default ``name``).
+    context : tuple of str
+        Keywords filled from :data:`CONTEXT_VALUES` rather than from parameters.
+    arrays : callable, optional
+        ``arrays(name, result) -> dict of ndarray``: what the result adds to the npz file.
+    """
+
+    name: str
+    needs: str
+    function: FunctionRef | Mapping[str, FunctionRef]
+    provides: str | None = None
+    context: tuple[str, ...] = ()
+    arrays: Callable[[str, Any], dict[str, np.ndarray]] | None = None
+    kinds: tuple[str, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        unknown = set(self.context) - set(CONTEXT_VALUES)
+        if unknown:
+            raise ValueError(f"unknown context {sorted(unknown)}; use {list(CONTEXT_VALUES)}")
+        kinds = tuple(self.function) if isinstance(self.function, Mapping) else ()
+        object.__setattr__(self, "kinds", kinds)
+
+    def resolve(self, params: Mapping[str, Any]) -> Callable[..., Any]:
+        """The function a step with these parameters calls."""
+        function = self.function
+        if isinstance(function, Mapping):
+            kind = params.get("kind", self.kinds[0])
+            if kind not in function:
+                raise ValueError(
+                    f"unknown {self.name} kind {kind!r}; choose one of {list(self.kinds)}"
+                )
+            function = function[kind]
+        if callable(function):
+            return function
+        module, _, name = function.partition(":")
+        try:
+            return getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError) as exc:
+            raise ValueError(f"this albo has no {module}.{name} ({exc})") from exc
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from albo.batch.store import (
 from albo.deprecation import keyword_only_after
 from albo.io import READ_FORMATS
 
-__all__ = ["expand_inputs", "plan", "run"]
+__all__ = ["expand_inputs", "plan", "run", "run_tasks"]
 
 
 def expand_inputs(inputs: str | os.PathLike | Iterable[str | os.PathLike]) -> list[Path]:
@@ -171,12 +171,46 @@ def run(
         never raise: they are recorded.
 
     """
+    return run_tasks(
+        plan(inputs, steps),
+        out,
+        scheduler=scheduler,
+        workers=workers,
+        force=force,
+        progress=progress,
+    )
+
+
+def run_tasks(
+    tasks: Sequence[Task],
+    out: str | os.PathLike,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    force: bool = False,
+    progress: bool = True,
+) -> Summary:
+    """Run planned tasks, skipping those already done: :func:`run` for tasks from several plans.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        From :func:`plan` (e.g. one call per input file with its own parameter set).
+    out, scheduler, workers, force, progress
+        As in :func:`run`.
+
+    Returns
+    -------
+    Summary
+        Every task's status and time, in the order given; also written to
+        ``<out>/summary.csv``.
+    """
     integral = isinstance(workers, numbers.Integral) and not isinstance(workers, bool)
     if workers is not None and not (integral and workers >= 0):
         raise ValueError(f"workers must be a non-negative integer, got {workers!r}")
     started = perf_counter()
     out = Path(out)
-    tasks = plan(inputs, steps)
+    tasks = list(tasks)
     out.mkdir(parents=True, exist_ok=True)
     remove_incomplete_files(out)
     records: dict[str, TaskRecord] = {}

@@ -10,24 +10,21 @@ result that go into the task's npz file. :data:`STEP_KINDS` holds the built-in k
 from __future__ import annotations
 
 import contextlib
-import importlib
 import inspect
 import json
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from albo.batch.model import Step
+from albo.batch.model import CONTEXT_VALUES, Step, StepKind
+from albo.io import load_mesh, load_repaired
 from albo.operators import OPERATOR_KINDS
 
 __all__ = [
-    "CONTEXT_VALUES",
     "DESCRIPTOR_STEPS",
     "REGION_FUNCTIONS",
     "STEP_KINDS",
-    "StepKind",
     "json_value",
     "keep",
     "load",
@@ -46,73 +43,6 @@ REGION_FUNCTIONS = {"mser": "diffusion_mser", "consensus": "consensus_segmentati
 """Steps computing stable regions from the spectrum, and their :mod:`albo.regions` function:
 diffusion-geometric MSER (Litman et al. 2011) and consensus segmentation (Rodolà et al. 2014).
 """
-
-CONTEXT_VALUES: dict[str, Callable[[Mapping[str, Any]], Any]] = {
-    "mesh": lambda state: state["mesh"],
-    "areas": lambda state: state["operator"].mass,
-}
-"""Keyword arguments a step may take from the task's earlier results instead of its
-parameters: the mesh (Dirichlet boundaries, region graphs) and the vertex areas (the
-operator's lumped mass)."""
-
-FunctionRef = str | Callable[..., Any]
-
-
-@dataclass(frozen=True)
-class StepKind:
-    """A kind of pipeline step.
-
-    Parameters
-    ----------
-    name : str
-        The name a :class:`Step` uses.
-    needs : str
-        What the function's first argument receives: ``"path"`` (the input file) or the
-        result of an earlier step (``"mesh"``, ``"operator"``, ``"spectrum"``, ...).
-    function : str, callable, or mapping of str to either
-        The function, or ``"module:name"`` imported when first used. A mapping chooses
-        the function by the step's ``kind`` parameter (default: the first key), which is
-        not passed on.
-    provides : str, optional
-        Name of the result for later steps (default ``name``).
-    context : tuple of str
-        Keywords filled from :data:`CONTEXT_VALUES` rather than from parameters.
-    arrays : callable, optional
-        ``arrays(name, result) -> dict of ndarray``: what the result adds to the npz file.
-    """
-
-    name: str
-    needs: str
-    function: FunctionRef | Mapping[str, FunctionRef]
-    provides: str | None = None
-    context: tuple[str, ...] = ()
-    arrays: Callable[[str, Any], dict[str, np.ndarray]] | None = None
-    kinds: tuple[str, ...] = field(init=False)
-
-    def __post_init__(self) -> None:
-        unknown = set(self.context) - set(CONTEXT_VALUES)
-        if unknown:
-            raise ValueError(f"unknown context {sorted(unknown)}; use {list(CONTEXT_VALUES)}")
-        kinds = tuple(self.function) if isinstance(self.function, Mapping) else ()
-        object.__setattr__(self, "kinds", kinds)
-
-    def resolve(self, params: Mapping[str, Any]) -> Callable[..., Any]:
-        """The function a step with these parameters calls."""
-        function = self.function
-        if isinstance(function, Mapping):
-            kind = params.get("kind", self.kinds[0])
-            if kind not in function:
-                raise ValueError(
-                    f"unknown {self.name} kind {kind!r}; choose one of {list(self.kinds)}"
-                )
-            function = function[kind]
-        if callable(function):
-            return function
-        module, _, name = function.partition(":")
-        try:
-            return getattr(importlib.import_module(module), name)
-        except (ImportError, AttributeError) as exc:
-            raise ValueError(f"this albo has no {module}.{name} ({exc})") from exc
 
 
 def _spectrum_arrays(name: str, result: Any) -> dict[str, np.ndarray]:
@@ -137,8 +67,6 @@ def load(path: str, repair: bool = False) -> Any:
 
     :func:`albo.load_mesh`, or :func:`albo.io.load_repaired` when ``repair`` is True.
     """
-    from albo.io import load_mesh, load_repaired
-
     return load_repaired(path) if repair else load_mesh(path)
 
 

@@ -7,6 +7,14 @@ Every subcommand lives in its own module of this package and exposes
 (:func:`albo.output_format.check_output`). Modules whose name starts with ``_``
 are helpers, not subcommands.
 
+Plugins add commands without this package naming them: every top-level package whose
+name starts with :data:`PLUGIN_PREFIX` and that defines ``ALBO_COMMANDS`` (module names
+with the same ``register``) contributes those commands (:func:`command_modules`). The
+paper's reproduction, ``albo_paper``, adds ``reproduce`` and ``demo`` this way, so the
+library never imports it (docs/design.md, "Two houses"). A naming convention rather than
+installed entry points: it works from a source tree on ``PYTHONPATH`` and in an editable
+install made before the plugin existed, and costs one listing of ``sys.path``.
+
 :func:`main` gives every command the same conduct (:mod:`albo.console`): output
 names checked before any work, warnings as one line each, ``--quiet``, a quiet
 end on a closed stdout, and Ctrl-C ending a long computation at once
@@ -29,11 +37,13 @@ from albo.mesh import MeshError
 from albo.output_format import check_output
 
 __all__ = [
+    "PLUGIN_PREFIX",
     "EXIT_FAILURE",
     "EXIT_INTERRUPTED",
     "EXIT_OK",
     "EXIT_UNUSABLE",
     "build_parser",
+    "command_modules",
     "main",
 ]
 
@@ -42,6 +52,34 @@ EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_UNUSABLE = 2
 EXIT_INTERRUPTED = 130
+
+PLUGIN_PREFIX = "albo_"
+"""Top-level packages named so may add commands (their ``ALBO_COMMANDS``)."""
+
+
+def command_modules() -> list[str]:
+    """The modules of every subcommand: this package's and the plugins', by command name.
+
+    Returns
+    -------
+    list of str
+        Importable module names, sorted by their last component (the command's name).
+    """
+    modules = [
+        f"{__name__}.{info.name}"
+        for info in pkgutil.iter_modules(__path__)
+        if not info.name.startswith("_")
+    ]
+    plugins = sorted(
+        {
+            info.name
+            for info in pkgutil.iter_modules()
+            if info.ispkg and info.name.startswith(PLUGIN_PREFIX)
+        }
+    )
+    for name in plugins:
+        modules += getattr(importlib.import_module(name), "ALBO_COMMANDS", ())
+    return sorted(modules, key=lambda module: module.rpartition(".")[2])
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,9 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"albo {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if not info.name.startswith("_"):
-            importlib.import_module(f"{__name__}.{info.name}").register(subparsers)
+    for module in command_modules():
+        importlib.import_module(module).register(subparsers)
     for command in subparsers.choices.values():
         command.add_argument(
             "-q", "--quiet", action="store_true", help="no warnings, notes or progress bars"

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import inspect
 import math
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,7 +24,6 @@ __all__ = [
     "library_default",
     "mesh_path",
     "read_mesh",
-    "write_figures_report",
 ]
 
 
@@ -56,32 +54,6 @@ def read_mesh(args: argparse.Namespace) -> Mesh:
 
     path = mesh_path(args.mesh)
     return load_repaired(path).mesh if args.repair else load_mesh(path)
-
-
-def write_figures_report(command: str, make_report: Callable[[], Path]) -> int:
-    """Run a figure-rendering command; print the report path, or why the viz extra is needed.
-
-    Parameters
-    ----------
-    command : str
-        The subcommand name, for the message (``"demo"``, ``"reproduce"``).
-    make_report : callable () -> Path
-        Computes and renders everything and returns the report written.
-
-    Returns
-    -------
-    int
-        0 after printing ``wrote REPORT``; 1 after printing to stderr the
-        ImportError raised when the ``viz`` extra (pyvista, matplotlib) is
-        missing, whose message says how to install it.
-    """
-    try:
-        report = make_report()
-    except ImportError as exc:
-        print(f"albo {command}: {exc}", file=sys.stderr)
-        return 1
-    print(f"wrote {report}")
-    return 0
 
 
 def library_default(function: Callable[..., Any], name: str) -> Any:

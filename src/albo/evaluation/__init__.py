@@ -1,11 +1,15 @@
 """Evaluation protocols of the paper (Section 3) and synthetic SHREC'10-style deformations.
 
+Generic measures of any method on shape pairs with a truth (the paper's reproduction,
+:mod:`albo_paper`, is built on them):
+
 - :mod:`albo.evaluation.protocols`: region overlap (Eq. 18), repeatability, hit ratio;
+- :mod:`albo.evaluation.segments`: agreement of two segmentations through the truth;
+- :mod:`albo.evaluation.geodesic`: geodesic error of a correspondence;
+- :mod:`albo.evaluation.statistics`: paired differences, bootstrap intervals, paired tests
+  and the verdict against a margin;
 - :mod:`albo.evaluation.deformations`: deformation types missing as real data, generated
-  from a null shape with ground-truth labels (always flagged ``synthetic=True``);
-- :mod:`albo.evaluation.experiments`: one runner per figure of the paper;
-- :mod:`albo.evaluation.reproduction`: the plan of a reproduction run, data selection and
-  orchestration (what ``albo reproduce`` calls).
+  from a null shape with exact truth (:class:`albo.pairs.ShapePair`, ``synthetic=True``).
 
 Farthest point sampling and descriptor ranking live in :mod:`albo.matching` and are
 re-exported here.
@@ -14,7 +18,6 @@ re-exported here.
 from albo.evaluation.deformations import (
     KINDS,
     DeformationUnavailable,
-    Deformed,
     deform,
     generate,
 )
@@ -22,6 +25,7 @@ from albo.evaluation.geodesic import error_curve, geodesic_distances, geodesic_e
 from albo.evaluation.protocols import (
     DEFAULT_FRACTIONS,
     DEFAULT_THRESHOLDS,
+    HIT_FRACTIONS_REPORTED,
     best_overlaps,
     hit_ratio,
     overlap,
@@ -32,14 +36,15 @@ from albo.evaluation.protocols import (
     repeatability_curve,
     vertex_weights,
 )
+from albo.evaluation.segments import match_labels, segment_agreement
 from albo.matching import correspondence_ranks, farthest_point_sampling, match_descriptors
 
 __all__ = [
     "DEFAULT_FRACTIONS",
     "DEFAULT_THRESHOLDS",
+    "HIT_FRACTIONS_REPORTED",
     "KINDS",
     "DeformationUnavailable",
-    "Deformed",
     "deform",
     "error_curve",
     "geodesic_distances",
@@ -50,11 +55,13 @@ __all__ = [
     "farthest_point_sampling",
     "hit_ratio",
     "match_descriptors",
+    "match_labels",
     "overlap",
     "overlap_matrix",
     "rank_cutoffs",
     "region_indicator",
     "repeatability",
     "repeatability_curve",
+    "segment_agreement",
     "vertex_weights",
 ]

@@ -22,8 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from albo.evaluation.experiments import HIT_FRACTIONS_REPORTED
-from albo.evaluation.protocols import hit_ratio
+from albo.evaluation.protocols import HIT_FRACTIONS_REPORTED, hit_ratio
 from albo.matching import Correspondence, check_labels, farthest_point_sampling
 from albo.mesh import Mesh, MeshLike, as_mesh
 
@@ -222,7 +221,7 @@ def correspondence_summary(
         ``exact_share`` (share of vertices with a truth matched exactly),
         ``mean_euclidean_error`` (over all of them, / √area(X)), ``mean_geodesic_error``
         (on the samples, / √area(X)) and, for descriptor matching, the hit ratios at
-        :data:`albo.evaluation.experiments.HIT_FRACTIONS_REPORTED` of the ranks (paper
+        :data:`albo.evaluation.protocols.HIT_FRACTIONS_REPORTED` of the ranks (paper
         Fig. 7, 1000 farthest-point samples of X), keys ``hit_ratio_<p>%``.
     curve : ndarray, shape (t,)
         Cumulative geodesic error curve (:func:`error_curve`).

@@ -26,6 +26,7 @@ from albo.mesh import Mesh
 __all__ = [
     "DEFAULT_FRACTIONS",
     "DEFAULT_THRESHOLDS",
+    "HIT_FRACTIONS_REPORTED",
     "best_overlaps",
     "hit_ratio",
     "overlap",
@@ -43,6 +44,9 @@ DEFAULT_THRESHOLDS = np.linspace(0.0, 1.0, 101)
 
 DEFAULT_FRACTIONS = np.linspace(0.0, 0.01, 41)
 """Rank fractions p (0 to 1 % of the deformed shape's points) for the hit ratio by default."""
+
+HIT_FRACTIONS_REPORTED = (0.0025, 0.005, 0.01)
+"""Hit-ratio fractions stated in a summary (0.25 %, 0.5 %, 1 % of the deformed shape's points)."""
 
 
 def vertex_weights(mass: Any, n: int) -> np.ndarray:

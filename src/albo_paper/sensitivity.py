@@ -19,16 +19,18 @@ Every cell gives one repeatability value per pair (at overlap :data:`OVERLAP`), 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from albo.evaluation.experiments import LB, DeformationPair, OperatorSpec, SpectrumCache
 from albo.evaluation.protocols import best_overlaps, repeatability_curve
 from albo.evaluation.statistics import Comparison, compare
+from albo.mesh import Mesh
+from albo.pairs import ShapePair
+from albo.regions import diffusion_mser
+from albo_paper.spectra import LB, OperatorSpec, SpectrumCache
 
 __all__ = [
     "ALPHAS",
@@ -36,6 +38,7 @@ __all__ = [
     "OVERLAP",
     "TIME_FACTORS",
     "WEIGHTINGS",
+    "Grid",
     "MserSetting",
     "grid_comparisons",
     "grid_settings",
@@ -74,10 +77,10 @@ class MserSetting:
         time = "t default" if self.time_factor is None else f"t = {self.time_factor:g}/λ_k"
         return f"{time}, {self.weighting}, k={self.k}"
 
-    def detect(self, mesh: Any, cache: SpectrumCache, spec: OperatorSpec) -> list[np.ndarray]:
+    def detect(
+        self, mesh: Mesh, cache: SpectrumCache, spec: OperatorSpec
+    ) -> tuple[np.ndarray, ...]:
         """Regions (vertex index arrays) of ``mesh`` under operator ``spec``."""
-        from albo.regions import diffusion_mser
-
         spectrum = cache.spectrum(mesh, spec, self.k)
         t = None if self.time_factor is None else self.time_factor / float(spectrum.values[-1])
         mass = cache.operator(mesh, spec).mass
@@ -96,8 +99,35 @@ def grid_settings(
     ]
 
 
+@dataclass(frozen=True, eq=False)
+class Grid:
+    """Repeatability at one overlap level, per pair, for every setting and operator.
+
+    Attributes
+    ----------
+    rows : tuple of str
+        Table row of each pair.
+    names : tuple of str
+        Deformed shape of each pair.
+    operators : tuple of str
+        Operator labels (LB first).
+    settings : tuple of MserSetting
+    overlap : float
+        Overlap level ν.
+    values : mapping of (MserSetting, str) to ndarray, shape (n_pairs,)
+        Repeatability in % of each pair.
+    """
+
+    rows: tuple[str, ...]
+    names: tuple[str, ...]
+    operators: tuple[str, ...]
+    settings: tuple[MserSetting, ...]
+    overlap: float
+    values: Mapping[tuple[MserSetting, str], np.ndarray]
+
+
 def repeatability_grid(
-    pairs: Iterable[DeformationPair],
+    pairs: Iterable[ShapePair],
     cache: SpectrumCache,
     settings: Sequence[MserSetting],
     *,
@@ -105,12 +135,12 @@ def repeatability_grid(
     overlap: float = OVERLAP,
     progress: bool = False,
     total: int | None = None,
-) -> dict[str, Any]:
+) -> Grid:
     """Repeatability at one overlap level, per pair, for every setting and operator.
 
     Parameters
     ----------
-    pairs : iterable of DeformationPair
+    pairs : iterable of ShapePair
     cache : SpectrumCache
         Its ``k`` must be at least the largest ``setting.k`` (spectra are truncated for
         smaller k); deformed shapes are dropped from it after use.
@@ -126,10 +156,7 @@ def repeatability_grid(
 
     Returns
     -------
-    dict
-        ``rows`` [row name of each pair], ``names`` [deformed shape name of each pair],
-        ``operators`` [labels], ``settings`` [MserSetting], ``overlap``, and ``values``
-        {(setting, operator label): ndarray (n_pairs,) repeatability in %}.
+    Grid
     """
     if max(s.k for s in settings) > cache.k:
         raise ValueError(
@@ -141,7 +168,7 @@ def repeatability_grid(
     values: dict[tuple[MserSetting, str], list[float]] = {
         (s, spec.label): [] for s in settings for spec in specs
     }
-    null_regions: dict[tuple[str, OperatorSpec, MserSetting], list[np.ndarray]] = {}
+    null_regions: dict[tuple[str, OperatorSpec, MserSetting], tuple[np.ndarray, ...]] = {}
     rows, names = [], []
     for pair in tqdm(pairs, desc="sensitivity", total=total, disable=None if progress else True):
         rows.append(pair.row)
@@ -154,27 +181,27 @@ def repeatability_grid(
                 if key not in null_regions:
                     null_regions[key] = setting.detect(pair.null, cache, spec)
                 regions = setting.detect(pair.deformed, cache, spec)
-                best = best_overlaps(null_regions[key], regions, pair.labels, mass)
+                best = best_overlaps(null_regions[key], regions, pair.truth, mass)
                 values[setting, spec.label].append(float(repeatability_curve(best, levels)[0]))
         cache.forget(pair.deformed)
-    return {
-        "rows": rows,
-        "names": names,
-        "operators": [spec.label for spec in specs],
-        "settings": list(settings),
-        "overlap": overlap,
-        "values": {key: np.asarray(v, dtype=np.float64) for key, v in values.items()},
-    }
+    return Grid(
+        rows=tuple(rows),
+        names=tuple(names),
+        operators=tuple(spec.label for spec in specs),
+        settings=tuple(settings),
+        overlap=overlap,
+        values={key: np.asarray(v, dtype=np.float64) for key, v in values.items()},
+    )
 
 
 def grid_comparisons(
-    grid: dict[str, Any], margin: float, *, rows: Sequence[str] | None = None
+    grid: Grid, margin: float, *, rows: Sequence[str] | None = None
 ) -> dict[tuple[MserSetting, str], Comparison]:
     """Each anisotropic operator against LB in every cell of the grid.
 
     Parameters
     ----------
-    grid : dict
+    grid : Grid
         :func:`repeatability_grid` output.
     margin : float
         The paper's margin in percentage points (superiority claim).
@@ -186,15 +213,15 @@ def grid_comparisons(
     dict
         {(setting, operator label): Comparison of that operator − LB over the pairs}.
     """
-    chosen = np.array([rows is None or row in rows for row in grid["rows"]], dtype=bool)
+    chosen = np.array([rows is None or row in rows for row in grid.rows], dtype=bool)
     if not chosen.any():
         raise ValueError(f"no pair of the grid belongs to the rows {list(rows or [])}")
     comparisons = {}
-    for setting in grid["settings"]:
-        control = grid["values"][setting, LB.label][chosen]
-        for label in grid["operators"]:
+    for setting in grid.settings:
+        control = grid.values[setting, LB.label][chosen]
+        for label in grid.operators:
             if label == LB.label:
                 continue
-            treatment = grid["values"][setting, label][chosen]
+            treatment = grid.values[setting, label][chosen]
             comparisons[setting, label] = compare(treatment, control, margin)
     return comparisons

@@ -8,10 +8,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from albo import __version__
-from albo.cli._common import write_figures_report
 from albo.console import Console, progress
-from albo.evaluation import experiments as ex
-from albo.evaluation.reproduction import render_figure
+from albo_paper.cli.common import write_figures_report
 
 __all__ = [
     "DEMO_K",
@@ -58,18 +56,23 @@ def run_demo(out: Path, *, console: Console | None = None) -> Path:
     Path
         The report written.
     """
+    from albo import viz
     from albo.datasets import sample
-    from albo.report import write_report
+    from albo_paper.figures import fig2_curvature, fig3_heat, fig4_eigenfunction, fig6_mser
+    from albo_paper.report import write_report
+    from albo_paper.reproduction import render_figure
+    from albo_paper.spectra import SpectrumCache
 
+    viz.require_renderer()  # before the figures are computed, not after
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     horse, wolf = sample("horse"), sample("wolf")
-    cache = ex.SpectrumCache(DEMO_K)
+    cache = SpectrumCache(DEMO_K)
     steps = [
-        ("Fig. 2", lambda: ex.fig2_curvature([horse, wolf], cache)),
-        ("Fig. 3", lambda: ex.fig3_heat(horse, cache)),
-        ("Fig. 4", lambda: ex.fig4_eigenfunction(horse, wolf, cache)),
-        ("Fig. 6", lambda: ex.fig6_mser(horse, cache)),
+        ("Fig. 2", lambda: fig2_curvature([horse, wolf], cache)),
+        ("Fig. 3", lambda: fig3_heat(horse, cache)),
+        ("Fig. 4", lambda: fig4_eigenfunction(horse, wolf, cache)),
+        ("Fig. 6", lambda: fig6_mser(horse, cache)),
     ]
     figures = []
     bar = progress(steps, desc="albo demo", unit="figure", console=console or Console())

@@ -1,16 +1,16 @@
 """``albo reproduce``: the paper's experiments on real shapes, with figures and a report.
 
-The plan, the data selection and the run are :mod:`albo.evaluation.reproduction`; this
-module parses the options and calls :func:`~albo.evaluation.reproduction.run_reproduction`.
+The plan and the data selection are :mod:`albo_paper.plan`, the run
+:mod:`albo_paper.reproduction`; this module parses the options and calls
+:func:`~albo_paper.reproduction.run_reproduction`.
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
-from albo.cli._common import write_figures_report
+from albo_paper.cli.common import write_figures_report
 
 __all__ = ["register", "run"]
 
@@ -59,7 +59,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Entry point of ``albo reproduce``."""
-    from albo.evaluation.reproduction import PLANS, run_reproduction, run_sensitivity
+    from albo_paper.plan import PLANS
+    from albo_paper.reproduction import run_reproduction, run_sensitivity
 
     progress = not args.console.quiet
     if args.sensitivity:
@@ -71,28 +72,3 @@ def run(args: argparse.Namespace) -> int:
         args.command,
         lambda: run_reproduction(args.data, Path(args.out), plan, progress=progress),
     )
-
-
-_MOVED = {
-    "BUNDLED": "BUNDLED",
-    "COLORS": "COLORS",
-    "FULL": "FULL",
-    "NOTES": "NOTES",
-    "QUICK": "QUICK",
-    "Plan": "Plan",
-    "render_figure": "render_figure",
-    "run_reproduce": "run_reproduction",
-    "write_hit_ratio_outputs": "write_hit_ratio_outputs",
-    "write_repeatability_outputs": "write_repeatability_outputs",
-}
-
-
-def __getattr__(name: str) -> Any:
-    # deprecated: the reproduction logic moved to albo.evaluation.reproduction
-    if name in _MOVED:
-        from albo.deprecation import warn_renamed
-        from albo.evaluation import reproduction
-
-        warn_renamed(f"albo.cli.reproduce.{name}", f"albo.evaluation.reproduction.{_MOVED[name]}")
-        return getattr(reproduction, _MOVED[name])
-    raise AttributeError(f"module 'albo.cli.reproduce' has no attribute {name!r}")

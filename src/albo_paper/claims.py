@@ -1,7 +1,7 @@
 """The paper's claims decided over pairs of shapes with :mod:`albo.evaluation.statistics`.
 
 Each claim compares methods on the same pairs, one score per pair and method, and is
-decided by the three-way rule of :mod:`albo.evaluation.statistics` (a 95 % bootstrap
+decided by the rule of :mod:`albo.evaluation.statistics` (a 95 % bootstrap
 interval of the mean paired difference against the paper's margin, plus a paired test):
 
 - §3.1, Fig. 7 middle/right: ALB α=10 and Kim α=10 each beat LB by at least
@@ -137,7 +137,7 @@ class ClaimDecision:
 
     @property
     def verdict(self) -> str:
-        """``"reproduced"``, ``"contradicted"`` or ``"inconclusive"`` (see :func:`all_of`)."""
+        """One of :data:`albo.evaluation.statistics.VERDICTS` (see :func:`all_of`)."""
         return all_of(c.verdict for c in self.comparisons.values())
 
     @property

@@ -1,0 +1,344 @@
+"""The pair loops of ``albo reproduce`` on ``albo.batch``'s engine and cache.
+
+Each real pair is one batch task (:func:`albo.batch.run_tasks`): its input is the deformed
+file, its one step, ``paper_pair`` (registered here), loads the pair
+(:meth:`albo.datasets.PairFiles.load`) and measures it
+(:func:`albo_paper.pair_measures.measure_pair`). Each synthetic pair is one task too: its
+input is the null shape's file, its step ``paper_synthetic`` generates the deformation
+(:func:`albo.evaluation.deformations.deform`) and measures it. A real pair's parameters
+name the null and truth files *with their SHA-256*, and every task's parameters hold every
+setting the measures depend on, so a task's content key changes when any file or setting
+does: a rerun, after a crash or with one more dataset, recomputes only those pairs. Tasks
+run on a local Dask cluster (one single-threaded worker per core) or, for a single task to
+run, in this process.
+
+The stored arrays (``<key>.npz``) hold the measures exactly (float64 bits), so a warm run
+gives the same numbers as the cold one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from albo.batch import (
+    STEP_KINDS,
+    Step,
+    StepKind,
+    Task,
+    file_sha256,
+    load_result,
+    plan,
+    register_step,
+)
+from albo.batch import run_tasks as run_batch_tasks
+from albo.datasets import PairFiles
+from albo.evaluation.deformations import DeformationUnavailable, deform
+from albo_paper.fig7 import HitRatio, PairOverlaps
+from albo_paper.figures import PoseMeasures
+from albo_paper.pair_measures import PairMeasures, PairSettings, measure_pair
+from albo_paper.plan import load_shape
+
+__all__ = [
+    "PAIR_STEP",
+    "SYNTHETIC_STEP",
+    "from_arrays",
+    "measure_pair_files",
+    "measure_real_pairs",
+    "measure_synthetic_file",
+    "measure_synthetic_pairs",
+    "run_stored",
+    "to_arrays",
+]
+
+
+def measure_pair_files(
+    path: str,
+    *,
+    null: str,
+    null_sha256: str,
+    truth: str | None,
+    truth_sha256: str,
+    dataset: str,
+    shape_class: str,
+    kind: str,
+    strength: int,
+    k: int,
+    k_regions: int,
+    hks_alphas: list[float],
+    hit_samples: int,
+    seed: int,
+    consensus_max_vertices: int,
+    hit: bool,
+) -> PairMeasures:
+    """The batch step: load the pair whose deformed file is ``path`` and measure it.
+
+    The SHA-256 parameters are not read here: they make the task's key follow the
+    content of the null and truth files (the deformed file's is in the key already).
+    """
+    files = PairFiles(
+        dataset,
+        shape_class,
+        Path(path).stem,
+        Path(null),
+        Path(path),
+        kind,
+        strength,
+        None if truth is None else Path(truth),
+    )
+    settings = PairSettings(
+        k, k_regions, tuple(hks_alphas), hit_samples, seed, consensus_max_vertices
+    )
+    return measure_pair(files.load(), settings, hit=hit)
+
+
+def measure_synthetic_file(
+    path: str,
+    *,
+    repair: bool,
+    deformation: str,
+    strength: int,
+    k: int,
+    k_regions: int,
+    hks_alphas: list[float],
+    hit_samples: int,
+    seed: int,
+    consensus_max_vertices: int,
+) -> PairMeasures | str:
+    """The batch step of a synthetic pair: deform the null shape in ``path``, measure it.
+
+    Returns
+    -------
+    PairMeasures or str
+        The reason when the deformation cannot be applied to this shape.
+    """
+    null = load_shape(Path(path), repair)
+    try:
+        pair = deform(null, deformation, strength, seed)
+    except DeformationUnavailable as exc:
+        return f"skipped: {exc}"
+    settings = PairSettings(
+        k, k_regions, tuple(hks_alphas), hit_samples, seed, consensus_max_vertices
+    )
+    return measure_pair(pair, settings)
+
+
+def to_arrays(name: str, result: PairMeasures | str) -> dict[str, np.ndarray]:
+    """The arrays of a pair's measures for the task's npz file (``name`` unused)."""
+    if isinstance(result, str):
+        return {"unavailable": np.array(result)}
+    overlaps = result.overlaps
+    labels = list(overlaps.overlaps)
+    arrays = {
+        "pair_text": np.array([overlaps.name, overlaps.row, overlaps.kind]),
+        "pair_synthetic": np.array(overlaps.synthetic),
+        "overlap_labels": np.array(labels),
+    }
+    arrays |= {f"overlaps_{i}": overlaps.overlaps[label] for i, label in enumerate(labels)}
+    if result.pose is not None:
+        pose_labels = list(result.pose.correlation)
+        arrays["pose_labels"] = np.array(pose_labels)
+        arrays["pose_correlation"] = np.array([result.pose.correlation[x] for x in pose_labels])
+        if result.pose.agreement is not None:
+            arrays["pose_agreement"] = np.array([result.pose.agreement[x] for x in pose_labels])
+    if result.hit is not None:
+        hit_labels = list(result.hit.curves)
+        arrays["hit_labels"] = np.array(hit_labels)
+        arrays["hit_curves"] = np.array([result.hit.curves[x] for x in hit_labels])
+        arrays["hit_fractions"] = result.hit.fractions
+        arrays["hit_n_samples"] = np.array(result.hit.n_samples)
+        arrays["hit_names"] = np.array([result.hit.null, result.hit.deformed])
+    return arrays
+
+
+def from_arrays(arrays: dict[str, np.ndarray]) -> PairMeasures | str:
+    """The measures :func:`to_arrays` stored, bit for bit (or why there are none)."""
+    if "unavailable" in arrays:
+        return str(arrays["unavailable"])
+    name, row, kind = (str(x) for x in arrays["pair_text"])
+    labels = [str(x) for x in arrays["overlap_labels"]]
+    overlaps = PairOverlaps(
+        name,
+        row,
+        kind,
+        bool(arrays["pair_synthetic"]),
+        {label: arrays[f"overlaps_{i}"] for i, label in enumerate(labels)},
+    )
+    pose = None
+    if "pose_labels" in arrays:
+        pose_labels = [str(x) for x in arrays["pose_labels"]]
+        agreement = arrays.get("pose_agreement")
+        pose = PoseMeasures(
+            dict(zip(pose_labels, map(float, arrays["pose_correlation"]), strict=True)),
+            None
+            if agreement is None
+            else dict(zip(pose_labels, map(float, agreement), strict=True)),
+        )
+    hit = None
+    if "hit_labels" in arrays:
+        null, deformed = (str(x) for x in arrays["hit_names"])
+        hit = HitRatio(
+            arrays["hit_fractions"],
+            dict(zip((str(x) for x in arrays["hit_labels"]), arrays["hit_curves"], strict=True)),
+            int(arrays["hit_n_samples"]),
+            null,
+            deformed,
+        )
+    return PairMeasures(overlaps, pose, hit)
+
+
+PAIR_STEP = STEP_KINDS.get("paper_pair") or register_step(
+    StepKind("paper_pair", "path", measure_pair_files, arrays=to_arrays)
+)
+"""The batch step of one real pair."""
+
+SYNTHETIC_STEP = STEP_KINDS.get("paper_synthetic") or register_step(
+    StepKind("paper_synthetic", "path", measure_synthetic_file, arrays=to_arrays)
+)
+"""The batch step of one synthetic pair."""
+
+
+def _settings_params(settings: PairSettings) -> dict[str, object]:
+    return {**asdict(settings), "hks_alphas": [float(a) for a in settings.hks_alphas]}
+
+
+def run_stored(
+    tasks: Sequence[Task], cache_dir: Path, *, progress: bool, workers: int | None = None
+) -> list[dict[str, np.ndarray]]:
+    """Run the tasks not stored in ``cache_dir`` yet; every task's stored arrays, in order.
+
+    On a local cluster of ``workers`` processes (default one per core) when more than one
+    task is to run, else (or with ``workers=0``) in this process.
+
+    Raises
+    ------
+    RuntimeError
+        When a task failed (its batch record names the error and keeps the traceback).
+    """
+    pending = sum(not (cache_dir / f"{task.key}.json").is_file() for task in tasks)
+    summary = run_batch_tasks(
+        tasks, cache_dir, workers=workers if pending > 1 else 0, progress=progress
+    )
+    failed = [r for r in summary.records if r.status != "ok"]
+    if failed:
+        raise RuntimeError(
+            f"{len(failed)} task(s) failed, e.g. {failed[0].task.shape}: "
+            f"{failed[0].error} (records in {cache_dir})"
+        )
+    return [load_result(cache_dir / f"{task.key}.npz").arrays for task in tasks]
+
+
+def _pipeline(entry: PairFiles, settings: PairSettings, *, hit: bool) -> list[Step]:
+    truth = entry.correspondence_path
+    params = {
+        "null": str(entry.null_path.resolve()),
+        "null_sha256": file_sha256(entry.null_path),
+        "truth": None if truth is None else str(truth.resolve()),
+        "truth_sha256": "" if truth is None else file_sha256(truth),
+        "dataset": entry.dataset,
+        "shape_class": entry.shape_class,
+        "kind": entry.kind,
+        "strength": entry.strength,
+        **_settings_params(settings),
+        "hit": hit,
+    }
+    return [Step("paper_pair", params)]
+
+
+def measure_real_pairs(
+    entries: Sequence[PairFiles],
+    settings: PairSettings,
+    *,
+    hit: Sequence[bool],
+    cache_dir: Path,
+    progress: bool = False,
+    workers: int | None = None,
+) -> list[PairMeasures]:
+    """Measure every pair, on the batch engine with its cache in ``cache_dir``.
+
+    Parameters
+    ----------
+    entries : sequence of PairFiles
+    settings : PairSettings
+    hit : sequence of bool
+        Per entry: also the hit ratio of Fig. 7 left.
+    cache_dir : Path
+        The batch output folder (kept between runs).
+    progress : bool
+        A progress bar on stderr when it is a terminal.
+    workers : int, optional
+        Worker processes (:func:`run_stored`).
+
+    Returns
+    -------
+    list of PairMeasures
+        In the order of ``entries``.
+
+    Raises
+    ------
+    RuntimeError
+        When a pair failed (its batch record names the error and keeps the traceback).
+    """
+    tasks = [
+        task
+        for entry, wanted in zip(entries, hit, strict=True)
+        for task in plan([entry.deformed_path], _pipeline(entry, settings, hit=wanted))
+    ]
+    stored = run_stored(tasks, cache_dir, progress=progress, workers=workers)
+    return [from_arrays(arrays) for arrays in stored]
+
+
+def measure_synthetic_pairs(
+    null: Path,
+    *,
+    repair: bool,
+    kinds: Sequence[str],
+    strengths: Sequence[int],
+    settings: PairSettings,
+    cache_dir: Path,
+    progress: bool = False,
+    workers: int | None = None,
+) -> list[PairMeasures | str]:
+    """Every (kind, strength) deformation of the null shape in ``null``, measured as a task.
+
+    Parameters
+    ----------
+    null : Path
+        The null shape's file.
+    repair : bool
+        Load it with :func:`albo.io.load_repaired` (a shape of the data) or as it is (a
+        bundled sample).
+    kinds, strengths : sequence
+        In the order kinds × strengths.
+    settings : PairSettings
+        Its ``seed`` also seeds the deformations.
+    cache_dir : Path
+    progress : bool
+    workers : int, optional
+        Worker processes (:func:`run_stored`).
+
+    Returns
+    -------
+    list of PairMeasures or str
+        A string where the deformation cannot be applied to this shape (the reason).
+    """
+    steps = [
+        [
+            Step(
+                "paper_synthetic",
+                {
+                    "repair": repair,
+                    "deformation": kind,
+                    "strength": strength,
+                    **_settings_params(settings),
+                },
+            )
+        ]
+        for kind in kinds
+        for strength in strengths
+    ]
+    stored = run_stored(plan([null], steps), cache_dir, progress=progress, workers=workers)
+    return [from_arrays(arrays) for arrays in stored]

@@ -1,0 +1,107 @@
+"""Everything a reproduction run measures on one pair, computed from that pair alone.
+
+:func:`measure_pair` is the unit of work of the pair loop of ``albo reproduce``: the best
+region overlaps of Fig. 7 middle/right on every pair; the Fig. 1 / Fig. 4 measures on the
+near-isometric real pairs; the Fig. 7 left hit ratio where the plan asks for it. Each pair
+gets its own :class:`~albo_paper.spectra.SpectrumCache`, so its numbers depend on the pair
+and the settings only, never on which pairs ran before it: that is what lets a batch run
+(:mod:`albo_paper.pair_batch`) store them and reuse them on the next run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+
+from albo.pairs import ShapePair
+from albo_paper.claims import ISOMETRIC_KINDS
+from albo_paper.fig7 import HitRatio, PairOverlaps, fig7_hit_ratio, pair_overlaps
+from albo_paper.figures import PoseMeasures, detect_regions, pose_scores
+from albo_paper.spectra import SpectrumCache
+
+__all__ = ["PairMeasures", "PairSettings", "measure_pair"]
+
+
+@dataclass(frozen=True)
+class PairSettings:
+    """The plan's settings that a pair's measures depend on.
+
+    Attributes
+    ----------
+    k : int
+        Eigenpairs of the hit-ratio HKS.
+    k_regions : int
+        Eigenpairs of the MSER autodiffusivity and of the Fig. 1 / Fig. 4 measures.
+    hks_alphas : tuple of float
+        α of the anisotropic HKS curves.
+    hit_samples : int
+        Farthest-point samples for the hit ratio.
+    seed : int
+        Seeds the sampling and the consensus runs.
+    consensus_max_vertices : int
+        Largest shape on which the (costly) consensus segmentation of Fig. 1 runs.
+    """
+
+    k: int
+    k_regions: int
+    hks_alphas: tuple[float, ...]
+    hit_samples: int
+    seed: int
+    consensus_max_vertices: int
+
+
+@dataclass(frozen=True, eq=False)
+class PairMeasures:
+    """One pair's measures.
+
+    Attributes
+    ----------
+    overlaps : PairOverlaps
+        Fig. 7 middle/right.
+    pose : PoseMeasures or None
+        Figs. 1 and 4 (near-isometric real pairs only).
+    hit : HitRatio or None
+        Fig. 7 left (when asked for).
+    """
+
+    overlaps: PairOverlaps
+    pose: PoseMeasures | None = None
+    hit: HitRatio | None = None
+
+
+def measure_pair(pair: ShapePair, settings: PairSettings, *, hit: bool = False) -> PairMeasures:
+    """Measure one pair for Figs. 1, 4 and 7 with a spectrum cache of its own.
+
+    Parameters
+    ----------
+    pair : ShapePair
+    settings : PairSettings
+    hit : bool
+        Also the hit ratio of Fig. 7 left.
+
+    Returns
+    -------
+    PairMeasures
+    """
+    cache = SpectrumCache(settings.k)
+    overlaps = pair_overlaps(pair, cache, detector=partial(detect_regions, k=settings.k_regions))
+    pose = None
+    if not pair.synthetic and pair.kind in ISOMETRIC_KINDS:
+        size = max(pair.null.n_vertices, pair.deformed.n_vertices)
+        pose = pose_scores(
+            pair,
+            cache,
+            k=settings.k_regions,
+            consensus=size <= settings.consensus_max_vertices,
+            seed=settings.seed,
+        )
+    ratio = None
+    if hit:
+        ratio = fig7_hit_ratio(
+            pair,
+            cache,
+            alphas=settings.hks_alphas,
+            n_samples=settings.hit_samples,
+            seed=settings.seed,
+        )
+    return PairMeasures(overlaps, pose, ratio)

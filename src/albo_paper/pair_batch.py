@@ -1,14 +1,16 @@
 """The pair loops of ``albo reproduce`` on ``albo.batch``'s engine and cache.
 
-Each real pair is one batch task (:func:`albo.batch.run_tasks`): its input is the deformed
-file, its one step, ``paper_pair`` (registered here), loads the pair
-(:meth:`albo.datasets.PairFiles.load`) and measures it
-(:func:`albo_paper.pair_measures.measure_pair`). Each synthetic pair is one task too: its
+The real pairs of one null shape are one batch task (:func:`albo.batch.run_tasks`): its
+input is the null shape's file, its one step, ``paper_pairs`` (registered here), loads
+each pair (:meth:`albo.datasets.PairFiles.load`) and measures it
+(:func:`albo_paper.pair_measures.measure_pair`), the null shape's spectra and regions
+computed once for all of them. Each synthetic pair is one task too: its
 input is the null shape's file, its step ``paper_synthetic`` generates the deformation
 (:func:`albo.evaluation.deformations.deform`) and measures it. A real pair's parameters
 name the null and truth files *with their SHA-256*, and every task's parameters hold every
 setting the measures depend on, so a task's content key changes when any file or setting
-does: a rerun, after a crash or with one more dataset, recomputes only those pairs. Tasks
+does: a rerun, after a crash or with one more dataset, recomputes only the null shapes
+whose pairs changed (and the new ones). Tasks
 run on a local Dask cluster (one single-threaded worker per core) or, for a single task to
 run, in this process.
 
@@ -21,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,13 +42,15 @@ from albo.datasets import PairFiles
 from albo.evaluation.deformations import DeformationUnavailable, deform
 from albo_paper.fig7 import HitRatio, PairOverlaps
 from albo_paper.figures import PoseMeasures
-from albo_paper.pair_measures import PairMeasures, PairSettings, measure_pair
+from albo_paper.pair_measures import PairCaches, PairMeasures, PairSettings, measure_pair
 from albo_paper.plan import load_shape
 
 __all__ = [
     "PAIR_STEP",
     "SYNTHETIC_STEP",
     "from_arrays",
+    "from_group_arrays",
+    "group_arrays",
     "measure_pair_files",
     "measure_real_pairs",
     "measure_synthetic_file",
@@ -58,41 +63,51 @@ __all__ = [
 def measure_pair_files(
     path: str,
     *,
-    null: str,
-    null_sha256: str,
-    truth: str | None,
-    truth_sha256: str,
-    dataset: str,
-    shape_class: str,
-    kind: str,
-    strength: int,
+    pairs: list[dict[str, Any]],
     k: int,
     k_regions: int,
     hks_alphas: list[float],
     hit_samples: int,
     seed: int,
     consensus_max_vertices: int,
-    hit: bool,
-) -> PairMeasures:
-    """The batch step: load the pair whose deformed file is ``path`` and measure it.
+) -> list[PairMeasures]:
+    """The batch step: measure every pair of the null shape in ``path``, in order.
 
-    The SHA-256 parameters are not read here: they make the task's key follow the
-    content of the null and truth files (the deformed file's is in the key already).
+    Parameters
+    ----------
+    path : str
+        The null shape's file.
+    pairs : list of dict
+        Per pair: ``deformed``, ``truth`` (None = identity), their ``*_sha256`` (not
+        read here: they make the task's key follow the files' content), ``dataset``,
+        ``shape_class``, ``kind``, ``strength`` and ``hit`` (also the hit ratio).
+    k, k_regions, hks_alphas, hit_samples, seed, consensus_max_vertices
+        The :class:`~albo_paper.pair_measures.PairSettings`.
+
+    Returns
+    -------
+    list of PairMeasures
+        The pairs share the null shape's spectra and regions (:class:`PairCaches`).
     """
-    files = PairFiles(
-        dataset,
-        shape_class,
-        Path(path).stem,
-        Path(null),
-        Path(path),
-        kind,
-        strength,
-        None if truth is None else Path(truth),
-    )
     settings = PairSettings(
         k, k_regions, tuple(hks_alphas), hit_samples, seed, consensus_max_vertices
     )
-    return measure_pair(files.load(), settings, hit=hit)
+    caches = PairCaches(settings)
+    measured = []
+    for pair in pairs:
+        truth = pair["truth"]
+        files = PairFiles(
+            pair["dataset"],
+            pair["shape_class"],
+            Path(pair["deformed"]).stem,
+            Path(path),
+            Path(pair["deformed"]),
+            pair["kind"],
+            pair["strength"],
+            None if truth is None else Path(truth),
+        )
+        measured.append(measure_pair(files.load(), settings, hit=pair["hit"], caches=caches))
+    return measured
 
 
 def measure_synthetic_file(
@@ -124,6 +139,26 @@ def measure_synthetic_file(
         k, k_regions, tuple(hks_alphas), hit_samples, seed, consensus_max_vertices
     )
     return measure_pair(pair, settings)
+
+
+def group_arrays(name: str, results: list[PairMeasures]) -> dict[str, np.ndarray]:
+    """The arrays of several pairs' measures, pair i's names prefixed ``p<i>_``."""
+    arrays = {"n_pairs": np.array(len(results))}
+    for i, result in enumerate(results):
+        arrays |= {f"p{i}_{key}": value for key, value in to_arrays(name, result).items()}
+    return arrays
+
+
+def from_group_arrays(arrays: dict[str, np.ndarray]) -> list[PairMeasures]:
+    """The measures :func:`group_arrays` stored."""
+    measured = []
+    for i in range(int(arrays["n_pairs"])):
+        prefix = f"p{i}_"
+        mine = {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}
+        result = from_arrays(mine)
+        assert not isinstance(result, str)
+        measured.append(result)
+    return measured
 
 
 def to_arrays(name: str, result: PairMeasures | str) -> dict[str, np.ndarray]:
@@ -190,10 +225,10 @@ def from_arrays(arrays: dict[str, np.ndarray]) -> PairMeasures | str:
     return PairMeasures(overlaps, pose, hit)
 
 
-PAIR_STEP = STEP_KINDS.get("paper_pair") or register_step(
-    StepKind("paper_pair", "path", measure_pair_files, arrays=to_arrays)
+PAIR_STEP = STEP_KINDS.get("paper_pairs") or register_step(
+    StepKind("paper_pairs", "path", measure_pair_files, arrays=group_arrays)
 )
-"""The batch step of one real pair."""
+"""The batch step of the real pairs of one null shape."""
 
 SYNTHETIC_STEP = STEP_KINDS.get("paper_synthetic") or register_step(
     StepKind("paper_synthetic", "path", measure_synthetic_file, arrays=to_arrays)
@@ -231,21 +266,19 @@ def run_stored(
     return [load_result(cache_dir / f"{task.key}.npz").arrays for task in tasks]
 
 
-def _pipeline(entry: PairFiles, settings: PairSettings, *, hit: bool) -> list[Step]:
+def _pair_params(entry: PairFiles, *, hit: bool) -> dict[str, Any]:
     truth = entry.correspondence_path
-    params = {
-        "null": str(entry.null_path.resolve()),
-        "null_sha256": file_sha256(entry.null_path),
+    return {
+        "deformed": str(entry.deformed_path.resolve()),
+        "deformed_sha256": file_sha256(entry.deformed_path),
         "truth": None if truth is None else str(truth.resolve()),
         "truth_sha256": "" if truth is None else file_sha256(truth),
         "dataset": entry.dataset,
         "shape_class": entry.shape_class,
         "kind": entry.kind,
         "strength": entry.strength,
-        **_settings_params(settings),
         "hit": hit,
     }
-    return [Step("paper_pair", params)]
 
 
 def measure_real_pairs(
@@ -282,13 +315,31 @@ def measure_real_pairs(
     RuntimeError
         When a pair failed (its batch record names the error and keeps the traceback).
     """
+    by_null: dict[Path, list[int]] = {}
+    for i, entry in enumerate(entries):
+        by_null.setdefault(entry.null_path, []).append(i)
     tasks = [
         task
-        for entry, wanted in zip(entries, hit, strict=True)
-        for task in plan([entry.deformed_path], _pipeline(entry, settings, hit=wanted))
+        for null, members in by_null.items()
+        for task in plan(
+            [null],
+            [
+                Step(
+                    "paper_pairs",
+                    {
+                        "pairs": [_pair_params(entries[i], hit=hit[i]) for i in members],
+                        **_settings_params(settings),
+                    },
+                )
+            ],
+        )
     ]
     stored = run_stored(tasks, cache_dir, progress=progress, workers=workers)
-    return [from_arrays(arrays) for arrays in stored]
+    measured: list[PairMeasures | None] = [None] * len(entries)
+    for members, arrays in zip(by_null.values(), stored, strict=True):
+        for i, result in zip(members, from_group_arrays(arrays), strict=True):
+            measured[i] = result
+    return [m for m in measured if m is not None]
 
 
 def measure_synthetic_pairs(

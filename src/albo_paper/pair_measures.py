@@ -2,10 +2,10 @@
 
 :func:`measure_pair` is the unit of work of the pair loop of ``albo reproduce``: the best
 region overlaps of Fig. 7 middle/right on every pair; the Fig. 1 / Fig. 4 measures on the
-near-isometric real pairs; the Fig. 7 left hit ratio where the plan asks for it. Each pair
-gets its own :class:`~albo_paper.spectra.SpectrumCache`, so its numbers depend on the pair
-and the settings only, never on which pairs ran before it: that is what lets a batch run
-(:mod:`albo_paper.pair_batch`) store them and reuse them on the next run.
+near-isometric real pairs; the Fig. 7 left hit ratio where the plan asks for it. A pair's
+numbers depend on the pair and the settings only, never on which pairs ran before it
+(:class:`PairCaches` computes each spectrum at its own k, never a truncation): that is
+what lets a batch run (:mod:`albo_paper.pair_batch`) store them and reuse them.
 """
 
 from __future__ import annotations
@@ -13,13 +13,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import partial
 
+import numpy as np
+
 from albo.pairs import ShapePair
 from albo_paper.claims import ISOMETRIC_KINDS
 from albo_paper.fig7 import HitRatio, PairOverlaps, fig7_hit_ratio, pair_overlaps
 from albo_paper.figures import PoseMeasures, detect_regions, pose_scores
-from albo_paper.spectra import SpectrumCache
+from albo_paper.spectra import OperatorSpec, SpectrumCache
 
-__all__ = ["PairMeasures", "PairSettings", "measure_pair"]
+__all__ = ["PairCaches", "PairMeasures", "PairSettings", "measure_pair"]
 
 
 @dataclass(frozen=True)
@@ -69,8 +71,35 @@ class PairMeasures:
     hit: HitRatio | None = None
 
 
-def measure_pair(pair: ShapePair, settings: PairSettings, *, hit: bool = False) -> PairMeasures:
-    """Measure one pair for Figs. 1, 4 and 7 with a spectrum cache of its own.
+class PairCaches:
+    """The spectrum caches of the pairs of one null shape, each spectrum at its own k.
+
+    Regions and the pose measures use ``k_regions`` eigenpairs, the hit ratio ``k``: two
+    caches, so that no spectrum is ever a truncation of a larger one and a pair's numbers
+    are those of a fresh computation, whichever pairs of the same null shape ran before.
+    The null shape's regions are kept between its pairs; each deformed shape is dropped
+    after its pair (:meth:`done`).
+    """
+
+    def __init__(self, settings: PairSettings) -> None:
+        self.regions = SpectrumCache(settings.k_regions)
+        self.hit = SpectrumCache(settings.k)
+        self.null_regions: dict[tuple[str, OperatorSpec], tuple[np.ndarray, ...]] = {}
+
+    def done(self, pair: ShapePair) -> None:
+        """Drop everything cached for the deformed shape of ``pair``."""
+        self.regions.forget(pair.deformed)
+        self.hit.forget(pair.deformed)
+
+
+def measure_pair(
+    pair: ShapePair,
+    settings: PairSettings,
+    *,
+    hit: bool = False,
+    caches: PairCaches | None = None,
+) -> PairMeasures:
+    """Measure one pair for Figs. 1, 4 and 7.
 
     Parameters
     ----------
@@ -78,19 +107,27 @@ def measure_pair(pair: ShapePair, settings: PairSettings, *, hit: bool = False) 
     settings : PairSettings
     hit : bool
         Also the hit ratio of Fig. 7 left.
+    caches : PairCaches, optional
+        Shared with the other pairs of the same null shape (default: caches of its own);
+        the numbers are the same either way.
 
     Returns
     -------
     PairMeasures
     """
-    cache = SpectrumCache(settings.k)
-    overlaps = pair_overlaps(pair, cache, detector=partial(detect_regions, k=settings.k_regions))
+    caches = PairCaches(settings) if caches is None else caches
+    overlaps = pair_overlaps(
+        pair,
+        caches.regions,
+        detector=partial(detect_regions, k=settings.k_regions),
+        null_regions=caches.null_regions,
+    )
     pose = None
     if not pair.synthetic and pair.kind in ISOMETRIC_KINDS:
         size = max(pair.null.n_vertices, pair.deformed.n_vertices)
         pose = pose_scores(
             pair,
-            cache,
+            caches.regions,
             k=settings.k_regions,
             consensus=size <= settings.consensus_max_vertices,
             seed=settings.seed,
@@ -99,9 +136,10 @@ def measure_pair(pair: ShapePair, settings: PairSettings, *, hit: bool = False) 
     if hit:
         ratio = fig7_hit_ratio(
             pair,
-            cache,
+            caches.hit,
             alphas=settings.hks_alphas,
             n_samples=settings.hit_samples,
             seed=settings.seed,
         )
+    caches.done(pair)
     return PairMeasures(overlaps, pose, ratio)

@@ -34,7 +34,8 @@ class Mutant:
     what: str
 
 
-STATS = ("tests/test_statistics.py",)
+# (the 300-interval coverage check is left out: slow, and about the bootstrap, not the rule)
+STATS = ("tests/test_statistics.py", "-k", "not covers_the_true_mean")
 CLAIMS = ("tests/test_claims.py", "tests/test_report_claims.py")
 PROTOCOLS = ("tests/test_evaluation.py",)
 # the figure runners' tests without the end-to-end runs (pytest arguments)

@@ -231,3 +231,26 @@ def test_outputs_build_a_valid_anisotropic_operator(wolf, kind):
     assert np.all(np.isfinite(stiffness.data)) and np.all(np.isfinite(op.mass.data))
     assert abs(stiffness - stiffness.T).max() <= 1e-12 * abs(stiffness).max()
     np.testing.assert_allclose(stiffness @ np.ones(op.n), 0, atol=1e-9 * abs(stiffness).max())
+
+
+def test_a_draw_of_touching_holes_is_replaced_by_the_next(wolf, monkeypatch):
+    # the first draw puts the two centres on neighbouring vertices: their holes merge into
+    # one loop, so the draw must be rejected and the next (separated) one used
+    from albo.evaluation import deformations
+
+    original = deformations._hole_centers
+    draws = []
+
+    def first_touching(mesh, n_holes, target, rng):
+        centers = original(mesh, n_holes, target, rng)
+        if not draws:
+            neighbour = mesh.faces[np.any(mesh.faces == centers[0], axis=1)][0]
+            centers = np.array([centers[0], *(v for v in neighbour if v != centers[0])][:2])
+        draws.append(centers)
+        return centers
+
+    monkeypatch.setattr(deformations, "_hole_centers", first_touching)
+    result = holes(wolf, 2, seed=7)
+    assert len(draws) >= 2 and result.params["draws"] == len(draws)
+    assert result.deformed.n_boundary_loops == 2  # two separate disks, not one merged hole
+    assert result.deformed.n_components == 1

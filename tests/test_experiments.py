@@ -335,6 +335,13 @@ def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
     numbers = run_tiny(wolf, tmp_path)
     # the numbers recorded from the code before the reproduction was refactored, bit for bit
     assert numbers == json.loads(RECORDED.read_text(encoding="utf-8"))
+    # a second run finds every figure and pair in the batch cache: nothing is recomputed,
+    # and the numbers are the same bit for bit
+    cache = tmp_path / "out" / "cache"
+    stored = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.npz")}
+    assert len(stored) == 5  # three figure groups, the real pair, the synthetic pair
+    assert run_tiny(wolf, tmp_path) == numbers
+    assert {p.name: p.stat().st_mtime_ns for p in cache.glob("*.npz")} == stored
     text = (tmp_path / "out" / "report.md").read_text()
     assert "Fig. 7 left skipped: no ground-truth pair michael0 → michael1" in text
     # one real pair: inconclusive by rule, however the operators compare

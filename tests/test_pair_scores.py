@@ -94,3 +94,16 @@ def test_hit_ratio_scores_average_the_reported_fractions(wolf, cache):
     pair = ShapePair(wolf, twin, np.arange(wolf.n_vertices), "pose")
     hit = fig7.fig7_hit_ratio(pair, cache, alphas=(5.0,), n_samples=40)
     assert hit.scores == {"isotropic HKS": 100.0, "anisotropic HKS α=5": 100.0}
+
+
+def test_eigenfunction_correlation_is_area_weighted():
+    # φ_a = (1, 1, −1), φ_b = (1, −1, −1), vertex areas (10, 1, 1), identity truth:
+    # ⟨a, b⟩_M = 10 − 1 + 1 = 10 and ‖a‖²_M = ‖b‖²_M = 12, so 10/12 (unweighted: 1/3)
+    phi_a, phi_b = np.array([1.0, 1.0, -1.0]), np.array([1.0, -1.0, -1.0])
+    areas = np.array([10.0, 1.0, 1.0])
+    value = figures.eigenfunction_correlation(phi_a, phi_b, np.arange(3), areas)
+    assert value == pytest.approx(10.0 / 12.0, abs=1e-12)
+    # an unmatched vertex of B is left out of both norms
+    assert figures.eigenfunction_correlation(
+        phi_a, phi_b, np.array([0, -1, 2]), areas
+    ) == pytest.approx(11.0 / 11.0)

@@ -72,6 +72,7 @@ def test_exactly_the_margin_or_a_noisy_gain_does_not_clear_it():
         ((-15.0, -11.0), 0.01, "contradicted"),  # better the other way
         ((-1.4, 10.0), 0.8, "inconclusive"),  # touches +m
         ((5.0, 12.0), 0.01, "inconclusive"),  # contains +m
+        ((10.0, 12.0), 0.01, "inconclusive"),  # touches +m from above: must clear it
         ((10.5, 12.0), 0.2, "inconclusive"),  # above +m, the test does not reject
         ((10.5, 12.0), 0.01, "reproduced"),
     ],

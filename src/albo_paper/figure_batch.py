@@ -27,7 +27,7 @@ from albo_paper.figures import (
     fig4_eigenfunction,
     fig6_mser,
 )
-from albo_paper.pair_batch import run_stored
+from albo_paper.pair_batch import pipeline_of, run_stored
 from albo_paper.plan import load_shape
 from albo_paper.spectra import SpectrumCache
 
@@ -233,7 +233,9 @@ def stored_figures(
     tasks = [
         task
         for group in groups
-        for task in plan([group.first[0]], [group.step(k=k, k_regions=k_regions, seed=seed)])
+        for task in plan(
+            [group.first[0]], pipeline_of(group.step(k=k, k_regions=k_regions, seed=seed))
+        )
     ]
     figures = []
     for group, arrays in zip(

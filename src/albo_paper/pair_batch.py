@@ -55,6 +55,7 @@ __all__ = [
     "measure_real_pairs",
     "measure_synthetic_file",
     "measure_synthetic_pairs",
+    "pipeline_of",
     "run_stored",
     "to_arrays",
 ]
@@ -236,6 +237,15 @@ SYNTHETIC_STEP = STEP_KINDS.get("paper_synthetic") or register_step(
 """The batch step of one synthetic pair."""
 
 
+def pipeline_of(step: Step) -> list[Step]:
+    """``step`` after a ``load`` with repair.
+
+    Benchmark files have defects: the batch's own load of the input must not refuse a file
+    that the step reads with repair.
+    """
+    return [Step("load", {"repair": True}), step]
+
+
 def _settings_params(settings: PairSettings) -> dict[str, object]:
     return {**asdict(settings), "hks_alphas": [float(a) for a in settings.hks_alphas]}
 
@@ -323,7 +333,7 @@ def measure_real_pairs(
         for null, members in by_null.items()
         for task in plan(
             [null],
-            [
+            pipeline_of(
                 Step(
                     "paper_pairs",
                     {
@@ -331,7 +341,7 @@ def measure_real_pairs(
                         **_settings_params(settings),
                     },
                 )
-            ],
+            ),
         )
     ]
     stored = run_stored(tasks, cache_dir, progress=progress, workers=workers)
@@ -377,7 +387,7 @@ def measure_synthetic_pairs(
         A string where the deformation cannot be applied to this shape (the reason).
     """
     steps = [
-        [
+        pipeline_of(
             Step(
                 "paper_synthetic",
                 {
@@ -387,7 +397,7 @@ def measure_synthetic_pairs(
                     **_settings_params(settings),
                 },
             )
-        ]
+        )
         for kind in kinds
         for strength in strengths
     ]

@@ -1,0 +1,44 @@
+"""The real-pair loop of albo reproduce on albo.batch (albo_paper.pair_batch)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from albo.datasets import PairFiles
+from albo_paper.pair_batch import measure_real_pairs
+from albo_paper.pair_measures import PairSettings, measure_pair
+from shapes import icosphere
+
+SETTINGS = PairSettings(
+    k=12, k_regions=12, hks_alphas=(10.0,), hit_samples=20, seed=0, consensus_max_vertices=0
+)
+
+
+def _write_off(path, vertices, faces):
+    lines = ["OFF", f"{len(vertices)} {len(faces)} 0"]
+    lines += [" ".join(map(repr, map(float, v))) for v in vertices]
+    lines += ["3 " + " ".join(map(str, f)) for f in faces]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_pairs_of_a_null_file_that_needs_repair_are_measured_and_stored(tmp_path):
+    # a benchmark null shape with a duplicate face: the batch's own load of the task's
+    # input must repair it as the pair's loading does, not fail the task
+    sphere = icosphere(2)
+    null, deformed = tmp_path / "ball0.off", tmp_path / "ball1.off"
+    _write_off(null, sphere.vertices, np.vstack([sphere.faces, sphere.faces[:1]]))
+    _write_off(deformed, sphere.vertices * 1.5, sphere.faces)
+    entry = PairFiles("tosca", "ball", "ball1", null, deformed, "pose", 0, None)
+    cache = tmp_path / "cache"
+    first = measure_real_pairs([entry], SETTINGS, hit=[True], cache_dir=cache, workers=0)
+    again = measure_real_pairs([entry], SETTINGS, hit=[True], cache_dir=cache, workers=0)
+    direct = measure_pair(entry.load(), SETTINGS, hit=True)
+    for result in (first[0], again[0]):
+        assert result.overlaps.row == "pose (TOSCA)" and result.pose is not None
+        assert result.pose.agreement is None  # consensus_max_vertices = 0
+        for label, values in direct.overlaps.overlaps.items():
+            np.testing.assert_array_equal(result.overlaps.overlaps[label], values)
+        assert result.pose.correlation == direct.pose.correlation
+        for label, curve in direct.hit.curves.items():
+            np.testing.assert_array_equal(result.hit.curves[label], curve)
+    assert len(list(cache.glob("*.npz"))) == 1  # one task per null shape, stored once

@@ -38,6 +38,7 @@ from albo.batch import (
     register_step,
 )
 from albo.batch import run_tasks as run_batch_tasks
+from albo.console import Console
 from albo.datasets import PairFiles
 from albo.evaluation.deformations import DeformationUnavailable, deform
 from albo_paper.fig7 import HitRatio, PairOverlaps
@@ -265,7 +266,10 @@ def run_stored(
     """
     pending = sum(not (cache_dir / f"{task.key}.json").is_file() for task in tasks)
     summary = run_batch_tasks(
-        tasks, cache_dir, workers=workers if pending > 1 else 0, progress=progress
+        tasks,
+        cache_dir,
+        workers=workers if pending > 1 else 0,
+        progress=progress and Console().is_terminal(),  # bars only on a terminal
     )
     failed = [r for r in summary.records if r.status != "ok"]
     if failed:

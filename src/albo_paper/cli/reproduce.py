@@ -35,7 +35,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="folder of shape collections (default: $ALBO_DATA, else ../shared/data)",
     )
     parser.add_argument(
-        "--out", metavar="DIR", default="out/reproduce", help="output folder (default: %(default)s)"
+        "--out",
+        metavar="DIR",
+        default="out/reproduce",
+        help=(
+            "output folder (default: %(default)s); DIR/cache keeps every figure's and "
+            "pair's measures, so a rerun computes only what changed"
+        ),
     )
     parser.add_argument(
         "--quick",

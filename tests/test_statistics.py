@@ -185,3 +185,11 @@ def test_bad_input_is_refused():
         decide((0.0, 1.0), -1.0, p_value=0.01, n_pairs=10)
     with pytest.raises(ValueError, match="unknown claim kind"):
         decide((0.0, 1.0), 1.0, kind="better", p_value=0.01, n_pairs=10)
+
+
+def test_the_switch_to_wilcoxon_is_at_sign_test_below_pairs():
+    from albo.evaluation.statistics import SIGN_TEST_BELOW
+
+    below = np.arange(1.0, SIGN_TEST_BELOW)  # SIGN_TEST_BELOW − 1 pairs
+    assert paired_test(below).name == "sign"
+    assert paired_test(np.append(below, 10.0)).name == "wilcoxon"

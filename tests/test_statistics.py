@@ -83,6 +83,12 @@ def test_superiority_verdict_of_a_constructed_interval(interval, p_value, verdic
     assert decide(interval, MARGIN, p_value=p_value, n_pairs=MIN_PAIRS - 1) == "inconclusive"
 
 
+def test_at_most_is_contradicted_only_with_a_rejecting_test():
+    above = (6.0, 8.0)  # the advantage exceeds m = 5 over the whole interval
+    assert decide(above, 5.0, kind="at-most", p_value=0.01, n_pairs=75) == "contradicted"
+    assert decide(above, 5.0, kind="at-most", p_value=0.2, n_pairs=75) == "inconclusive"
+
+
 def test_smaller_than_claimed_is_for_superiority_only():
     interval = (-1.4, 1.2)  # below +m: agrees with "at most m", inside ±m for equivalence
     assert decide(interval, MARGIN, kind="at-most", p_value=0.8, n_pairs=75) == "reproduced"

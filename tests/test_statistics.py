@@ -89,6 +89,14 @@ def test_at_most_is_contradicted_only_with_a_rejecting_test():
     assert decide(above, 5.0, kind="at-most", p_value=0.2, n_pairs=75) == "inconclusive"
 
 
+def test_equivalence_needs_the_interval_strictly_inside_the_margins():
+    for touching in ((-5.0, 4.0), (-4.0, 5.0)):
+        assert decide(touching, 5.0, kind="equivalence", p_value=0.5, n_pairs=75) == (
+            "inconclusive"
+        )
+    assert decide((-4.9, 4.9), 5.0, kind="equivalence", p_value=0.5, n_pairs=75) == "reproduced"
+
+
 def test_smaller_than_claimed_is_for_superiority_only():
     interval = (-1.4, 1.2)  # below +m: agrees with "at most m", inside ±m for equivalence
     assert decide(interval, MARGIN, kind="at-most", p_value=0.8, n_pairs=75) == "reproduced"

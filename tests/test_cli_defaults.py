@@ -56,16 +56,3 @@ def test_only_given_options_reach_the_operator(monkeypatch):
     assert calls[2] == ("lb", {"mass": "fem"})
 
 
-def test_deprecated_eigenpairs_spelling_still_sets_k(capsys):
-    _, args = parse(["--eigenpairs", "12"])
-    assert args.k == 12
-    assert "deprecated" in capsys.readouterr().err
-    assert parse(["-k", "7"])[1].k == 7
-
-
-def test_batch_operator_functions_is_a_deprecated_view_of_the_registry():
-    from albo import batch
-
-    with pytest.warns(DeprecationWarning, match="OPERATOR_KINDS"):
-        names = batch.OPERATOR_FUNCTIONS
-    assert names == {k: f.__name__ for k, f in operators.OPERATOR_KINDS.items()}

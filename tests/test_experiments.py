@@ -316,12 +316,6 @@ def test_real_pairs_follow_the_plan_limits_and_the_cli_names_still_work(tmp_path
     only = dataclasses.replace(plan, real_datasets=("shrec10",))
     assert reproduction.select_real(entries, only) == [entries[1]]
     assert set(reproduction.PLANS) == {"full", "quick"}
-    from albo.cli import reproduce
-
-    with pytest.warns(DeprecationWarning, match="run_reproduction"):
-        assert reproduce.run_reproduce is reproduction.run_reproduction
-    with pytest.warns(DeprecationWarning, match="reproduction.QUICK"):
-        assert reproduce.QUICK is reproduction.QUICK
 
 
 def test_commands_are_registered():

@@ -370,18 +370,6 @@ def test_ply_colors_and_scalars(tmp_path, wolf):
     np.testing.assert_array_equal(tm.metadata["_ply_raw"]["vertex"]["data"]["height"], values)
 
 
-def test_load_mesh_repair_flag_is_deprecated(off):
-    path = off(faces=[*TETRA_F, [2, 1, 0]])  # a duplicate face
-    with pytest.warns(DeprecationWarning, match="load_repaired"):
-        mesh, index_map = load_mesh(path, repair=True)
-    expected = load_repaired(path)
-    np.testing.assert_array_equal(mesh.faces, expected.mesh.faces)
-    np.testing.assert_array_equal(index_map, expected.index_map)
-    with pytest.warns(DeprecationWarning, match="load_repaired"), pytest.raises(albo.MeshError):
-        load_mesh(path, repair=False)
-    assert isinstance(load_mesh(off()), albo.Mesh)
-
-
 def test_load_repaired_returns_one_result_type(off):
     result = load_repaired(off(faces=[*TETRA_F, [2, 1, 0]]))
     assert isinstance(result, albo.ReindexedMesh)

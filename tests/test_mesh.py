@@ -99,8 +99,8 @@ def test_boundary_loops_touching_at_a_vertex_count_once():
     assert apart.n_boundary_loops == 2
 
 
-def test_one_cache_keyed_by_function_and_the_deprecated_string_keyed_one():
-    from albo.mesh import cached, cached_derived
+def test_one_cache_keyed_by_function():
+    from albo.mesh import cached
 
     mesh = icosphere(1)
     calls = []
@@ -113,10 +113,6 @@ def test_one_cache_keyed_by_function_and_the_deprecated_string_keyed_one():
     assert cached(mesh, doubled) is first and len(calls) == 1
     assert not first.flags.writeable
     assert mesh.face_areas is mesh.face_areas  # properties share the same cache
-    with pytest.warns(DeprecationWarning, match=r"albo.mesh.cached\(owner, function\)"):
-        old = cached_derived(mesh, "doubled", lambda: mesh.vertices * 2.0)
-    np.testing.assert_array_equal(old, first)
-    assert not old.flags.writeable
 
 
 def test_objects_with_a_cache_pickle_without_it():

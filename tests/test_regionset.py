@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from functools import lru_cache
 
 import numpy as np
@@ -83,44 +82,16 @@ def test_values_need_one_entry_per_region():
         RegionSet([np.arange(3)], {"level": np.zeros(2)})
 
 
-def test_old_names_warn_and_still_work():
+def test_options_are_keyword_only_and_the_old_names_are_gone():
     mesh, op, spectrum, mser, consensus = wolf_results()
-    with pytest.warns(DeprecationWarning, match="RegionSet.regions"):
-        assert mser.vertices is mser.regions
-    with pytest.warns(DeprecationWarning, match="mass=.*areas="):
-        old = diffusion_mser(spectrum, mesh, mass=op.mass)
-    assert all(np.array_equal(a, b) for a, b in zip(old.regions, mser.regions, strict=True))
-    with pytest.warns(DeprecationWarning, match="n_eigen=.*k="):
-        diffusion_mser(op, mesh, n_eigen=20, areas=op.mass)
-    with pytest.warns(DeprecationWarning, match="mass=.*areas="):
-        albo.regions.component_tree(mesh, mesh.vertices[:, 0], mass=op.mass)
-    with pytest.warns(DeprecationWarning, match="mass=.*areas="):
-        consensus_segmentation(spectrum, mesh, n_runs=2, mass=op.mass)
-    with pytest.raises(TypeError, match="both"):
-        albo.regions.mser(mesh, mesh.vertices[:, 0], mass=op.mass, areas=op.mass)
-    with pytest.warns(DeprecationWarning, match="albo.regions.Regions"):
-        regions = albo.regions.Regions([np.arange(3)], [0.5], [0.1], [0.0], ["min"])
-    assert isinstance(regions, RegionSet) and regions.level.tolist() == [0.5]
-    with pytest.warns(DeprecationWarning, match="albo.regions.Segmentation"):
-        segmentation = albo.regions.Segmentation(np.zeros(3, int), [np.arange(3)], [1.0, 0.5])
-    assert segmentation.labels.tolist() == [0, 0, 0] and segmentation.detector == "consensus"
-    from albo.regions.consensus import Segmentation
-    from albo.regions.mser import Regions  # the module paths keep working too
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        mser.regions, consensus.labels  # noqa: B018 (the new names do not warn)
-    assert Regions is albo.regions.Regions and Segmentation is albo.regions.Segmentation
-
-
-def test_options_passed_by_position_still_work_with_a_warning():
-    mesh, op, spectrum, mser, consensus = wolf_results()
-    with pytest.warns(DeprecationWarning, match="by position"):
-        old = diffusion_mser(spectrum, mesh, None, "vertex", None, 0.02, 0.005, areas=op.mass)
-    assert all(np.array_equal(a, b) for a, b in zip(old.regions, mser.regions, strict=True))
-    with pytest.warns(DeprecationWarning, match="by position"):
-        albo.regions.mser(mesh, mesh.vertices[:, 0], 0.02)
-    with pytest.warns(DeprecationWarning, match="by position"):
+    with pytest.raises(TypeError, match="positional"):
+        diffusion_mser(spectrum, mesh, None, "vertex", areas=op.mass)
+    with pytest.raises(TypeError, match="positional"):
         albo.regions.component_tree(mesh, mesh.vertices[:, 0], op.mass)
-    with pytest.warns(DeprecationWarning, match="by position"):
+    with pytest.raises(TypeError, match="positional"):
         albo.batch.pipeline("alb", 30)
+    with pytest.raises(TypeError, match="mass"):
+        albo.regions.mser(mesh, mesh.vertices[:, 0], mass=op.mass)
+    for name in ("Regions", "Segmentation"):
+        assert not hasattr(albo.regions, name)
+    assert not hasattr(mser, "vertices")

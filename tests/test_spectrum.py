@@ -405,12 +405,10 @@ def test_cli_spectrum_reports_bad_k(tmp_path, capsys):
     assert "k must be an integer" in capsys.readouterr().err
 
 
-def test_factorize_moved_to_linalg_with_a_deprecated_alias():
+def test_factorize_lives_in_linalg_only():
     import albo.linalg
 
-    with pytest.warns(DeprecationWarning, match="albo.linalg.factorize"):
-        alias = albo.spectrum.factorize
-    assert alias is albo.linalg.factorize
+    assert not hasattr(albo.spectrum, "factorize")
     assert albo.spectrum.shift_for is albo.linalg.shift_for
     with pytest.raises(AttributeError, match="no attribute 'nothing'"):
         albo.spectrum.nothing  # noqa: B018

@@ -40,7 +40,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from albo.atomic import atomic_open
-from albo.deprecation import keyword_only_after
 from albo.mesh import (
     EdgeTopology,
     Immutable,
@@ -414,7 +413,6 @@ def _split(
     return Curvature(kmin, kmax, dmin, cross_rows(normals, dmin), normals, method)
 
 
-@keyword_only_after(2)
 def principal_curvature(
     mesh: MeshLike, method: str = "normal_cycle", *, rings: int = 1, smoothing: int = 3
 ) -> Curvature:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from albo.deprecation import keyword_only_after
 from albo.spectrum import Spectrum
 
 __all__ = ["default_energies", "default_times", "gps", "hks", "multi_angle", "sihks", "wks"]
@@ -91,7 +90,6 @@ def _heat_signature(spectrum: Spectrum, times: np.ndarray) -> tuple[np.ndarray, 
     return np.square(spectrum.vectors) @ decay.T, decay.sum(axis=1)
 
 
-@keyword_only_after(2)
 def hks(spectrum: Spectrum, times: np.ndarray | None = None, *, scaled: bool = False) -> np.ndarray:
     """Heat kernel signature h_t(x) = Σᵢ e^{−λᵢt} φᵢ(x)² (Sun, Ovsjanikov, Guibas 2009).
 
@@ -122,7 +120,6 @@ def _positive(name: str, values: np.ndarray) -> np.ndarray:
     return array
 
 
-@keyword_only_after(2)
 def sihks(
     spectrum: Spectrum,
     taus: np.ndarray | None = None,
@@ -191,7 +188,6 @@ def sihks(
     return np.hypot(parts[:, :n_frequencies], parts[:, n_frequencies:])
 
 
-@keyword_only_after(2)
 def wks(
     spectrum: Spectrum,
     energies: np.ndarray | None = None,

@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 
-from albo.deprecation import keyword_only_after
 from albo.linalg import factorize
 from albo.operators import OperatorLike, as_operator
 from albo.spectrum import Spectrum, eigen
@@ -39,7 +38,6 @@ def _times(t: Any) -> tuple[np.ndarray, bool]:
     return times, scalar
 
 
-@keyword_only_after(3)
 def heat_diffusion(
     op: OperatorLike,
     u0: np.ndarray,

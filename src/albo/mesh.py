@@ -12,7 +12,6 @@ Mesh *checking* (what is wrong with a mesh and how badly) lives in
 from __future__ import annotations
 
 import dataclasses
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, TypeVar
@@ -24,7 +23,6 @@ from scipy.sparse.csgraph import connected_components
 __all__ = [
     "as_mesh",
     "cached",
-    "cached_derived",
     "cross_rows",
     "derived",
     "EdgeTopology",
@@ -115,19 +113,6 @@ def derived(compute: Callable[[Any], T]) -> property:
         return cached(self, compute)
 
     return property(get, doc=compute.__doc__)
-
-
-def cached_derived(owner: Any, key: Any, compute: Callable[[], Any]) -> Any:
-    """Deprecated: use :func:`cached` (keyed by the computing function, not a string)."""
-    warnings.warn(
-        "albo.mesh.cached_derived is deprecated; use albo.mesh.cached(owner, function)",
-        DeprecationWarning,
-        stacklevel=2,
-    )
-    store = owner.__dict__.setdefault(_CACHE, {})
-    if key not in store:
-        store[key] = read_only(compute())
-    return store[key]
 
 
 class MeshError(ValueError):

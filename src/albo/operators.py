@@ -34,7 +34,6 @@ from albo.curvature import (
     principal_curvature,
     vertex_frames,
 )
-from albo.deprecation import keyword_only_after
 from albo.mesh import (
     Immutable,
     Mesh,
@@ -517,7 +516,6 @@ def _mesh_params(mesh: Mesh) -> dict[str, Any]:
     }
 
 
-@keyword_only_after(2)
 def laplacian(mesh: MeshLike, mass: str = "voronoi", *, normalize_area: bool = False) -> Operator:
     """The isotropic cotangent Laplace-Beltrami operator (α = 0).
 
@@ -628,7 +626,6 @@ def _curvature_operator(
     return Operator(stiffness, mass_matrix, params, curvature)
 
 
-@keyword_only_after(2)
 def anisotropic_laplacian(
     mesh: MeshLike,
     alpha: float = 10.0,
@@ -699,7 +696,6 @@ def anisotropic_laplacian(
     )
 
 
-@keyword_only_after(2)
 def kim_laplacian(
     mesh: MeshLike,
     alpha: float = 10.0,

@@ -455,7 +455,7 @@ def solve_sliced(
     tol : float
         Largest acceptable relative residual of a returned pair.
     factorization : str
-        Factorization of the lowest slice, passed to :func:`albo.spectrum.factorize`.
+        Factorization of the lowest slice, passed to :func:`albo.linalg.factorize`.
     slices, workers : int
         Number of slices, and of processes that compute them (this one included).
     null : numpy.ndarray, shape (n, z), optional

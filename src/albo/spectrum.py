@@ -664,15 +664,3 @@ def _pair_limits(k: int, tol: float, n_zero: int, expected_zero: int, floor: flo
     if n_zero == expected_zero:
         limits[:n_zero] = max(tol, ZERO_FLOOR_FACTOR * floor)
     return limits
-
-
-def __getattr__(name: str) -> object:
-    """Names that moved in the redesign of issue 13: deprecated here for one release."""
-    if name == "factorize":
-        warnings.warn(
-            "albo.spectrum.factorize is deprecated; use albo.linalg.factorize",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return linalg.factorize
-    raise AttributeError(f"module 'albo.spectrum' has no attribute {name!r}")

@@ -43,7 +43,6 @@ from albo.curvature import (
     half_angle,
     symmetric_outer,
 )
-from albo.deprecation import keyword_only_after
 from albo.mesh import Mesh, MeshLike, as_mesh, cached, cross_rows, read_only, row_norms
 
 __all__ = [
@@ -352,7 +351,6 @@ class FaceTensors(NamedTuple):
         return tensors
 
 
-@keyword_only_after(3)
 def face_tensors(
     mesh: MeshLike,
     curvature: Curvature,
@@ -407,7 +405,6 @@ def face_tensors(
     )
 
 
-@keyword_only_after(3)
 def anisotropy_tensor(
     mesh: MeshLike,
     curvature: Curvature,

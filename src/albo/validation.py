@@ -247,7 +247,7 @@ def validate(mesh: MeshLike) -> ValidationReport:
     """
     mesh = as_mesh(mesh)
     findings: list[Finding] = []
-    repair_hint = "load with repair=True (or 'albo ... --repair') to remove them"
+    repair_hint = "load with albo.load_repaired (or 'albo ... --repair') to remove them"
 
     def add(code: str, count: int, fatal: bool, message: str) -> None:
         if count:
@@ -355,7 +355,7 @@ def validate(mesh: MeshLike) -> ValidationReport:
             inward,
             False,
             f"{inward} closed component(s) have inward-facing normals; curvature signs are "
-            "flipped there (repair=True turns them outward)",
+            "flipped there (albo.load_repaired turns them outward)",
         )
     chi = mesh.euler_characteristic
     genus2 = 2 * components - loops - chi

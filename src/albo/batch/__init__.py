@@ -60,8 +60,6 @@ Dask is imported only when a batch runs on it (it is the ``batch`` extra).
 
 from __future__ import annotations
 
-from typing import Any
-
 from albo.batch.model import (
     SUMMARY_COLUMNS,
     SUMMARY_FILE,
@@ -108,14 +106,3 @@ __all__ = [
     "register_step",
     "run",
 ]
-
-
-def __getattr__(name: str) -> Any:
-    # deprecated: the operator kinds are albo.operators.OPERATOR_KINDS
-    if name == "OPERATOR_FUNCTIONS":
-        from albo.deprecation import warn_renamed
-        from albo.operators import OPERATOR_KINDS
-
-        warn_renamed("albo.batch.OPERATOR_FUNCTIONS", "albo.operators.OPERATOR_KINDS")
-        return {kind: function.__name__ for kind, function in OPERATOR_KINDS.items()}
-    raise AttributeError(f"module 'albo.batch' has no attribute {name!r}")

@@ -9,8 +9,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from albo.deprecation import keyword_only_after
-
 if TYPE_CHECKING:
     from albo.batch.steps import StepKind
 
@@ -205,7 +203,6 @@ class Summary:
         return "\n".join(lines)
 
 
-@keyword_only_after(1)
 def pipeline(
     operator: str = "alb",
     *,

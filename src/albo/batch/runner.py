@@ -24,7 +24,6 @@ from albo.batch.store import (
     write_result,
     write_summary_csv,
 )
-from albo.deprecation import keyword_only_after
 from albo.io import READ_FORMATS
 
 __all__ = ["expand_inputs", "plan", "run"]
@@ -127,7 +126,6 @@ def plan(
     return tasks
 
 
-@keyword_only_after(3)
 def run(
     inputs: str | os.PathLike | Iterable[str | os.PathLike],
     steps: Sequence[Step] | Sequence[Sequence[Step]],

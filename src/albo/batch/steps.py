@@ -317,7 +317,7 @@ def keep(
 ) -> None:
     """Make a step's result available to later steps and add its arrays to the npz file."""
     if step.name == "load":
-        # with repair=True: (mesh, map from file vertex to mesh vertex, -1 if removed)
+        # with repair: (mesh, map from file vertex to mesh vertex, -1 if removed)
         mesh, vertex_map = result if isinstance(result, tuple) else (result, None)
         state["mesh"] = mesh
         if vertex_map is not None:

@@ -58,7 +58,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "-k", type=int, default=k, metavar="K", help=f"eigenpairs of the spectral method ({k})"
     )
-    parser.add_argument("--eigenpairs", type=int, dest="k", help=argparse.SUPPRESS)
     add_operator_arguments(parser)
     parser.add_argument("-o", "--output", default="heat.ply", metavar="PLY", help="output .ply")
     parser.set_defaults(

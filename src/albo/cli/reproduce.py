@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 from albo.cli._common import write_figures_report
 
@@ -71,28 +70,3 @@ def run(args: argparse.Namespace) -> int:
         args.command,
         lambda: run_reproduction(args.data, Path(args.out), plan, progress=progress),
     )
-
-
-_MOVED = {
-    "BUNDLED": "BUNDLED",
-    "COLORS": "COLORS",
-    "FULL": "FULL",
-    "NOTES": "NOTES",
-    "QUICK": "QUICK",
-    "Plan": "Plan",
-    "render_figure": "render_figure",
-    "run_reproduce": "run_reproduction",
-    "write_hit_ratio_outputs": "write_hit_ratio_outputs",
-    "write_repeatability_outputs": "write_repeatability_outputs",
-}
-
-
-def __getattr__(name: str) -> Any:
-    # deprecated: the reproduction logic moved to albo.evaluation.reproduction
-    if name in _MOVED:
-        from albo.deprecation import warn_renamed
-        from albo.evaluation import reproduction
-
-        warn_renamed(f"albo.cli.reproduce.{name}", f"albo.evaluation.reproduction.{_MOVED[name]}")
-        return getattr(reproduction, _MOVED[name])
-    raise AttributeError(f"module 'albo.cli.reproduce' has no attribute {name!r}")

@@ -7,7 +7,6 @@ the eigen-solver options and a staged progress bar.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -49,20 +48,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
 
 
-class _CountOption(argparse.Action):
-    """Store the number of eigenpairs as ``k`` (and as ``eigenpairs``, still read by match).
-
-    ``--eigenpairs`` is the deprecated spelling of ``-k``; using it prints a notice.
-    """
-
-    def __call__(self, parser, namespace, values, option_string=None) -> None:  # noqa: ANN001
-        if option_string == "--eigenpairs":
-            print("albo: --eigenpairs is deprecated; use -k", file=sys.stderr)
-        namespace.k = namespace.eigenpairs = values
-
-
 def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int | None = None) -> None:
-    """Add ``-k`` (``--eigenpairs`` is its deprecated spelling), ``--boundary``, ``--solver``.
+    """Add ``-k``, ``--boundary``, ``--solver``.
 
     Defaults are :func:`albo.eigen`'s, read from its signature (``default_k`` overrides k).
     """
@@ -72,12 +59,8 @@ def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int | None =
     k = library_default(eigen, "k") if default_k is None else default_k
     group = parser.add_argument_group("eigenpairs")
     group.add_argument(
-        "-k", type=int, action=_CountOption, metavar="K", help=f"number of eigenpairs (default {k})"
+        "-k", type=int, default=k, metavar="K", help=f"number of eigenpairs (default {k})"
     )
-    group.add_argument(
-        "--eigenpairs", type=int, action=_CountOption, dest="k", help=argparse.SUPPRESS
-    )
-    parser.set_defaults(k=k, eigenpairs=k)
     group.add_argument(
         "--boundary",
         choices=["neumann", "dirichlet"],

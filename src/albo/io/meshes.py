@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 
 from albo.atomic import atomic_path
-from albo.deprecation import keyword_only_after
 from albo.mesh import Mesh, MeshError, ReindexedMesh, as_mesh
 from albo.validation import MeshWarning, check
 from albo.validation import repair as repair_mesh
@@ -33,16 +32,13 @@ READ_FORMATS = (".off", ".obj", ".ply", ".stl")
 WRITE_FORMATS = (".off", ".ply", ".obj", ".stl")
 
 
-def load_mesh(path: str | Path, repair: bool | None = None) -> Mesh:
+def load_mesh(path: str | Path) -> Mesh:
     """Load a triangle mesh, validate it, and keep its vertex order.
 
     Parameters
     ----------
     path : str or Path
         An ``.off`` (standard or SHREC'10 variant), ``.obj``, ``.ply`` or ``.stl`` file.
-    repair : bool, optional
-        Deprecated: use :func:`load_repaired`. ``repair=True`` still returns its
-        ``(mesh, index_map)`` result for one release, with a ``DeprecationWarning``.
 
     Returns
     -------
@@ -65,15 +61,6 @@ def load_mesh(path: str | Path, repair: bool | None = None) -> Mesh:
         triangulated, ...).
 
     """
-    if repair is not None:
-        warnings.warn(
-            "load_mesh(path, repair=...) is deprecated; use albo.load_repaired(path), which "
-            "returns (mesh, index_map), or load_mesh(path) for the mesh as in the file",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        if repair:
-            return load_repaired(path)  # type: ignore[return-value]
     path = Path(path)
     mesh = parse_mesh(path)
     check(mesh, source=path.name)
@@ -415,7 +402,6 @@ def off_vertex_count(path: str | Path) -> int:
 # -- writing -----------------------------------------------------------------
 
 
-@keyword_only_after(2)
 def save_mesh(
     path: str | Path,
     mesh,

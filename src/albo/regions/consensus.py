@@ -38,7 +38,6 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from albo.deprecation import keyword_only_after, renamed_keywords
 from albo.descriptors import gps
 from albo.mesh import MeshLike, as_mesh
 from albo.regions.inputs import vertex_areas
@@ -351,7 +350,6 @@ def consensus_from_labelings(
     )
 
 
-@keyword_only_after(2)
 def label_regions(
     mesh: MeshLike, labels: np.ndarray, *, areas: np.ndarray, min_area: float
 ) -> list[np.ndarray]:
@@ -388,8 +386,6 @@ def label_regions(
     return [order[boundaries[c] : boundaries[c + 1]] for c in kept]
 
 
-@renamed_keywords(mass="areas")
-@keyword_only_after(2)
 def consensus_segmentation(
     spectrum: Spectrum,
     mesh: MeshLike,
@@ -429,8 +425,7 @@ def consensus_segmentation(
         vertex areas or uniform. The k-means runs themselves are unweighted.
     areas : sparse matrix (n, n) or array_like (n,), optional
         Vertex areas, or a lumped mass whose diagonal gives them (e.g. ``Operator.mass``;
-        a Spectrum does not carry it). Default ``mesh.vertex_areas``. ``mass=`` is its
-        deprecated name.
+        a Spectrum does not carry it). Default ``mesh.vertex_areas``.
     tol, max_iter
         Consensus solver stopping rule, see :func:`consensus_from_labelings`.
 
@@ -488,12 +483,3 @@ def consensus_segmentation(
             "converged": result.converged,
         },
     )
-
-
-def __getattr__(name: str) -> Any:
-    # deprecated: ``Segmentation`` builds a RegionSet, with a DeprecationWarning when called
-    if name == "Segmentation":
-        from albo.regions.regionset import consensus_regions
-
-        return consensus_regions
-    raise AttributeError(f"module 'albo.regions.consensus' has no attribute {name!r}")

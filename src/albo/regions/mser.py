@@ -32,7 +32,6 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from albo.deprecation import keyword_only_after, renamed_keywords
 from albo.descriptors import default_times, hks
 from albo.mesh import Mesh, MeshLike, as_mesh
 from albo.regions.inputs import function_values, vertex_areas
@@ -61,7 +60,6 @@ Stability = Literal["one-sided", "two-sided"]
 STABILITIES: tuple[str, ...] = get_args(Stability)
 
 
-@keyword_only_after(2)
 def select_stable(
     tree: ComponentTree,
     delta: float,
@@ -285,8 +283,6 @@ def _detect(
     return RegionSet(vertices, values, params=params, detector="mser")
 
 
-@renamed_keywords(mass="areas")
-@keyword_only_after(2)
 def mser(
     mesh: MeshLike,
     f: np.ndarray,
@@ -321,7 +317,7 @@ def mser(
         ``"min"``: components of ``{f <= l}`` (around minima); ``"max"``: of ``{f >= l}``.
     areas : sparse matrix (n, n) or array_like (n,), optional
         Vertex areas, or a lumped mass whose diagonal gives them (e.g. ``Operator.mass``);
-        default the mesh's barycentric vertex areas. ``mass=`` is its deprecated name.
+        default the mesh's barycentric vertex areas.
     stability : {"one-sided", "two-sided"}, default "one-sided"
         VLFeat's variation over ``+delta``, or the area change across ``±delta``
         (:func:`select_stable`).
@@ -418,8 +414,6 @@ def resolve_kind(weighting: str, kind: str | None) -> str:
     return kind
 
 
-@renamed_keywords(mass="areas", n_eigen="k")
-@keyword_only_after(2)
 def diffusion_mser(
     op_or_spectrum: Any,
     mesh: MeshLike,
@@ -469,10 +463,9 @@ def diffusion_mser(
         distances) for edge weighting.
     areas : sparse matrix (n, n) or array_like (n,), optional
         Vertex areas or a lumped mass; default the operator's mass, else the mesh's
-        barycentric vertex areas. ``mass=`` is its deprecated name.
+        barycentric vertex areas.
     k : int, default 100
-        Number of eigenpairs computed when an Operator is given (``n_eigen=`` is its
-        deprecated name).
+        Number of eigenpairs computed when an Operator is given.
     stability : {"one-sided", "two-sided"}, default "one-sided"
         As in :func:`mser`.
 
@@ -510,12 +503,3 @@ def diffusion_mser(
         selection,
         selection.params(weighting=weighting, kind=kind, t=float(t)),
     )
-
-
-def __getattr__(name: str) -> Any:
-    # deprecated: ``Regions`` builds a RegionSet, with a DeprecationWarning when called
-    if name == "Regions":
-        from albo.regions.regionset import mser_regions
-
-        return mser_regions
-    raise AttributeError(f"module 'albo.regions.mser' has no attribute {name!r}")

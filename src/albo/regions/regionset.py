@@ -10,16 +10,15 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from albo.atomic import atomic_open
-from albo.deprecation import warn_renamed
 
-__all__ = ["RegionSet", "consensus_regions", "mser_regions", "read_only"]
+__all__ = ["RegionSet", "read_only"]
 
 
 def read_only(array: Any, dtype: Any = None) -> np.ndarray:
@@ -89,12 +88,6 @@ class RegionSet:
             if name in arrays:
                 return arrays[name]
         raise AttributeError(f"RegionSet has no attribute or array {name!r}")
-
-    @property
-    def vertices(self) -> tuple[np.ndarray, ...]:
-        """Deprecated name of :attr:`regions` (MSER's former ``Regions.vertices``)."""
-        warn_renamed("RegionSet.vertices", "RegionSet.regions")
-        return self.regions
 
     def to_labels(self, n_vertices: int) -> np.ndarray:
         """One label per vertex: the index of the smallest region holding it, −1 for none.
@@ -202,34 +195,3 @@ class _FrozenDict(dict):
         return type(self), (dict(self),)
 
     __setitem__ = __delitem__ = update = pop = popitem = clear = setdefault = _refuse  # type: ignore[assignment]
-
-
-def mser_regions(
-    regions: Sequence[np.ndarray],
-    level: Any,
-    area_fraction: Any,
-    variation: Any,
-    polarity: Any,
-    params: dict[str, Any] | None = None,
-) -> RegionSet:
-    """Deprecated ``Regions(...)`` constructor: an MSER region set (positional fields)."""
-    warn_renamed("albo.regions.Regions", "albo.regions.RegionSet")
-    values = {
-        "level": level,
-        "area_fraction": area_fraction,
-        "variation": variation,
-        "polarity": np.asarray(polarity, dtype="<U3"),
-    }
-    return RegionSet(regions, values, params=dict(params or {}), detector="mser")
-
-
-def consensus_regions(
-    labels: Any,
-    regions: Sequence[np.ndarray],
-    objective: Any,
-    params: dict[str, Any] | None = None,
-) -> RegionSet:
-    """Deprecated ``Segmentation(...)`` constructor: a consensus region set (positional)."""
-    warn_renamed("albo.regions.Segmentation", "albo.regions.RegionSet")
-    extras = {"labels": labels, "objective": objective}
-    return RegionSet(regions, extras=extras, params=dict(params or {}), detector="consensus")

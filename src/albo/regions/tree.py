@@ -25,7 +25,6 @@ from scipy.sparse.csgraph import (
     minimum_spanning_tree,
 )
 
-from albo.deprecation import keyword_only_after, renamed_keywords
 from albo.mesh import MeshLike, as_mesh
 from albo.regions.inputs import function_values, vertex_areas
 
@@ -299,8 +298,6 @@ def _merge_tree(
     )
 
 
-@renamed_keywords(mass="areas")
-@keyword_only_after(2)
 def component_tree(mesh: MeshLike, f: np.ndarray, *, areas: Any = None) -> ComponentTree:
     """Vertex-weighted component tree: components of the sublevel sets ``{v : f[v] <= level}``.
 
@@ -312,7 +309,7 @@ def component_tree(mesh: MeshLike, f: np.ndarray, *, areas: Any = None) -> Compo
         Finite vertex function.
     areas : sparse matrix (n, n) or array_like (n,), optional
         Vertex areas, or a lumped mass whose diagonal gives them; default the mesh's
-        barycentric vertex areas. ``mass=`` is its deprecated name.
+        barycentric vertex areas.
 
     Returns
     -------
@@ -326,8 +323,6 @@ def component_tree(mesh: MeshLike, f: np.ndarray, *, areas: Any = None) -> Compo
     return _merge_tree(mesh.n_vertices, edges, edge_level, f, vertex_areas(mesh, areas))
 
 
-@renamed_keywords(mass="areas")
-@keyword_only_after(2)
 def edge_component_tree(
     mesh: MeshLike, edge_values: np.ndarray, *, areas: Any = None
 ) -> ComponentTree:

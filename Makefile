@@ -45,8 +45,10 @@ demo-bare: $(BARE_VENV)/.installed-test
 	$(BARE_BIN)/albo info sample:horse
 	$(BARE_BIN)/albo demo --out out-bare
 
+# The type checker's settings (strict on the core) are in pyproject.toml, [tool.mypy].
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/python -m mypy
 	$(BIN)/python -m pytest
 
 # The suite without the CHOLMOD backend (tests that need it skip with a reason).
@@ -58,6 +60,7 @@ test-bare: $(BARE_VENV)/.installed-test
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/python -m mypy
 
 clean:
 	rm -rf $(VENV) $(BARE_VENV) out out-bare build *.egg-info src/*.egg-info

@@ -54,5 +54,3 @@ def test_only_given_options_reach_the_operator(monkeypatch):
     assert calls[0] == ("alb", {})
     assert calls[1] == ("alb", {"alpha": 5.0, "angle": pytest.approx(1.5707963267948966)})
     assert calls[2] == ("lb", {"mass": "fem"})
-
-

@@ -21,14 +21,14 @@ import os
 import secrets
 from collections.abc import Iterator
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from albo.interrupt import sigint_raises
 
 __all__ = ["atomic_open", "atomic_path", "temporary_name"]
 
 
-def temporary_name(path: str | os.PathLike) -> Path:
+def temporary_name(path: str | os.PathLike[str]) -> Path:
     """A fresh hidden name beside ``path`` with the same suffix.
 
     Parameters
@@ -74,7 +74,7 @@ def _discard(path: Path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path to write; on success it replaces ``path`` atomically.
 
     Parameters
@@ -118,7 +118,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
 
 @contextlib.contextmanager
-def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator[IO]:
+def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) -> Iterator[IO[Any]]:
     """Open a temporary file for writing; on success it replaces ``path`` atomically.
 
     Parameters

@@ -17,7 +17,10 @@ import os
 import sys
 import warnings
 from collections.abc import Iterable, Iterator
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 __all__ = [
     "BROKEN_PIPE_EXIT",
@@ -121,7 +124,9 @@ def clean_warnings(console: Console) -> Iterator[None]:
         yield
 
 
-def progress(iterable: Iterable | None = None, *, console: Console, **options: Any) -> Any:
+def progress(
+    iterable: Iterable[object] | None = None, *, console: Console, **options: Any
+) -> tqdm:
     """A tqdm progress bar on the console's stream, drawn only on a terminal.
 
     Parameters

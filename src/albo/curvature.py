@@ -123,12 +123,13 @@ class Curvature(Immutable):
     @classmethod
     def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> Curvature:
         """Inverse of :meth:`to_arrays` (e.g. an opened ``.npz`` file)."""
-        return cls(*(arrays[name] for name in _ARRAY_FIELDS), str(arrays["curvature_method"]))
+        kmin, kmax, dmin, dmax, normals = (arrays[name] for name in _ARRAY_FIELDS)
+        return cls(kmin, kmax, dmin, dmax, normals, str(arrays["curvature_method"]))
 
-    def save(self, path: str | os.PathLike) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write the curvature to an ``.npz`` file; read it with :func:`load_curvature`."""
         with atomic_open(path, "wb") as handle:
-            np.savez_compressed(handle, **self.to_arrays())
+            np.savez_compressed(handle, allow_pickle=False, **self.to_arrays())
 
     def scaled(self, factor: float) -> Curvature:
         """Return the curvature with both values multiplied by ``factor`` (directions kept)."""
@@ -137,7 +138,7 @@ class Curvature(Immutable):
         )
 
 
-def load_curvature(path: str | os.PathLike) -> Curvature:
+def load_curvature(path: str | os.PathLike[str]) -> Curvature:
     """Read a :class:`Curvature` written by :meth:`Curvature.save` or ``albo curvature``.
 
     Parameters

@@ -177,7 +177,7 @@ class ShapePair:
         """
         from albo.io import parse_mesh
 
-        if self.correspondence != "barycentric":
+        if self.correspondence != "barycentric" or self.correspondence_path is None:
             raise ValueError(
                 f"{self.name}: the ground truth is {self.correspondence!r}, not barycentric "
                 f"({BARYCENTRIC_SUFFIX}); use labels()"

@@ -9,9 +9,15 @@ or 1/√λ of the eigenvalue is needed (WKS, GPS).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from albo.spectrum import Spectrum
+
+if TYPE_CHECKING:
+    from albo.mesh import MeshLike
 
 __all__ = ["default_energies", "default_times", "gps", "hks", "multi_angle", "sihks", "wks"]
 
@@ -90,7 +96,7 @@ def _heat_signature(spectrum: Spectrum, times: np.ndarray) -> tuple[np.ndarray, 
     return np.square(spectrum.vectors) @ decay.T, decay.sum(axis=1)
 
 
-def hks(spectrum: Spectrum, times: np.ndarray | None = None, *, scaled: bool = False) -> np.ndarray:
+def hks(spectrum: Spectrum, times: ArrayLike | None = None, *, scaled: bool = False) -> np.ndarray:
     """Heat kernel signature h_t(x) = Σᵢ e^{−λᵢt} φᵢ(x)² (Sun, Ovsjanikov, Guibas 2009).
 
     Parameters
@@ -113,7 +119,7 @@ def hks(spectrum: Spectrum, times: np.ndarray | None = None, *, scaled: bool = F
     return signature / trace if scaled else signature
 
 
-def _positive(name: str, values: np.ndarray) -> np.ndarray:
+def _positive(name: str, values: ArrayLike) -> np.ndarray:
     array = np.asarray(values, dtype=np.float64).reshape(-1)
     if array.size == 0 or not np.all(np.isfinite(array)) or np.any(array <= 0):
         raise ValueError(f"{name} must be finite and positive, got {values!r}")
@@ -266,14 +272,14 @@ MULTI_ANGLES = (0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4)
 
 
 def multi_angle(
-    mesh: object,
+    mesh: MeshLike,
     angles: tuple[float, ...] | list[float] = MULTI_ANGLES,
     *,
     kind: str = "wks",
     k: int = 100,
     n_samples: int = N_SAMPLES,
     alpha: float = 10.0,
-    **operator_options: object,
+    **operator_options: Any,
 ) -> np.ndarray:
     """HKS or WKS of the ALB at several rotations θ of its principal frame, side by side.
 
@@ -313,15 +319,15 @@ def multi_angle(
 
     if kind not in ("wks", "hks"):
         raise ValueError(f"multi_angle: kind must be 'wks' or 'hks', got {kind!r}")
-    angles = np.asarray(angles, dtype=np.float64).reshape(-1)
-    if angles.size == 0 or not np.all(np.isfinite(angles)):
+    rotations = np.asarray(angles, dtype=np.float64).reshape(-1)
+    if rotations.size == 0 or not np.all(np.isfinite(rotations)):
         raise ValueError(f"multi_angle needs at least one finite angle, got {angles!r}")
     if "angle" in operator_options or "curvature" in operator_options:
         raise ValueError("multi_angle sets 'angle' and 'curvature' itself; pass angles=")
     mesh = as_mesh(mesh)
     curvature = principal_curvature(mesh)
     blocks = []
-    for angle in angles:
+    for angle in rotations:
         op = anisotropic_laplacian(
             mesh, alpha=alpha, angle=float(angle), curvature=curvature, **operator_options
         )

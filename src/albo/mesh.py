@@ -12,13 +12,17 @@ Mesh *checking* (what is wrong with a mesh and how badly) lives in
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, TypeVar
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+
+if TYPE_CHECKING:
+    import trimesh
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "as_mesh",
@@ -37,6 +41,7 @@ __all__ = [
 ]
 
 T = TypeVar("T")
+OwnerT = TypeVar("OwnerT")
 _CACHE = "_albo_cache"  # the instance attribute holding an object's cache of derived data
 
 
@@ -67,7 +72,7 @@ def read_only(value: T) -> T:
     return value
 
 
-def cached(owner: Any, compute: Callable[..., T], *args: Any) -> T:
+def cached(owner: object, compute: Callable[..., T], *args: Hashable) -> T:
     """``compute(owner, *args)``, computed once per ``owner``, cached on it and read-only.
 
     The one cache of derived data (docs/design.md, Conventions): a :class:`Mesh` and a
@@ -106,10 +111,10 @@ class Immutable:
         self.__dict__.update(state)
 
 
-def derived(compute: Callable[[Any], T]) -> property:
+def derived(compute: Callable[[OwnerT], T]) -> property:
     """Decorator: a property computed once through :func:`cached` (read-only result)."""
 
-    def get(self: Any) -> T:
+    def get(self: OwnerT) -> T:
         return cached(self, compute)
 
     return property(get, doc=compute.__doc__)
@@ -520,8 +525,10 @@ class ReindexedMesh(NamedTuple):
         return np.flatnonzero(self.index_map >= 0)
 
 
-MeshLike = Any
-"""Anything :func:`as_mesh` accepts: a Mesh, a ``(V, F)`` pair or a ``trimesh.Trimesh``."""
+MeshLike: TypeAlias = "Mesh | tuple[ArrayLike, ArrayLike] | trimesh.Trimesh"
+"""Anything :func:`as_mesh` accepts: a Mesh, a ``(V, F)`` pair or a ``trimesh.Trimesh``.
+
+The one place to extend when the builders take more kinds of input."""
 
 
 def as_mesh(obj: MeshLike) -> Mesh:
@@ -541,7 +548,7 @@ def as_mesh(obj: MeshLike) -> Mesh:
     if isinstance(obj, Mesh):
         return obj
     if isinstance(obj, tuple | list) and len(obj) == 2:
-        return Mesh(obj[0], obj[1])
+        return Mesh(np.asarray(obj[0]), np.asarray(obj[1]))
     if hasattr(obj, "vertices") and hasattr(obj, "faces"):
         return Mesh(np.asarray(obj.vertices), np.asarray(obj.faces))
     raise TypeError(

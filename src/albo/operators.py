@@ -23,7 +23,7 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Protocol, TypeAlias, overload
 
 import numpy as np
 import scipy.sparse as sp
@@ -64,6 +64,7 @@ __all__ = [
     "load_operator",
     "mass_matrix",
     "Operator",
+    "HasMatrices",
     "OperatorLike",
     "stiffness_matrix",
 ]
@@ -114,7 +115,7 @@ class Operator(Immutable):
         """Number of vertices (rows of S and M)."""
         return self.stiffness.shape[0]
 
-    def save(self, path: str | os.PathLike) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write S, M, params and curvature to one ``.npz`` file.
 
         Read it back with :func:`load_operator`. Keys: ``stiffness_data``,
@@ -132,10 +133,10 @@ class Operator(Immutable):
         if self.curvature is not None:
             arrays.update(self.curvature.to_arrays())
         with atomic_open(path, "wb") as handle:
-            np.savez_compressed(handle, **arrays)
+            np.savez_compressed(handle, allow_pickle=False, **arrays)
 
 
-def load_operator(path: str | os.PathLike) -> Operator:
+def load_operator(path: str | os.PathLike[str]) -> Operator:
     """Read an :class:`Operator` written by :meth:`Operator.save` (or ``albo operator``).
 
     Parameters
@@ -350,6 +351,10 @@ def _fem_off_diagonal(
     return np.einsum("fpk,fpk->fp", rotated[:, _PAIR_A], applied[:, _PAIR_B]) / quarter_area
 
 
+@overload
+def _kept(geometry: _FaceGeometry, tensors: FaceTensors, m: int) -> FaceTensors: ...
+@overload
+def _kept(geometry: _FaceGeometry, tensors: np.ndarray | None, m: int) -> np.ndarray | None: ...
 def _kept(
     geometry: _FaceGeometry, tensors: FaceTensors | np.ndarray | None, m: int
 ) -> FaceTensors | np.ndarray | None:
@@ -791,8 +796,25 @@ def build(kind: str, mesh: MeshLike, /, **options: Any) -> Operator:
     return builder(mesh, **options)
 
 
-OperatorLike = Any
-"""Anything :func:`as_operator` accepts: an Operator or a ``(stiffness, mass)`` pair."""
+class HasMatrices(Protocol):
+    """An object with a stiffness and a mass matrix (and optionally ``params``, ``curvature``)."""
+
+    @property
+    def stiffness(self) -> sp.spmatrix | sp.sparray:
+        """The stiffness matrix S (n, n)."""
+        ...
+
+    @property
+    def mass(self) -> sp.spmatrix | sp.sparray:
+        """The mass matrix M (n, n)."""
+        ...
+
+
+OperatorLike: TypeAlias = (
+    "Operator | tuple[sp.spmatrix | sp.sparray, sp.spmatrix | sp.sparray] | HasMatrices"
+)
+"""Anything :func:`as_operator` accepts: an Operator, a ``(stiffness, mass)`` pair or an
+object with ``stiffness`` and ``mass`` matrices."""
 
 
 def as_operator(obj: OperatorLike) -> Operator:

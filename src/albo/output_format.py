@@ -37,7 +37,7 @@ def describe_formats(formats: Mapping[str, str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
 
 
-def check_output(path: str | os.PathLike, formats: Mapping[str, str], *, what: str) -> str:
+def check_output(path: str | os.PathLike[str], formats: Mapping[str, str], *, what: str) -> str:
     """The format ``path`` asks for, or a refusal before any work is done.
 
     Parameters

@@ -183,7 +183,7 @@ class Spectrum(Immutable):
             params["n_unconverged"] = int(np.count_nonzero(self.residuals[:k] > limits))
         return Spectrum(self.values[:k], self.vectors[:, :k], self.residuals[:k], params)
 
-    def save(self, path: str | os.PathLike) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write the spectrum to an ``.npz`` file (keys values, vectors, residuals, params).
 
         ``params`` is stored as JSON text; read the file back with :meth:`load`.
@@ -198,7 +198,7 @@ class Spectrum(Immutable):
             )
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> Spectrum:
+    def load(cls, path: str | os.PathLike[str]) -> Spectrum:
         """Read a spectrum written by :meth:`save`.
 
         Raises
@@ -346,12 +346,12 @@ def _boundary_vertices(
     n: int, mesh: MeshLike | None, boundary_vertices: np.ndarray | None
 ) -> np.ndarray:
     """Sorted unique boundary vertex indices for Dirichlet conditions."""
-    if boundary_vertices is None and mesh is None:
-        raise ValueError(
-            "boundary='dirichlet' needs the boundary: pass mesh=... (boundary edges are "
-            "taken from it) or boundary_vertices=... (vertex indices)"
-        )
     if boundary_vertices is None:
+        if mesh is None:
+            raise ValueError(
+                "boundary='dirichlet' needs the boundary: pass mesh=... (boundary edges are "
+                "taken from it) or boundary_vertices=... (vertex indices)"
+            )
         mesh = as_mesh(mesh)
         if mesh.n_vertices != n:
             raise ValueError(f"mesh has {mesh.n_vertices} vertices but the operator has {n}")
@@ -511,6 +511,7 @@ def eigen(
     )
     null, floor = _null_space(s_active, m_active, labels[active], free_components, sigma)
     backend = "lapack"
+    reduced: np.ndarray | None
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
             check_memory(

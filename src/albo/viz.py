@@ -18,7 +18,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -277,10 +277,11 @@ def render_panels(
     n_panels = len(meshes)
     titles = list(titles) if titles is not None else [""] * n_panels
     cameras = list(cameras) if cameras is not None else [None] * n_panels
+    clims: list[tuple[float, float] | None]
     if clim is None or (len(clim) == 2 and np.isscalar(clim[0])):
-        clims = [clim] * n_panels
+        clims = [cast("tuple[float, float] | None", clim)] * n_panels
     else:
-        clims = list(clim)
+        clims = list(cast("Sequence[tuple[float, float] | None]", clim))
     if not len(titles) == len(cameras) == len(clims) == n_panels:
         raise ValueError("titles, cameras and clim (when per panel) need one entry per mesh")
 
@@ -466,7 +467,8 @@ def plot_curves(
 
     figure = _figure(5.5, 4.0)
     axes = figure.add_subplot()
-    cycle = colormaps["tab10" if len(curves) <= 10 else "tab20"].colors
+    # tab10/tab20 are ListedColormaps, which have .colors
+    cycle = colormaps["tab10" if len(curves) <= 10 else "tab20"].colors  # type: ignore[attr-defined]
     for index, (name, y) in enumerate(curves.items()):
         y = np.asarray(y, dtype=np.float64)
         if y.shape != x.shape:

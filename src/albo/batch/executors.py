@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator
 from typing import Any
 
 import numpy as np
@@ -15,7 +15,7 @@ from albo.batch.worker import execute, lost_task_record
 
 __all__ = ["Results", "dask_results", "interruptible", "progress_bar", "serial_results"]
 
-Results = Iterator[tuple[Task, dict[str, Any], dict[str, np.ndarray]]]
+Results = Generator[tuple[Task, dict[str, Any], dict[str, np.ndarray]], None, None]
 
 
 def serial_results(tasks: list[Task], scheduler: str | None, workers: int | None) -> Results:

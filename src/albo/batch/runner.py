@@ -11,6 +11,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from time import perf_counter
+from typing import cast
 
 from albo import __version__
 from albo.batch.executors import dask_results, progress_bar, serial_results
@@ -224,7 +225,9 @@ def _display(path: Path) -> str:
 def _as_pipelines(steps: Sequence[Step] | Sequence[Sequence[Step]]) -> list[Sequence[Step]]:
     if isinstance(steps, Step):
         return [[steps]]
-    steps = list(steps)
-    if not steps:
+    given = list(steps)
+    if not given:
         raise ValueError("no steps given")
-    return [steps] if isinstance(steps[0], Step) else steps
+    if isinstance(given[0], Step):
+        return [cast(list[Step], given)]
+    return cast(list[Sequence[Step]], given)

@@ -88,7 +88,7 @@ def write_result(out: Path, record: dict[str, Any], arrays: dict[str, np.ndarray
     with sigint_deferred():
         if ok:
             with atomic_open(arrays_path, "wb") as stream:
-                np.savez(stream, **arrays)
+                np.savez(stream, allow_pickle=False, **arrays)
         with atomic_open(record_path) as stream:
             stream.write(document)
         if not ok:

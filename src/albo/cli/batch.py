@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import Any
 
 from albo.cli import EXIT_FAILURE, EXIT_OK
 from albo.cli._common import given_options, library_default
@@ -159,8 +160,10 @@ def parameter_sets(args: argparse.Namespace) -> list[tuple]:
         if args.alpha or args.angle:
             raise ValueError("--alpha and --angle do not apply to --operator lb")
         return [pipeline("lb", **outputs, **given_options(args, ("mass",)))]
-    alphas = [{"alpha": alpha} for alpha in args.alpha] if args.alpha else [{}]
-    angles = [{"angle": math.radians(angle)} for angle in args.angle] if args.angle else [{}]
+    alphas: list[dict[str, Any]] = [{"alpha": a} for a in args.alpha] if args.alpha else [{}]
+    angles: list[dict[str, Any]] = (
+        [{"angle": math.radians(angle)} for angle in args.angle] if args.angle else [{}]
+    )
     return [
         pipeline(args.operator, **outputs, **alpha, **angle, **chosen)
         for alpha in alphas

@@ -110,7 +110,11 @@ def write_descriptor(
         return
     with atomic_open(path, "wb") as handle:
         np.savez(
-            handle, descriptor=signature, **{axis_name: axis}, params=np.array(json.dumps(params))
+            handle,
+            allow_pickle=False,
+            descriptor=signature,
+            **{axis_name: axis},
+            params=np.array(json.dumps(params)),
         )
 
 

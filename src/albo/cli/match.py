@@ -232,7 +232,8 @@ def run(args: argparse.Namespace) -> int:
             )
             truth = None
             if args.truth is not None:
-                if args.repair:  # the truth refers to the files' vertices
+                if source_map is not None and target_map is not None:  # --repair: the truth
+                    # refers to the files' vertices
                     file_truth = read_truth(args.truth, len(target_map), len(source_map))
                     truth = remap_labels(file_truth, source_map, target_map)
                 else:

@@ -769,9 +769,10 @@ def topology(mesh: MeshLike, strength: int = 3, seed: int = 0) -> Deformed:
         gap = float(np.linalg.norm(ends[1] - ends[0]))
         if np.isfinite(dijkstra(graph, indices=int(i), limit=max(5 * gap, 10 * mean_edge))[j]):
             continue  # the two vertices are close on the surface too
-        disks = [_weld_disk(mesh, int(v), rings, faces_of) for v in (i, j)]
-        if disks[0] is None or disks[1] is None:
+        first, second = (_weld_disk(mesh, int(v), rings, faces_of) for v in (i, j))
+        if first is None or second is None:
             continue
+        disks = [first, second]
         touched = [np.concatenate([inner, loop]) for inner, _, loop in disks]
         near = [
             np.flatnonzero(np.asarray(mesh.adjacency[loop].sum(axis=0)).ravel() > 0)

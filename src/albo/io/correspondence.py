@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -170,7 +171,7 @@ class CorrespondenceError(MeshError):
     """
 
 
-def _read_int_table(path: Path, ndmin: int, expectation: str) -> np.ndarray:
+def _read_int_table(path: Path, ndmin: Literal[1, 2], expectation: str) -> np.ndarray:
     """Read a whitespace table of integers, turning parse failures into MeshError."""
     if not path.is_file():
         raise FileNotFoundError(f"no such correspondence file: {path}")
@@ -233,8 +234,8 @@ def read_correspondence(
                 f"{path.name} gives null triangles, not vertices: pass the null shape's "
                 "faces (null_faces=...) to read it"
             )
-        labels = read_barycentric(path, null_faces, n_deformed, deformed_name=deformed_name)
-        labels = labels.labels()
+        barycentric = read_barycentric(path, null_faces, n_deformed, deformed_name=deformed_name)
+        labels = barycentric.labels()
         if labels.max(initial=-1) >= n_null:
             raise ValueError(f"{path.name}: null_faces index beyond the null's {n_null} vertices")
     elif not path.name.endswith("_ref.txt"):

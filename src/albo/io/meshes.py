@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
 from albo.atomic import atomic_path
-from albo.mesh import Mesh, MeshError, ReindexedMesh, as_mesh
+from albo.mesh import Mesh, MeshError, MeshLike, ReindexedMesh, as_mesh
 from albo.validation import MeshWarning, check
 from albo.validation import repair as repair_mesh
 
@@ -308,8 +309,9 @@ def _read_with_trimesh(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
         raise MeshError(
             f"{path.name}: could not be parsed as {path.suffix[1:].upper()}: {exc}"
         ) from None
-    vertices = np.asarray(loaded.vertices, dtype=np.float64)
-    faces = np.asarray(loaded.faces, dtype=np.int64).reshape(-1, 3)
+    # force='mesh' makes trimesh return one Trimesh
+    vertices = np.asarray(cast("trimesh.Trimesh", loaded).vertices, dtype=np.float64)
+    faces = np.asarray(cast("trimesh.Trimesh", loaded).faces, dtype=np.int64).reshape(-1, 3)
     if len(faces) == 0:
         raw = trimesh.load(path, process=False)
         points = len(getattr(raw, "vertices", ()))
@@ -404,7 +406,7 @@ def off_vertex_count(path: str | Path) -> int:
 
 def save_mesh(
     path: str | Path,
-    mesh,
+    mesh: MeshLike,
     *,
     vertex_colors: np.ndarray | None = None,
     vertex_data: dict[str, np.ndarray] | None = None,

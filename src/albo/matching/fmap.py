@@ -208,9 +208,9 @@ class MapEnergy:
             solver = "exact" if k_y * (k_x - 1) <= EXACT_LIMIT else "lbfgs"
         matrix = np.zeros(self.shape)
         matrix[:, 0] = self.first_column
-        free = np.ones(self.shape, dtype=bool)
-        free[:, 0] = False
-        free = free.ravel()
+        unknown = np.ones(self.shape, dtype=bool)
+        unknown[:, 0] = False
+        free = unknown.ravel()
         if solver == "exact":
             hessian, linear = self.hessian()
             right = linear[free] - hessian[np.ix_(free, ~free)] @ self.first_column

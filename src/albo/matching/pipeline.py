@@ -207,7 +207,7 @@ def match_fmap(
         samples = ZOOMOUT_SAMPLES if size > FULL_ZOOMOUT_UP_TO else None
     elif samples is not None and (isinstance(samples, str) or samples < 1):
         raise ValueError(f"samples must be a positive int, 'auto' or None, got {samples!r}")
-    if desc_x is None:
+    if desc_x is None or desc_y is None:
         desc_x, desc_y = fmap_wks(x.spectrum), fmap_wks(y.spectrum)
     fmap = functional_map(x, y, desc_x, desc_y, **fmap_options)
     if refine == "zoomout":

@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,7 +40,7 @@ from scipy.sparse.csgraph import connected_components
 
 from albo.descriptors import gps
 from albo.mesh import MeshLike, as_mesh
-from albo.regions.inputs import vertex_areas
+from albo.regions.inputs import AreasLike, vertex_areas
 from albo.regions.regionset import RegionSet
 from albo.spectrum import Spectrum
 
@@ -314,7 +314,7 @@ def consensus_from_labelings(
             f"{len(representatives) ** 2 * 8 / 1e9:.1f} GB: use fewer runs or clusters"
         )
     super_weights = np.bincount(super_vertex, weights=weights)
-    super_weights /= super_weights.sum()
+    super_weights = super_weights / super_weights.sum()
     coassociation = _coassociation(label_matrix[representatives])
     k = min(n_clusters, len(representatives))
     if max_iter is None:
@@ -396,7 +396,7 @@ def consensus_segmentation(
     seed: int = 0,
     min_area: float = 0.01,
     weights: Literal["area", "uniform"] = "area",
-    areas: Any = None,
+    areas: AreasLike = None,
     tol: float = 1e-7,
     max_iter: int | None = None,
 ) -> RegionSet:
@@ -468,7 +468,7 @@ def consensus_segmentation(
         label_matrix, vertex_weights, n_clusters=n_clusters, tol=tol, max_iter=max_iter
     )
     return RegionSet(
-        label_regions(mesh, result.labels, areas=areas, min_area=min_area),
+        tuple(label_regions(mesh, result.labels, areas=areas, min_area=min_area)),
         extras={"labels": result.labels, "objective": result.objective},
         detector="consensus",
         params={

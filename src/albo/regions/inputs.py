@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TypeAlias, cast
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import ArrayLike
 
 from albo.mesh import Mesh
 
-__all__ = ["function_values", "vertex_areas"]
+__all__ = ["AreasLike", "function_values", "vertex_areas"]
+
+AreasLike: TypeAlias = "sp.spmatrix | sp.sparray | ArrayLike | None"
+"""The ``areas=`` of every detector: a lumped mass (n, n), a vector (n,), or None."""
 
 
-def vertex_areas(mesh: Mesh, areas: Any = None) -> np.ndarray:
+def vertex_areas(mesh: Mesh, areas: AreasLike = None) -> np.ndarray:
     """Vertex areas (n,): a lumped mass's diagonal, a vector, or the mesh's barycentric areas.
 
     Parameters
@@ -41,7 +45,9 @@ def vertex_areas(mesh: Mesh, areas: Any = None) -> np.ndarray:
                 "degenerate faces); load the mesh with albo.load_repaired(path) or pass areas="
             )
         return default
-    values = np.asarray(areas.diagonal() if sp.issparse(areas) else areas, dtype=np.float64)
+    if sp.issparse(areas):  # a lumped mass: its diagonal
+        areas = cast("sp.spmatrix", areas).diagonal()
+    values = np.asarray(areas, dtype=np.float64)
     if values.shape != (mesh.n_vertices,):
         raise ValueError(
             f"areas must be an (n, n) lumped mass or an (n,) vector with n = {mesh.n_vertices}, "
@@ -52,7 +58,7 @@ def vertex_areas(mesh: Mesh, areas: Any = None) -> np.ndarray:
     return values
 
 
-def function_values(values: Any, count: int, what: str) -> np.ndarray:
+def function_values(values: ArrayLike, count: int, what: str) -> np.ndarray:
     """``values`` as a float64 vector of shape (count,); ValueError if not, or not finite."""
     values = np.asarray(values, dtype=np.float64)
     if values.shape != (count,):

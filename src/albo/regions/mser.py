@@ -28,13 +28,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal, get_args
+from typing import Any, Literal, cast, get_args
 
 import numpy as np
 
 from albo.descriptors import default_times, hks
 from albo.mesh import Mesh, MeshLike, as_mesh
-from albo.regions.inputs import function_values, vertex_areas
+from albo.operators import Operator
+from albo.regions.inputs import AreasLike, function_values, vertex_areas
 from albo.regions.regionset import RegionSet
 from albo.regions.tree import (
     ComponentTree,
@@ -56,6 +57,7 @@ __all__ = [
 
 Polarity = Literal["min", "max", "both"]
 Stability = Literal["one-sided", "two-sided"]
+Kind = Literal["hks", "commute", "diffusion", "heat"]
 #: The variations :func:`select_stable` measures (see the module docstring, item 2).
 STABILITIES: tuple[str, ...] = get_args(Stability)
 
@@ -192,7 +194,7 @@ class _Selection:
     max_variation: float
     min_diversity: float
     polarity: str
-    stability: str
+    stability: Stability
 
     def params(self, **leading: Any) -> dict[str, Any]:
         """The ``RegionSet.params`` record: ``leading`` entries first, then the settings.
@@ -255,7 +257,8 @@ def _detect(
     sides = _polarities(selection.polarity)
     total_area = float(areas.sum())
     value_range = float(values.max() - values.min()) if values.size else 0.0
-    vertices, level, fraction, variation, signs = [], [], [], [], []
+    vertices: list[np.ndarray] = []
+    level, fraction, variation, signs = [], [], [], []
     for side in sides if value_range > 0.0 else []:  # a constant function has no regions
         sign = 1.0 if side == "min" else -1.0
         tree = build_tree(sign * values)
@@ -274,13 +277,13 @@ def _detect(
         fraction.append(tree.area[nodes] / total_area)
         variation.append(node_variation[nodes])
         signs.append(np.full(len(nodes), side))
-    values = {
+    region_values = {
         "level": np.concatenate(level) if level else np.zeros(0),
         "area_fraction": np.concatenate(fraction) if fraction else np.zeros(0),
         "variation": np.concatenate(variation) if variation else np.zeros(0),
         "polarity": np.concatenate(signs) if signs else np.zeros(0, dtype="<U3"),
     }
-    return RegionSet(vertices, values, params=params, detector="mser")
+    return RegionSet(tuple(vertices), region_values, params=params, detector="mser")
 
 
 def mser(
@@ -293,7 +296,7 @@ def mser(
     max_variation: float = 0.25,
     min_diversity: float = 0.2,
     polarity: Polarity = "both",
-    areas: Any = None,
+    areas: AreasLike = None,
     stability: Stability = "one-sided",
 ) -> RegionSet:
     """Maximally stable components of the level sets of a vertex function.
@@ -343,7 +346,7 @@ def mser(
 
 
 def _spectrum_and_areas(
-    op_or_spectrum: Any, mesh: Mesh, areas: Any, k: int
+    op_or_spectrum: Operator | Spectrum, mesh: Mesh, areas: AreasLike, k: int
 ) -> tuple[Spectrum, np.ndarray]:
     """The eigenpairs to use (computed for an Operator) and the vertex areas (n,)."""
     if isinstance(op_or_spectrum, Spectrum):
@@ -398,7 +401,7 @@ def _edge_distances(spectrum: Spectrum, edges: np.ndarray, kind: str, t: float) 
     return result
 
 
-def resolve_kind(weighting: str, kind: str | None) -> str:
+def resolve_kind(weighting: str, kind: str | None) -> Kind:
     """Check a weighting/kind pair of :func:`diffusion_mser` and fill in the default kind.
 
     Returns ``kind``, or ``"hks"`` (vertex) / ``"diffusion"`` (edge) when it is None.
@@ -411,23 +414,23 @@ def resolve_kind(weighting: str, kind: str | None) -> str:
         raise ValueError(
             f"kind {kind!r} does not go with {weighting} weighting; use one of {allowed}"
         )
-    return kind
+    return cast(Kind, kind)
 
 
 def diffusion_mser(
-    op_or_spectrum: Any,
+    op_or_spectrum: Operator | Spectrum,
     mesh: MeshLike,
     *,
     t: float | None = None,
     weighting: Literal["vertex", "edge"] = "vertex",
-    kind: Literal["hks", "commute", "diffusion", "heat"] | None = None,
+    kind: Kind | None = None,
     delta: float = 0.02,
     min_area: float = 0.005,
     max_area: float = 0.75,
     max_variation: float = 0.25,
     min_diversity: float = 0.2,
     polarity: Polarity | None = None,
-    areas: Any = None,
+    areas: AreasLike = None,
     k: int = 100,
     stability: Stability = "one-sided",
 ) -> RegionSet:

@@ -15,13 +15,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike
 
 from albo.atomic import atomic_open
 
 __all__ = ["RegionSet", "read_only"]
 
 
-def read_only(array: Any, dtype: Any = None) -> np.ndarray:
+def read_only(array: ArrayLike, dtype: DTypeLike | None = None) -> np.ndarray:
     """A read-only copy of ``array`` (optionally converted to ``dtype``)."""
     copy = np.array(array, dtype=dtype, copy=True)
     copy.setflags(write=False)
@@ -149,7 +150,8 @@ class RegionSet:
         flat = np.asarray(arrays[f"{start}vertices"])
         regions = [flat[a:b] for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
         fixed = {f"{start}{name}" for name in ("vertices", "offsets", "params", "detector")}
-        values, extras = {}, {}
+        values: dict[str, np.ndarray] = {}
+        extras: dict[str, np.ndarray] = {}
         for key in arrays:
             if key.startswith(start) and key not in fixed:
                 array = np.asarray(arrays[key])
@@ -161,7 +163,7 @@ class RegionSet:
         params = arrays.get(f"{start}params")
         detector = arrays.get(f"{start}detector")
         return cls(
-            regions,
+            tuple(regions),
             values,
             extras,
             params={} if params is None else json.loads(str(params)),
@@ -171,7 +173,7 @@ class RegionSet:
     def save(self, path: str | os.PathLike, prefix: str = "region") -> None:
         """Write :meth:`to_arrays` to a compressed ``.npz`` file at exactly ``path``."""
         with atomic_open(path, "wb") as handle:
-            np.savez_compressed(handle, **self.to_arrays(prefix))
+            np.savez_compressed(handle, allow_pickle=False, **self.to_arrays(prefix))
 
     @classmethod
     def load(cls, path: str | os.PathLike, prefix: str = "region") -> RegionSet:

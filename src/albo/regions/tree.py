@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -26,7 +25,7 @@ from scipy.sparse.csgraph import (
 )
 
 from albo.mesh import MeshLike, as_mesh
-from albo.regions.inputs import function_values, vertex_areas
+from albo.regions.inputs import AreasLike, function_values, vertex_areas
 
 __all__ = [
     "ComponentTree",
@@ -298,7 +297,7 @@ def _merge_tree(
     )
 
 
-def component_tree(mesh: MeshLike, f: np.ndarray, *, areas: Any = None) -> ComponentTree:
+def component_tree(mesh: MeshLike, f: np.ndarray, *, areas: AreasLike = None) -> ComponentTree:
     """Vertex-weighted component tree: components of the sublevel sets ``{v : f[v] <= level}``.
 
     Parameters
@@ -324,7 +323,7 @@ def component_tree(mesh: MeshLike, f: np.ndarray, *, areas: Any = None) -> Compo
 
 
 def edge_component_tree(
-    mesh: MeshLike, edge_values: np.ndarray, *, areas: Any = None
+    mesh: MeshLike, edge_values: np.ndarray, *, areas: AreasLike = None
 ) -> ComponentTree:
     """Edge-weighted component tree: components of the graphs ``{e : w[e] <= level}``.
 

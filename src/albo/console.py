@@ -124,9 +124,7 @@ def clean_warnings(console: Console) -> Iterator[None]:
         yield
 
 
-def progress(
-    iterable: Iterable[object] | None = None, *, console: Console, **options: Any
-) -> tqdm:
+def progress(iterable: Iterable[object] | None = None, *, console: Console, **options: Any) -> tqdm:
     """A tqdm progress bar on the console's stream, drawn only on a terminal.
 
     Parameters

@@ -33,8 +33,10 @@ _PUBLIC = {
     "repair": "validation",
     # geometry and operators
     "Curvature": "curvature",
+    "CurvatureSettings": "curvature",
     "principal_curvature": "curvature",
     "load_curvature": "curvature",
+    "Anisotropy": "tensor",
     "anisotropy_tensor": "tensor",
     "Operator": "operators",
     "anisotropic_laplacian": "operators",

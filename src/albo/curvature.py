@@ -51,10 +51,12 @@ from albo.mesh import (
     read_only,
     row_norms,
 )
+from albo.options import resolve_options
 
 __all__ = [
     "CURVATURE_METHODS",
     "Curvature",
+    "CurvatureSettings",
     "eigen_in_plane",
     "half_angle",
     "load_curvature",
@@ -66,6 +68,47 @@ __all__ = [
 ]
 
 CURVATURE_METHODS = ("normal_cycle", "reference")
+
+
+@dataclass(frozen=True)
+class CurvatureSettings:
+    """How :func:`principal_curvature` estimates the curvature of a build, as one value.
+
+    The ``curvature_settings=`` of :func:`albo.anisotropic_laplacian` and
+    :func:`albo.kim_laplacian`, which also take the fields as the flat keywords
+    ``curvature_method``, ``rings``, ``smoothing`` (either form, never one option in both:
+    :mod:`albo.options`).
+
+    Attributes
+    ----------
+    method : {"normal_cycle", "reference"}, default "normal_cycle"
+    rings, smoothing : int, defaults 1 and 3
+        As in :func:`principal_curvature`.
+    """
+
+    method: str = "normal_cycle"
+    rings: int = 1
+    smoothing: int = 3
+
+    @classmethod
+    def resolve(
+        cls,
+        given: CurvatureSettings | None,
+        caller: str,
+        *,
+        curvature_method: str,
+        rings: int,
+        smoothing: int,
+    ) -> CurvatureSettings:
+        """The settings of a call: ``given``, or the flat keywords."""
+        flat = {
+            "curvature_method": ("method", curvature_method),
+            "rings": ("rings", rings),
+            "smoothing": ("smoothing", smoothing),
+        }
+        return resolve_options(cls, given, flat, caller=caller, keyword="curvature_settings")
+
+
 # Symmetric 3×3 tensors are stored component-major: their 6 entries xx, yy, zz, xy, xz, yz
 # as an array of shape (6, k).
 _ARRAY_FIELDS = ("kmin", "kmax", "dmin", "dmax", "normals")

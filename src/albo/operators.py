@@ -31,6 +31,7 @@ import scipy.sparse as sp
 from albo.atomic import atomic_open
 from albo.curvature import (
     Curvature,
+    CurvatureSettings,
     principal_curvature,
     vertex_frames,
 )
@@ -45,6 +46,7 @@ from albo.mesh import (
     sort_with_order,
 )
 from albo.tensor import (
+    Anisotropy,
     FaceTensors,
     PsiLike,
     face_basis,
@@ -499,10 +501,12 @@ def _prefetch(mesh: Mesh, *, kind: str, mass: str, estimate: tuple[str, int, int
 
 
 def _curvature_for(
-    mesh: Mesh, curvature: Curvature | None, method: str, rings: int, smoothing: int, factor: float
+    mesh: Mesh, curvature: Curvature | None, settings: CurvatureSettings, factor: float
 ) -> Curvature:
     if curvature is None:
-        return principal_curvature(mesh, method=method, rings=rings, smoothing=smoothing)
+        return principal_curvature(
+            mesh, method=settings.method, rings=settings.rings, smoothing=settings.smoothing
+        )
     if curvature.n != mesh.n_vertices:
         raise ValueError(f"curvature has {curvature.n} vertices but the mesh has {mesh.n_vertices}")
     # lengths scaled by `factor` → curvature (1/length) scaled by 1/factor
@@ -573,59 +577,47 @@ def _curvature_operator(
     kind: str,
     mesh: MeshLike,
     *,
-    alpha: float,
-    psi: PsiLike,
-    pairing: str,
-    angle: float,
+    anisotropy: Anisotropy,
+    settings: CurvatureSettings,
     curvature: Curvature | None,
-    curvature_method: str,
     mass: str,
     normalize_area: bool,
-    normalize_tensor: bool,
-    curvature_scale: str | float,
-    rings: int,
-    smoothing: int,
 ) -> Operator:
     """Shared body of :func:`anisotropic_laplacian` ("alb") and :func:`kim_laplacian` ("kim")."""
     _check_mass(mass)
     mesh, factor = _prepare(mesh, normalize_area)
-    estimate = None if curvature is not None else (curvature_method, int(rings), int(smoothing))
+    estimate = (
+        None
+        if curvature is not None
+        else (settings.method, int(settings.rings), int(settings.smoothing))
+    )
     _prefetch(mesh, kind=kind, mass=mass, estimate=estimate)
     _require_surface(mesh)
     geometry = _FaceGeometry.of(mesh)
     mass_matrix = _mass(mesh, geometry, mass)
-    curvature = _curvature_for(mesh, curvature, curvature_method, rings, smoothing, factor)
-    tensors = face_tensors(
-        mesh,
-        curvature,
-        alpha,
-        psi=psi,
-        pairing=pairing,
-        angle=angle,
-        normalize_tensor=normalize_tensor,
-        curvature_scale=curvature_scale,
-    )
+    curvature = _curvature_for(mesh, curvature, settings, factor)
+    tensors = face_tensors(mesh, curvature, anisotropy=anisotropy)
     if kind == "alb":
         stiffness = _stiffness(mesh, geometry, tensors)
     else:
         off = _kim_off_diagonal(geometry, _kept(geometry, tensors, mesh.n_faces))
         stiffness = _pair_matrix(mesh, geometry, off)
-    resolved_scale = resolve_curvature_scale(curvature, curvature_scale)
+    resolved_scale = resolve_curvature_scale(curvature, anisotropy.curvature_scale)
     params = {
         "kind": kind,
-        "alpha": float(alpha),
-        "psi": _psi_name(psi),
-        "pairing": pairing,
-        "angle": float(angle),
+        "alpha": float(anisotropy.alpha),
+        "psi": _psi_name(anisotropy.psi),
+        "pairing": anisotropy.pairing,
+        "angle": float(anisotropy.angle),
         "mass": mass,
         "curvature_method": curvature.method,
         "curvature_scale": (
             resolved_scale if isinstance(resolved_scale, str) else float(resolved_scale)
         ),
-        "rings": int(rings),
-        "smoothing": int(smoothing),
+        "rings": int(settings.rings),
+        "smoothing": int(settings.smoothing),
         "normalize_area": bool(normalize_area),
-        "normalize_tensor": bool(normalize_tensor),
+        "normalize_tensor": bool(anisotropy.normalize_tensor),
         **_mesh_params(mesh),
     }
     return Operator(stiffness, mass_matrix, params, curvature)
@@ -646,6 +638,8 @@ def anisotropic_laplacian(
     curvature_scale: str | float = "auto",
     rings: int = 1,
     smoothing: int = 3,
+    anisotropy: Anisotropy | None = None,
+    curvature_settings: CurvatureSettings | None = None,
 ) -> Operator:
     """The anisotropic Laplace-Beltrami operator Δ_D f = div(D_α ∇f) of Andreux et al. (2014).
 
@@ -676,6 +670,13 @@ def anisotropic_laplacian(
         and ``"none"`` for reference curvature. See ``docs/operator.md``.
     rings, smoothing : int
         Passed to :func:`albo.principal_curvature` when ``curvature`` is None.
+    anisotropy : Anisotropy, optional
+        ``alpha``, ``psi``, ``pairing``, ``angle``, ``normalize_tensor`` and
+        ``curvature_scale`` as one value (:class:`albo.tensor.Anisotropy`).
+    curvature_settings : CurvatureSettings, optional
+        ``curvature_method``, ``rings`` and ``smoothing`` as one value
+        (:class:`albo.curvature.CurvatureSettings`). Either form of an option, never
+        both: a flat keyword away from its default beside its object raises ``TypeError``.
 
     Returns
     -------
@@ -686,18 +687,26 @@ def anisotropic_laplacian(
     return _curvature_operator(
         "alb",
         mesh,
-        alpha=alpha,
-        psi=psi,
-        pairing=pairing,
-        angle=angle,
+        anisotropy=Anisotropy.resolve(
+            anisotropy,
+            "anisotropic_laplacian",
+            alpha=alpha,
+            psi=psi,
+            pairing=pairing,
+            angle=angle,
+            normalize_tensor=normalize_tensor,
+            curvature_scale=curvature_scale,
+        ),
+        settings=CurvatureSettings.resolve(
+            curvature_settings,
+            "anisotropic_laplacian",
+            curvature_method=curvature_method,
+            rings=rings,
+            smoothing=smoothing,
+        ),
         curvature=curvature,
-        curvature_method=curvature_method,
         mass=mass,
         normalize_area=normalize_area,
-        normalize_tensor=normalize_tensor,
-        curvature_scale=curvature_scale,
-        rings=rings,
-        smoothing=smoothing,
     )
 
 
@@ -716,6 +725,8 @@ def kim_laplacian(
     curvature_scale: str | float = "auto",
     rings: int = 1,
     smoothing: int = 3,
+    anisotropy: Anisotropy | None = None,
+    curvature_settings: CurvatureSettings | None = None,
 ) -> Operator:
     """Edge-reweighted curvature-aware Laplacian (discretization of Kim et al., ICCV 2013).
 
@@ -729,7 +740,8 @@ def kim_laplacian(
     Parameters
     ----------
     mesh, alpha, psi, pairing, angle, curvature, curvature_method, mass,
-    normalize_area, normalize_tensor, curvature_scale, rings, smoothing
+    normalize_area, normalize_tensor, curvature_scale, rings, smoothing, anisotropy,
+    curvature_settings
         As in :func:`anisotropic_laplacian`.
 
     Returns
@@ -740,18 +752,26 @@ def kim_laplacian(
     return _curvature_operator(
         "kim",
         mesh,
-        alpha=alpha,
-        psi=psi,
-        pairing=pairing,
-        angle=angle,
+        anisotropy=Anisotropy.resolve(
+            anisotropy,
+            "kim_laplacian",
+            alpha=alpha,
+            psi=psi,
+            pairing=pairing,
+            angle=angle,
+            normalize_tensor=normalize_tensor,
+            curvature_scale=curvature_scale,
+        ),
+        settings=CurvatureSettings.resolve(
+            curvature_settings,
+            "kim_laplacian",
+            curvature_method=curvature_method,
+            rings=rings,
+            smoothing=smoothing,
+        ),
         curvature=curvature,
-        curvature_method=curvature_method,
         mass=mass,
         normalize_area=normalize_area,
-        normalize_tensor=normalize_tensor,
-        curvature_scale=curvature_scale,
-        rings=rings,
-        smoothing=smoothing,
     )
 
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 import warnings
 import weakref
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -44,12 +45,14 @@ from albo.curvature import (
     symmetric_outer,
 )
 from albo.mesh import Mesh, MeshLike, as_mesh, cached, cross_rows, read_only, row_norms
+from albo.options import resolve_options
 
 __all__ = [
     "CURVATURE_SCALES",
     "INSULATING",
     "PAIRINGS",
     "PSI_FUNCTIONS",
+    "Anisotropy",
     "anisotropy_tensor",
     "curvature_length_scale",
     "face_basis",
@@ -65,6 +68,37 @@ __all__ = [
 
 PsiLike = str | Callable[[np.ndarray, float], np.ndarray]
 CURVATURE_SCALES = ("mean_edge", "sqrt_area", "none")
+
+
+@dataclass(frozen=True)
+class Anisotropy:
+    """How curvature shapes the face tensors D_α (paper Eqs. 3–4), as one value.
+
+    The ``anisotropy=`` of :func:`anisotropy_tensor`, :func:`face_tensors`,
+    :func:`albo.anisotropic_laplacian` and :func:`albo.kim_laplacian`, which also take
+    each field as a flat keyword of the same name (either form, never one option in
+    both: :mod:`albo.options`).
+
+    Attributes
+    ----------
+    alpha, psi, pairing, angle, normalize_tensor, curvature_scale
+        As in :func:`anisotropy_tensor`; the defaults are its defaults.
+    """
+
+    alpha: float = 10.0
+    psi: PsiLike = "rational"
+    pairing: str = "own"
+    angle: float = 0.0
+    normalize_tensor: bool = False
+    curvature_scale: str | float = "auto"
+
+    @classmethod
+    def resolve(cls, given: Anisotropy | None, caller: str, **flat: object) -> Anisotropy:
+        """The anisotropy of a call: ``given``, or the flat keywords ``flat`` (same names)."""
+        fields = {name: (name, value) for name, value in flat.items()}
+        return resolve_options(cls, given, fields, caller=caller, keyword="anisotropy")
+
+
 PAIRINGS = ("own", "cross")
 INSULATING = 1e-8
 """A face whose largest diffusivity is below this fraction of the largest on the mesh
@@ -354,19 +388,20 @@ class FaceTensors(NamedTuple):
 def face_tensors(
     mesh: MeshLike,
     curvature: Curvature,
-    alpha: float,
+    alpha: float = 10.0,
     *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
     normalize_tensor: bool = False,
     curvature_scale: str | float = "auto",
+    anisotropy: Anisotropy | None = None,
 ) -> FaceTensors:
     """Per-face anisotropy tensors in compact form; see :func:`anisotropy_tensor`.
 
     Parameters
     ----------
-    mesh, curvature, alpha, psi, pairing, angle, normalize_tensor, curvature_scale
+    mesh, curvature, alpha, psi, pairing, angle, normalize_tensor, curvature_scale, anisotropy
         As in :func:`anisotropy_tensor`.
 
     Returns
@@ -374,19 +409,36 @@ def face_tensors(
     FaceTensors
         Arrays of m faces; ``.full()`` gives the (m, 3, 3) matrices.
     """
-    mesh = as_mesh(mesh)
-    alpha = float(alpha)
+    options = Anisotropy.resolve(
+        anisotropy,
+        "face_tensors",
+        alpha=alpha,
+        psi=psi,
+        pairing=pairing,
+        angle=angle,
+        normalize_tensor=normalize_tensor,
+        curvature_scale=curvature_scale,
+    )
+    return _face_tensors(as_mesh(mesh), curvature, options)
+
+
+def _face_tensors(mesh: Mesh, curvature: Curvature, options: Anisotropy) -> FaceTensors:
+    """The body of :func:`face_tensors`, on one resolved :class:`Anisotropy`."""
+    psi, pairing, angle = options.psi, options.pairing, options.angle
+    alpha = float(options.alpha)
     if not np.isfinite(alpha) or alpha < 0:
         raise ValueError(f"alpha must be a finite number >= 0, got {alpha}")
     if pairing not in PAIRINGS:
         raise ValueError(f"unknown pairing {pairing!r}; choose one of {PAIRINGS}")
     face = face_curvature(mesh, curvature)
-    scale = curvature_length_scale(mesh, resolve_curvature_scale(curvature, curvature_scale))
+    scale = curvature_length_scale(
+        mesh, resolve_curvature_scale(curvature, options.curvature_scale)
+    )
     psi_m = _diffusivities(psi, face.kappa_m * scale, alpha)
     psi_M = _diffusivities(psi, face.kappa_M * scale, alpha)
     along_m, along_M = (psi_m, psi_M) if pairing == "own" else (psi_M, psi_m)
     largest = np.maximum(along_m, along_M)
-    if normalize_tensor:
+    if options.normalize_tensor:
         root_det = np.sqrt(along_m * along_M)
         positive = root_det > 0
         along_m = np.divide(along_m, root_det, out=np.zeros_like(along_m), where=positive)
@@ -408,13 +460,14 @@ def face_tensors(
 def anisotropy_tensor(
     mesh: MeshLike,
     curvature: Curvature,
-    alpha: float,
+    alpha: float = 10.0,
     *,
     psi: PsiLike = "rational",
     pairing: str = "own",
     angle: float = 0.0,
     normalize_tensor: bool = False,
     curvature_scale: str | float = "auto",
+    anisotropy: Anisotropy | None = None,
 ) -> np.ndarray:
     """Per-face anisotropic diffusion tensors D_α.
 
@@ -424,7 +477,7 @@ def anisotropy_tensor(
         Mesh with n vertices and m faces.
     curvature : Curvature
         Per-vertex principal curvature of ``mesh``.
-    alpha : float >= 0
+    alpha : float >= 0, default 10.0
         Anisotropy strength; 0 gives the face-plane identity I − n nᵀ exactly.
     psi : {"rational", "exp"} or callable, default "rational"
         Damping ψ_α(κ); a callable gets ``(kappa, alpha)`` arrays/floats and
@@ -439,6 +492,9 @@ def anisotropy_tensor(
     curvature_scale : {"auto", "mean_edge", "sqrt_area", "none"} or float, default "auto"
         Length ℓ multiplying κ before ψ (α acts on the dimensionless κ·ℓ); ``"auto"``
         is ``"mean_edge"`` for normal-cycle and ``"none"`` for reference curvature.
+    anisotropy : Anisotropy, optional
+        All of the above as one value, instead of the flat keywords (giving an option in
+        both raises ``TypeError``).
 
     Returns
     -------
@@ -446,13 +502,14 @@ def anisotropy_tensor(
         Symmetric positive semi-definite tensors acting on the face plane
         (D n_f = 0). Zero on zero-area faces.
     """
-    return face_tensors(
-        mesh,
-        curvature,
-        alpha,
+    options = Anisotropy.resolve(
+        anisotropy,
+        "anisotropy_tensor",
+        alpha=alpha,
         psi=psi,
         pairing=pairing,
         angle=angle,
         normalize_tensor=normalize_tensor,
         curvature_scale=curvature_scale,
-    ).full()
+    )
+    return _face_tensors(as_mesh(mesh), curvature, options).full()

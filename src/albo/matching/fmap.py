@@ -41,6 +41,7 @@ from albo.matching.terms import (
     normalize_descriptors,
     orientation_operators,
 )
+from albo.options import resolve_options
 
 __all__ = [
     "DEFAULT_SIZE",
@@ -49,6 +50,7 @@ __all__ = [
     "SOLVERS",
     "FunctionalMap",
     "MapEnergy",
+    "MapWeights",
     "functional_map",
     "map_energy",
 ]
@@ -57,6 +59,29 @@ DEFAULT_WEIGHTS = {"descriptor": 1.0, "laplacian": 1e-2, "commutativity": 1e-1, 
 """Default weights w (only their ratios matter). Descriptor, Laplacian and descriptor
 commutativity weights are the usual pyFM example settings; the orientation term is on because
 left–right symmetric shapes flip without it (measured in ``docs/matching.md``)."""
+
+
+@dataclass(frozen=True)
+class MapWeights:
+    """The relative weights w ≥ 0 of the four energy terms, as one value.
+
+    The ``weights=`` of :func:`functional_map` and :func:`map_energy`, which also take
+    them as the flat keywords ``descriptor_weight``, ``laplacian_weight``,
+    ``commutativity_weight``, ``orientation_weight`` (either form, never one weight in
+    both: :mod:`albo.options`). Defaults :data:`DEFAULT_WEIGHTS`; only ratios matter.
+    """
+
+    descriptor: float = DEFAULT_WEIGHTS["descriptor"]
+    laplacian: float = DEFAULT_WEIGHTS["laplacian"]
+    commutativity: float = DEFAULT_WEIGHTS["commutativity"]
+    orientation: float = DEFAULT_WEIGHTS["orientation"]
+
+    @classmethod
+    def resolve(cls, given: MapWeights | None, caller: str, **flat: float) -> MapWeights:
+        """The weights of a call: ``given``, or the flat ``<term>_weight`` keywords."""
+        fields = {name: (name.removesuffix("_weight"), value) for name, value in flat.items()}
+        return resolve_options(cls, given, fields, caller=caller, keyword="weights")
+
 
 DEFAULT_SIZE = 35
 """Default functional map size k (source and target)."""
@@ -276,16 +301,25 @@ def map_energy(
     mask: str = "resolvent",
     gamma: float = 0.5,
     normalize: bool = True,
+    weights: MapWeights | None = None,
 ) -> MapEnergy:
     """Build the energy E(C) minimized by :func:`functional_map` (same parameters)."""
     k_y = k_x if k_y is None else k_y
     _check_pair(x, y, k_x, k_y)
-    weights = np.array(
-        [descriptor_weight, laplacian_weight, commutativity_weight, orientation_weight], float
+    chosen = MapWeights.resolve(
+        weights,
+        "map_energy",
+        descriptor_weight=descriptor_weight,
+        laplacian_weight=laplacian_weight,
+        commutativity_weight=commutativity_weight,
+        orientation_weight=orientation_weight,
     )
-    if np.any(weights < 0) or not np.all(np.isfinite(weights)) or weights.sum() <= 0:
-        raise ValueError(f"the weights must be finite, ≥ 0 and not all zero, got {weights}")
-    weights = weights / weights.sum()
+    w = np.array(
+        [chosen.descriptor, chosen.laplacian, chosen.commutativity, chosen.orientation], float
+    )
+    if np.any(w < 0) or not np.all(np.isfinite(w)) or w.sum() <= 0:
+        raise ValueError(f"the weights must be finite, ≥ 0 and not all zero, got {w}")
+    w = w / w.sum()
     prepare = normalize_descriptors if normalize else check_descriptors
     desc_x, desc_y = prepare(x, desc_x), prepare(y, desc_y)
     if desc_x.shape[1] != desc_y.shape[1]:
@@ -307,8 +341,8 @@ def map_energy(
     taus = {name: value if value > 0 else 1.0 for name, value in taus.items()}
     blocks_x, blocks_y = [], []
     for name, weight, build, cross in (
-        ("commutativity", weights[2], multiplication_operators, True),
-        ("orientation", weights[3], orientation_operators, False),
+        ("commutativity", w[2], multiplication_operators, True),
+        ("orientation", w[3], orientation_operators, False),
     ):
         taus[name] = 1.0
         if weight > 0:
@@ -318,7 +352,7 @@ def map_energy(
             root = np.sqrt(weight / taus[name])
             blocks_x.append(root * ox)
             blocks_y.append(root * oy)
-    scales = {name: float(w / taus[name]) for name, w in zip(DEFAULT_WEIGHTS, weights, strict=True)}
+    scales = {name: float(wi / taus[name]) for name, wi in zip(DEFAULT_WEIGHTS, w, strict=True)}
     sign = np.sign(x.spectrum.vectors[0, 0] * y.spectrum.vectors[0, 0])
     first_column = np.zeros(k_y)
     first_column[0] = sign * np.sqrt(y.area / x.area)
@@ -326,7 +360,7 @@ def map_energy(
     params = {
         "k_x": k_x,
         "k_y": k_y,
-        "weights": dict(zip(DEFAULT_WEIGHTS, weights.tolist(), strict=True)),
+        "weights": dict(zip(DEFAULT_WEIGHTS, w.tolist(), strict=True)),
         "orientation_reversing": orientation_reversing,
         "mask": mask,
         "gamma": gamma,
@@ -361,6 +395,7 @@ def functional_map(
     mask: str = "resolvent",
     gamma: float = 0.5,
     normalize: bool = True,
+    weights: MapWeights | None = None,
     solver: str = "auto",
 ) -> FunctionalMap:
     """The functional map X → Y that minimizes the energy of the module docstring.
@@ -387,6 +422,9 @@ def functional_map(
         Exponent of the resolvent mask.
     normalize : bool, default True
         Divide each descriptor column by its M-norm first (pyFM's normalization).
+    weights : MapWeights, optional
+        The four weights as one value instead of the ``<term>_weight`` keywords (a weight
+        given in both raises ``TypeError``).
     solver : {"auto", "exact", "lbfgs"}, default "auto"
         See :data:`SOLVERS`.
 
@@ -395,10 +433,16 @@ def functional_map(
     FunctionalMap
         C of shape (k_y, k_x); ``params`` record every setting and the energy reached.
     """
+    chosen = MapWeights.resolve(
+        weights,
+        "functional_map",
+        descriptor_weight=descriptor_weight,
+        laplacian_weight=laplacian_weight,
+        commutativity_weight=commutativity_weight,
+        orientation_weight=orientation_weight,
+    )
     energy = map_energy(
-        x, y, desc_x, desc_y, k_x=k_x, k_y=k_y,
-        descriptor_weight=descriptor_weight, laplacian_weight=laplacian_weight,
-        commutativity_weight=commutativity_weight, orientation_weight=orientation_weight,
+        x, y, desc_x, desc_y, k_x=k_x, k_y=k_y, weights=chosen,
         orientation_reversing=orientation_reversing, mask=mask, gamma=gamma,
         normalize=normalize,
     )  # fmt: skip

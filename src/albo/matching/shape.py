@@ -9,6 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from albo.mesh import Mesh, MeshLike, as_mesh
+from albo.operators import OperatorLike, as_operator
 from albo.spectrum import Spectrum, eigen
 
 __all__ = ["SpectralShape", "spectral_shape"]
@@ -64,14 +65,14 @@ class SpectralShape:
         return self.basis(k).T @ (self.mass @ functions)
 
 
-def spectral_shape(mesh: MeshLike, op: Any, k: int, **eigen_options: Any) -> SpectralShape:
+def spectral_shape(mesh: MeshLike, op: OperatorLike, k: int, **eigen_options: Any) -> SpectralShape:
     """Compute ``k`` eigenpairs of ``op`` on ``mesh`` (:func:`albo.eigen`) and bundle them.
 
     Parameters
     ----------
     mesh : Mesh-like
         The shape the operator was built on.
-    op : Operator
+    op : Operator or (S, M) pair
         Any albo operator (``albo.laplacian``, ``albo.anisotropic_laplacian``, ...).
     k : int
         Number of eigenpairs.
@@ -82,4 +83,5 @@ def spectral_shape(mesh: MeshLike, op: Any, k: int, **eigen_options: Any) -> Spe
     -------
     SpectralShape
     """
+    op = as_operator(op)
     return SpectralShape(as_mesh(mesh), eigen(op, k, **eigen_options), sp.csr_matrix(op.mass))

@@ -167,7 +167,7 @@ def run_albo(source, target, orientation):
     maps["albo ALB"], times["albo ALB"] = (before, after), alb_base + seconds
 
     start = time.perf_counter()
-    angles = [multi_angle(m, k=64, n_samples=25)[:, ::5] for m in (source, target)]
+    angles = [multi_angle(m, k=64, n_scales=25)[:, ::5] for m in (source, target)]
     angle_time = time.perf_counter() - start
     lb_basis_time = base  # charged in full (it includes the LB WKS, a few % of it)
     before, after, seconds = fmap_stage(*lb, *angles, orientation, auto)

@@ -11,7 +11,7 @@ from albo.descriptors import multi_angle
 
 def test_multi_angle_stacks_the_signatures_of_the_rotated_operators(wolf):
     angles = (0.0, np.pi / 2)
-    stacked = multi_angle(wolf, angles, k=20, n_samples=8, alpha=10.0)
+    stacked = multi_angle(wolf, angles, k=20, n_scales=8, alpha=10.0)
     assert stacked.shape == (wolf.n_vertices, 16)
     for block, angle in enumerate(angles):
         spectrum = albo.eigen(albo.anisotropic_laplacian(wolf, alpha=10.0, angle=angle), 20)
@@ -22,7 +22,7 @@ def test_multi_angle_stacks_the_signatures_of_the_rotated_operators(wolf):
 
 
 def test_multi_angle_half_turn_is_the_same_tensor(wolf):
-    both = multi_angle(wolf, (0.0, np.pi), kind="hks", k=15, n_samples=5)
+    both = multi_angle(wolf, (0.0, np.pi), kind="hks", k=15, n_scales=5)
     np.testing.assert_allclose(both[:, :5], both[:, 5:], rtol=1e-6)
 
 

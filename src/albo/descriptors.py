@@ -277,7 +277,7 @@ def multi_angle(
     *,
     kind: str = "wks",
     k: int = 100,
-    n_samples: int = N_SAMPLES,
+    n_scales: int = N_SAMPLES,
     alpha: float = 10.0,
     **operator_options: Any,
 ) -> np.ndarray:
@@ -300,7 +300,7 @@ def multi_angle(
         :func:`default_times`) of each operator's spectrum.
     k : int, default 100
         Eigenpairs per operator.
-    n_samples : int, default 100
+    n_scales : int, default 100
         Energies or times per angle.
     alpha : float, default 10.0
         Anisotropy strength of the ALB.
@@ -309,7 +309,7 @@ def multi_angle(
 
     Returns
     -------
-    numpy.ndarray, shape (n, len(angles) · n_samples)
+    numpy.ndarray, shape (n, len(angles) · n_scales)
         The signatures of angle θ₀ first, then θ₁, ...; units as :func:`wks` / :func:`hks`.
     """
     from albo.curvature import principal_curvature
@@ -333,7 +333,7 @@ def multi_angle(
         )
         spectrum = eigen(op, k)
         if kind == "wks":
-            blocks.append(wks(spectrum, default_energies(spectrum, n_samples)))
+            blocks.append(wks(spectrum, default_energies(spectrum, n_scales)))
         else:
-            blocks.append(hks(spectrum, default_times(spectrum, n_samples)))
+            blocks.append(hks(spectrum, default_times(spectrum, n_scales)))
     return np.hstack(blocks)

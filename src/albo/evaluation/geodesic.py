@@ -103,7 +103,7 @@ def geodesic_distances(mesh: MeshLike, sources: np.ndarray, targets: np.ndarray)
 
 def geodesic_errors(
     mesh_x: MeshLike,
-    labels: np.ndarray,
+    truth: np.ndarray,
     maps: np.ndarray | Sequence[np.ndarray],
     *,
     samples: int | np.ndarray | None = DEFAULT_SAMPLES,
@@ -115,7 +115,7 @@ def geodesic_errors(
     ----------
     mesh_x : Mesh-like
         The source X, where matched and true points live (connected).
-    labels : array_like of int, shape (n_y,)
+    truth : array_like of int, shape (n_y,)
         Ground truth: true vertex of X for every vertex of Y, −1 for none.
     maps : array_like of int, shape (n_y,) or (m, n_y)
         Matched vertex of X for every vertex of Y, for one or m maps.
@@ -140,8 +140,8 @@ def geodesic_errors(
     matched = np.atleast_2d(matched)
     if not np.issubdtype(matched.dtype, np.integer):
         raise ValueError(f"point maps must hold integer vertex indices, got {matched.dtype}")
-    labels = check_labels(labels, matched.shape[1], mesh_x.n_vertices)
-    known = np.flatnonzero(labels >= 0)
+    truth = check_labels(truth, matched.shape[1], mesh_x.n_vertices)
+    known = np.flatnonzero(truth >= 0)
     if not len(known):
         raise ValueError("the ground truth gives no vertex a correspondent")
     if samples is None:
@@ -156,15 +156,15 @@ def geodesic_errors(
             # truth is each farthest-point sample of X (samples without one are skipped)
             picked = farthest_point_sampling(mesh_x, min(count, mesh_x.n_vertices), seed)
             first = np.full(mesh_x.n_vertices, -1)
-            first[labels[known[::-1]]] = known[::-1]
+            first[truth[known[::-1]]] = known[::-1]
             evaluated = np.sort(first[picked][first[picked] >= 0])
     else:
         evaluated = np.asarray(samples, dtype=np.int64).ravel()
-        if evaluated.size and (evaluated.min() < 0 or evaluated.max() >= len(labels)):
-            raise ValueError(f"samples must be vertices of Y in [0, {len(labels)})")
-        if np.any(labels[evaluated] < 0):
+        if evaluated.size and (evaluated.min() < 0 or evaluated.max() >= len(truth)):
+            raise ValueError(f"samples must be vertices of Y in [0, {len(truth)})")
+        if np.any(truth[evaluated] < 0):
             raise ValueError("some sampled vertices of Y have no ground-truth correspondent")
-    distances = geodesic_distances(mesh_x, labels[evaluated], matched[:, evaluated])
+    distances = geodesic_distances(mesh_x, truth[evaluated], matched[:, evaluated])
     errors = distances / np.sqrt(mesh_x.area)
     return (errors[0] if single else errors), evaluated
 
@@ -196,7 +196,7 @@ def error_curve(errors: np.ndarray, thresholds: np.ndarray = ERROR_THRESHOLDS) -
 def correspondence_summary(
     mesh_x: MeshLike,
     correspondence: Correspondence,
-    labels: np.ndarray,
+    truth: np.ndarray,
     *,
     samples: int | np.ndarray | None = DEFAULT_SAMPLES,
     thresholds: np.ndarray = ERROR_THRESHOLDS,
@@ -209,7 +209,7 @@ def correspondence_summary(
         The source X (connected, for the geodesic error).
     correspondence : Correspondence
         From :func:`albo.matching.match_nearest` or :func:`albo.matching.match_fmap`.
-    labels : array_like of int, shape (n_y,)
+    truth : array_like of int, shape (n_y,)
         Ground truth Y → X, −1 for none.
     samples : int, array or None, default 1000
         Vertices of Y for the geodesic error (:func:`geodesic_errors`).
@@ -229,23 +229,23 @@ def correspondence_summary(
     """
     mesh_x = as_mesh(mesh_x)
     matches = correspondence.p2p
-    labels = check_labels(labels, len(matches), mesh_x.n_vertices)
-    known = labels >= 0
+    truth = check_labels(truth, len(matches), mesh_x.n_vertices)
+    known = truth >= 0
     if not np.any(known):
         raise ValueError("the ground truth gives no vertex a correspondent")
     summary: dict[str, float] = {}
     if correspondence.metric is not None:
         hit_samples = farthest_point_sampling(mesh_x, min(1000, mesh_x.n_vertices))
         hits = hit_ratio(
-            correspondence.desc_x, correspondence.desc_y, hit_samples, labels,
+            correspondence.desc_x, correspondence.desc_y, hit_samples, truth,
             np.array(HIT_FRACTIONS_REPORTED), correspondence.metric,
         )  # fmt: skip
         for fraction, hit in zip(HIT_FRACTIONS_REPORTED, hits, strict=True):
             summary[f"hit_ratio_{100 * fraction:g}%"] = float(hit)
     positions = mesh_x.vertices
-    euclidean = np.linalg.norm(positions[matches[known]] - positions[labels[known]], axis=1)
-    summary["exact_share"] = float(np.mean(matches[known] == labels[known]))
+    euclidean = np.linalg.norm(positions[matches[known]] - positions[truth[known]], axis=1)
+    summary["exact_share"] = float(np.mean(matches[known] == truth[known]))
     summary["mean_euclidean_error"] = float(euclidean.mean() / np.sqrt(mesh_x.area))
-    errors, _ = geodesic_errors(mesh_x, labels, matches, samples=samples)
+    errors, _ = geodesic_errors(mesh_x, truth, matches, samples=samples)
     summary["mean_geodesic_error"] = float(errors.mean())
     return summary, error_curve(errors, thresholds)

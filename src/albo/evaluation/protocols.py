@@ -1,7 +1,7 @@
 """The paper's evaluation protocols (Section 3): region overlap, repeatability, hit ratio.
 
-Correspondence convention: ``labels`` has one entry per vertex of the deformed shape Y and
-``labels[i]`` is the 0-based null-shape (X) vertex of Y's vertex i (−1 = no correspondent),
+Correspondence convention: ``truth`` has one entry per vertex of the deformed shape Y and
+``truth[i]`` is the 0-based null-shape (X) vertex of Y's vertex i (−1 = no correspondent),
 which is the SHREC'10 ``.labels`` direction, g⁻¹ : Y → X.
 
 Regions may be given as any of:
@@ -162,12 +162,12 @@ def _region_members(region: Any, n_vertices: int) -> np.ndarray:
     return values
 
 
-def _null_extent(regions_null: Any, labels: np.ndarray) -> int:
-    """Number of null vertices implied by the null regions and the labels."""
+def _null_extent(regions_null: Any, truth: np.ndarray) -> int:
+    """Number of null vertices implied by the null regions and the truth."""
     regions = _unwrap(regions_null)
     if sp.issparse(regions) or (isinstance(regions, np.ndarray) and regions.ndim == 2):
         return int(regions.shape[1])
-    largest = [int(labels.max()) if labels.size else -1]
+    largest = [int(truth.max()) if truth.size else -1]
     for region in regions:
         values = np.asarray(region)
         if values.dtype == bool:
@@ -178,11 +178,11 @@ def _null_extent(regions_null: Any, labels: np.ndarray) -> int:
 
 
 def overlap_matrix(
-    regions_null: Any, regions_deformed: Any, labels: np.ndarray, mass_deformed: Any
+    regions_null: Any, regions_deformed: Any, truth: np.ndarray, mass_deformed: Any
 ) -> np.ndarray:
     """Overlap (Eq. 18) of every deformed region with every null region.
 
-    Null region A₀ is pulled onto the deformed shape Y as g(A₀) = {i : labels[i] ∈ A₀}; the
+    Null region A₀ is pulled onto the deformed shape Y as g(A₀) = {i : truth[i] ∈ A₀}; the
     overlap with a deformed region B is area_Y(B ∩ g(A₀)) / area_Y(B ∪ g(A₀)), areas being
     sums of the deformed shape's vertex areas. All pairs come from one sparse product.
 
@@ -192,7 +192,7 @@ def overlap_matrix(
         Regions A₀ on the null shape X.
     regions_deformed : regions
         Regions B on the deformed shape Y.
-    labels : array_like of int, shape (n_Y,)
+    truth : array_like of int, shape (n_Y,)
         Ground truth Y → X, −1 where a deformed vertex has no correspondent.
     mass_deformed : array_like (n_Y,) or sparse (n_Y, n_Y)
         Vertex areas of Y (see :func:`vertex_weights`).
@@ -203,19 +203,19 @@ def overlap_matrix(
         Overlaps in [0, 1]; 0 where both regions have zero area.
 
     """
-    labels = check_labels(labels)
-    n_deformed = len(labels)
+    truth = check_labels(truth)
+    n_deformed = len(truth)
     weights = vertex_weights(mass_deformed, n_deformed)
-    n_null = _null_extent(regions_null, labels)
-    labels = check_labels(labels, n_deformed, n_null)
+    n_null = _null_extent(regions_null, truth)
+    truth = check_labels(truth, n_deformed, n_null)
     null = region_indicator(regions_null, n_null)
     deformed = region_indicator(regions_deformed, n_deformed)
-    matched = labels >= 0
+    matched = truth >= 0
     pull = sp.csr_matrix(
-        (np.ones(np.count_nonzero(matched)), (labels[matched], np.flatnonzero(matched))),
+        (np.ones(np.count_nonzero(matched)), (truth[matched], np.flatnonzero(matched))),
         shape=(n_null, n_deformed),
     )
-    pulled = (null @ pull).tocsr()  # (r_X, n_Y): vertex i of Y is in g(A₀) iff labels[i] ∈ A₀
+    pulled = (null @ pull).tocsr()  # (r_X, n_Y): vertex i of Y is in g(A₀) iff truth[i] ∈ A₀
     pulled.data[:] = 1.0
     intersection = (deformed @ sp.diags(weights) @ pulled.T).toarray()
     union = (deformed @ weights)[:, None] + (pulled @ weights)[None, :] - intersection
@@ -223,7 +223,7 @@ def overlap_matrix(
     return np.clip(ratio, 0.0, 1.0)  # rounding in the union can push identical regions past 1
 
 
-def overlap(region_a0: Any, region_b: Any, labels: np.ndarray, mass_deformed: Any) -> float:
+def overlap(region_a0: Any, region_b: Any, truth: np.ndarray, mass_deformed: Any) -> float:
     """Overlap O(B, A₀) of one deformed region with one null region (Eq. 18).
 
     Parameters
@@ -232,7 +232,7 @@ def overlap(region_a0: Any, region_b: Any, labels: np.ndarray, mass_deformed: An
         Region A₀ on the null shape X.
     region_b : array_like of int, or boolean mask over the deformed vertices
         Region B on the deformed shape Y.
-    labels : array_like of int, shape (n_Y,)
+    truth : array_like of int, shape (n_Y,)
         Ground truth Y → X (−1 = no correspondent).
     mass_deformed : array_like (n_Y,) or sparse (n_Y, n_Y)
         Vertex areas of Y.
@@ -243,11 +243,11 @@ def overlap(region_a0: Any, region_b: Any, labels: np.ndarray, mass_deformed: An
         area_Y(B ∩ g(A₀)) / area_Y(B ∪ g(A₀)) in [0, 1]; 0 when both are empty.
 
     """
-    return float(overlap_matrix([region_a0], [region_b], labels, mass_deformed)[0, 0])
+    return float(overlap_matrix([region_a0], [region_b], truth, mass_deformed)[0, 0])
 
 
 def best_overlaps(
-    regions_null: Any, regions_deformed: Any, labels: np.ndarray, mass_deformed: Any
+    regions_null: Any, regions_deformed: Any, truth: np.ndarray, mass_deformed: Any
 ) -> np.ndarray:
     """Best overlap of each deformed region with any null region.
 
@@ -260,7 +260,7 @@ def best_overlaps(
         regions. Pool these over shapes to average repeatability over a dataset.
 
     """
-    matrix = overlap_matrix(regions_null, regions_deformed, labels, mass_deformed)
+    matrix = overlap_matrix(regions_null, regions_deformed, truth, mass_deformed)
     if matrix.shape[1] == 0:
         return np.zeros(matrix.shape[0])
     return matrix.max(axis=1)
@@ -294,7 +294,7 @@ def repeatability_curve(
 def repeatability(
     regions_null: Any,
     regions_deformed: Any,
-    labels: np.ndarray,
+    truth: np.ndarray,
     mass_deformed: Any,
     thresholds: np.ndarray = DEFAULT_THRESHOLDS,
 ) -> np.ndarray:
@@ -310,7 +310,7 @@ def repeatability(
         Regions on the null shape X.
     regions_deformed : regions
         Regions on the deformed shape Y.
-    labels : array_like of int, shape (n_Y,)
+    truth : array_like of int, shape (n_Y,)
         Ground truth Y → X (−1 = no correspondent).
     mass_deformed : array_like (n_Y,) or sparse (n_Y, n_Y)
         Vertex areas of Y.
@@ -323,7 +323,7 @@ def repeatability(
         Percentages in [0, 100]; zeros when either shape has no regions.
 
     """
-    best = best_overlaps(regions_null, regions_deformed, labels, mass_deformed)
+    best = best_overlaps(regions_null, regions_deformed, truth, mass_deformed)
     return repeatability_curve(best, thresholds)
 
 
@@ -354,7 +354,7 @@ def hit_ratio(
     desc_null: np.ndarray,
     desc_deformed: np.ndarray,
     samples: np.ndarray,
-    labels: np.ndarray,
+    truth: np.ndarray,
     fractions: np.ndarray = DEFAULT_FRACTIONS,
     metric: str = "l2",
 ) -> np.ndarray:
@@ -374,7 +374,7 @@ def hit_ratio(
         Descriptors on the deformed shape.
     samples : array_like of int, shape (s,)
         Null vertices to test, usually :func:`albo.matching.farthest_point_sampling`.
-    labels : array_like of int, shape (n_Y,)
+    truth : array_like of int, shape (n_Y,)
         Ground truth Y → X (−1 = no correspondent).
     fractions : array_like, shape (P,), optional
         Fractions p of n_Y; 41 values from 0 to 1 % by default.
@@ -387,8 +387,8 @@ def hit_ratio(
         Fraction of samples hit, in [0, 1]; zeros when there are no samples.
 
     """
-    ranks = correspondence_ranks(desc_null, desc_deformed, samples, labels, metric=metric)
-    cutoffs = rank_cutoffs(fractions, len(labels))
+    ranks = correspondence_ranks(desc_null, desc_deformed, samples, truth, metric=metric)
+    cutoffs = rank_cutoffs(fractions, len(truth))
     if ranks.size == 0:
         return np.zeros(len(cutoffs))
     return np.mean(ranks[None, :] <= cutoffs[:, None], axis=1)

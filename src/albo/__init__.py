@@ -16,7 +16,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _PUBLIC = {
     # mesh and input
@@ -33,8 +33,10 @@ _PUBLIC = {
     "repair": "validation",
     # geometry and operators
     "Curvature": "curvature",
+    "CurvatureSettings": "curvature",
     "principal_curvature": "curvature",
     "load_curvature": "curvature",
+    "Anisotropy": "tensor",
     "anisotropy_tensor": "tensor",
     "Operator": "operators",
     "anisotropic_laplacian": "operators",

@@ -40,7 +40,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from albo.atomic import atomic_open
-from albo.deprecation import keyword_only_after
 from albo.mesh import (
     EdgeTopology,
     Immutable,
@@ -52,10 +51,12 @@ from albo.mesh import (
     read_only,
     row_norms,
 )
+from albo.options import resolve_options
 
 __all__ = [
     "CURVATURE_METHODS",
     "Curvature",
+    "CurvatureSettings",
     "eigen_in_plane",
     "half_angle",
     "load_curvature",
@@ -67,6 +68,47 @@ __all__ = [
 ]
 
 CURVATURE_METHODS = ("normal_cycle", "reference")
+
+
+@dataclass(frozen=True)
+class CurvatureSettings:
+    """How :func:`principal_curvature` estimates the curvature of a build, as one value.
+
+    The ``curvature_settings=`` of :func:`albo.anisotropic_laplacian` and
+    :func:`albo.kim_laplacian`, which also take the fields as the flat keywords
+    ``curvature_method``, ``rings``, ``smoothing`` (either form, never one option in both:
+    :mod:`albo.options`).
+
+    Attributes
+    ----------
+    method : {"normal_cycle", "reference"}, default "normal_cycle"
+    rings, smoothing : int, defaults 1 and 3
+        As in :func:`principal_curvature`.
+    """
+
+    method: str = "normal_cycle"
+    rings: int = 1
+    smoothing: int = 3
+
+    @classmethod
+    def resolve(
+        cls,
+        given: CurvatureSettings | None,
+        caller: str,
+        *,
+        curvature_method: str,
+        rings: int,
+        smoothing: int,
+    ) -> CurvatureSettings:
+        """The settings of a call: ``given``, or the flat keywords."""
+        flat = {
+            "curvature_method": ("method", curvature_method),
+            "rings": ("rings", rings),
+            "smoothing": ("smoothing", smoothing),
+        }
+        return resolve_options(cls, given, flat, caller=caller, keyword="curvature_settings")
+
+
 # Symmetric 3×3 tensors are stored component-major: their 6 entries xx, yy, zz, xy, xz, yz
 # as an array of shape (6, k).
 _ARRAY_FIELDS = ("kmin", "kmax", "dmin", "dmax", "normals")
@@ -124,12 +166,13 @@ class Curvature(Immutable):
     @classmethod
     def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> Curvature:
         """Inverse of :meth:`to_arrays` (e.g. an opened ``.npz`` file)."""
-        return cls(*(arrays[name] for name in _ARRAY_FIELDS), str(arrays["curvature_method"]))
+        kmin, kmax, dmin, dmax, normals = (arrays[name] for name in _ARRAY_FIELDS)
+        return cls(kmin, kmax, dmin, dmax, normals, str(arrays["curvature_method"]))
 
-    def save(self, path: str | os.PathLike) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write the curvature to an ``.npz`` file; read it with :func:`load_curvature`."""
         with atomic_open(path, "wb") as handle:
-            np.savez_compressed(handle, **self.to_arrays())
+            np.savez_compressed(handle, allow_pickle=False, **self.to_arrays())
 
     def scaled(self, factor: float) -> Curvature:
         """Return the curvature with both values multiplied by ``factor`` (directions kept)."""
@@ -138,7 +181,7 @@ class Curvature(Immutable):
         )
 
 
-def load_curvature(path: str | os.PathLike) -> Curvature:
+def load_curvature(path: str | os.PathLike[str]) -> Curvature:
     """Read a :class:`Curvature` written by :meth:`Curvature.save` or ``albo curvature``.
 
     Parameters
@@ -414,7 +457,6 @@ def _split(
     return Curvature(kmin, kmax, dmin, cross_rows(normals, dmin), normals, method)
 
 
-@keyword_only_after(2)
 def principal_curvature(
     mesh: MeshLike, method: str = "normal_cycle", *, rings: int = 1, smoothing: int = 3
 ) -> Curvature:

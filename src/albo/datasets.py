@@ -180,7 +180,7 @@ class PairFiles:
         ValueError
             When the pair's ground truth is not a ``.baryc_gt`` file.
         """
-        if self.correspondence != "barycentric":
+        if self.correspondence != "barycentric" or self.correspondence_path is None:
             raise ValueError(
                 f"{self.name}: the ground truth is {self.correspondence!r}, not barycentric "
                 f"({BARYCENTRIC_SUFFIX}); use labels()"

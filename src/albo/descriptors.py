@@ -9,13 +9,18 @@ or 1/√λ of the eigenvalue is needed (WKS, GPS).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from albo.curvature import principal_curvature
-from albo.deprecation import keyword_only_after
 from albo.mesh import as_mesh
 from albo.operators import anisotropic_laplacian
 from albo.spectrum import Spectrum, eigen
+
+if TYPE_CHECKING:
+    from albo.mesh import MeshLike
 
 __all__ = ["default_energies", "default_times", "gps", "hks", "multi_angle", "sihks", "wks"]
 
@@ -94,8 +99,7 @@ def _heat_signature(spectrum: Spectrum, times: np.ndarray) -> tuple[np.ndarray, 
     return np.square(spectrum.vectors) @ decay.T, decay.sum(axis=1)
 
 
-@keyword_only_after(2)
-def hks(spectrum: Spectrum, times: np.ndarray | None = None, *, scaled: bool = False) -> np.ndarray:
+def hks(spectrum: Spectrum, times: ArrayLike | None = None, *, scaled: bool = False) -> np.ndarray:
     """Heat kernel signature h_t(x) = Σᵢ e^{−λᵢt} φᵢ(x)² (Sun, Ovsjanikov, Guibas 2009).
 
     Parameters
@@ -118,14 +122,13 @@ def hks(spectrum: Spectrum, times: np.ndarray | None = None, *, scaled: bool = F
     return signature / trace if scaled else signature
 
 
-def _positive(name: str, values: np.ndarray) -> np.ndarray:
+def _positive(name: str, values: ArrayLike) -> np.ndarray:
     array = np.asarray(values, dtype=np.float64).reshape(-1)
     if array.size == 0 or not np.all(np.isfinite(array)) or np.any(array <= 0):
         raise ValueError(f"{name} must be finite and positive, got {values!r}")
     return array
 
 
-@keyword_only_after(2)
 def sihks(
     spectrum: Spectrum,
     taus: np.ndarray | None = None,
@@ -194,7 +197,6 @@ def sihks(
     return np.hypot(parts[:, :n_frequencies], parts[:, n_frequencies:])
 
 
-@keyword_only_after(2)
 def wks(
     spectrum: Spectrum,
     energies: np.ndarray | None = None,
@@ -273,14 +275,14 @@ MULTI_ANGLES = (0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4)
 
 
 def multi_angle(
-    mesh: object,
+    mesh: MeshLike,
     angles: tuple[float, ...] | list[float] = MULTI_ANGLES,
     *,
     kind: str = "wks",
     k: int = 100,
-    n_samples: int = N_SAMPLES,
+    n_scales: int = N_SAMPLES,
     alpha: float = 10.0,
-    **operator_options: object,
+    **operator_options: Any,
 ) -> np.ndarray:
     """HKS or WKS of the ALB at several rotations θ of its principal frame, side by side.
 
@@ -301,7 +303,7 @@ def multi_angle(
         :func:`default_times`) of each operator's spectrum.
     k : int, default 100
         Eigenpairs per operator.
-    n_samples : int, default 100
+    n_scales : int, default 100
         Energies or times per angle.
     alpha : float, default 10.0
         Anisotropy strength of the ALB.
@@ -310,26 +312,26 @@ def multi_angle(
 
     Returns
     -------
-    numpy.ndarray, shape (n, len(angles) · n_samples)
+    numpy.ndarray, shape (n, len(angles) · n_scales)
         The signatures of angle θ₀ first, then θ₁, ...; units as :func:`wks` / :func:`hks`.
     """
     if kind not in ("wks", "hks"):
         raise ValueError(f"multi_angle: kind must be 'wks' or 'hks', got {kind!r}")
-    angles = np.asarray(angles, dtype=np.float64).reshape(-1)
-    if angles.size == 0 or not np.all(np.isfinite(angles)):
+    rotations = np.asarray(angles, dtype=np.float64).reshape(-1)
+    if rotations.size == 0 or not np.all(np.isfinite(rotations)):
         raise ValueError(f"multi_angle needs at least one finite angle, got {angles!r}")
     if "angle" in operator_options or "curvature" in operator_options:
         raise ValueError("multi_angle sets 'angle' and 'curvature' itself; pass angles=")
     mesh = as_mesh(mesh)
     curvature = principal_curvature(mesh)
     blocks = []
-    for angle in angles:
+    for angle in rotations:
         op = anisotropic_laplacian(
             mesh, alpha=alpha, angle=float(angle), curvature=curvature, **operator_options
         )
         spectrum = eigen(op, k)
         if kind == "wks":
-            blocks.append(wks(spectrum, default_energies(spectrum, n_samples)))
+            blocks.append(wks(spectrum, default_energies(spectrum, n_scales)))
         else:
-            blocks.append(hks(spectrum, default_times(spectrum, n_samples)))
+            blocks.append(hks(spectrum, default_times(spectrum, n_scales)))
     return np.hstack(blocks)

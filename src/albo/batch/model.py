@@ -12,8 +12,6 @@ from typing import Any
 
 import numpy as np
 
-from albo.deprecation import keyword_only_after
-
 __all__ = [
     "CONTEXT_VALUES",
     "SUMMARY_COLUMNS",
@@ -275,7 +273,6 @@ class Summary:
         return "\n".join(lines)
 
 
-@keyword_only_after(1)
 def pipeline(
     operator: str = "alb",
     *,

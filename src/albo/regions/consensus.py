@@ -32,16 +32,15 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from albo.deprecation import keyword_only_after, renamed_keywords
 from albo.descriptors import gps
 from albo.mesh import MeshLike, as_mesh
-from albo.regions.inputs import vertex_areas
+from albo.regions.inputs import AreasLike, vertex_areas
 from albo.regions.regionset import RegionSet
 from albo.spectrum import Spectrum
 
@@ -315,7 +314,7 @@ def consensus_from_labelings(
             f"{len(representatives) ** 2 * 8 / 1e9:.1f} GB: use fewer runs or clusters"
         )
     super_weights = np.bincount(super_vertex, weights=weights)
-    super_weights /= super_weights.sum()
+    super_weights = super_weights / super_weights.sum()
     coassociation = _coassociation(label_matrix[representatives])
     k = min(n_clusters, len(representatives))
     if max_iter is None:
@@ -351,7 +350,6 @@ def consensus_from_labelings(
     )
 
 
-@keyword_only_after(2)
 def label_regions(
     mesh: MeshLike, labels: np.ndarray, *, areas: np.ndarray, min_area: float
 ) -> list[np.ndarray]:
@@ -388,8 +386,6 @@ def label_regions(
     return [order[boundaries[c] : boundaries[c + 1]] for c in kept]
 
 
-@renamed_keywords(mass="areas")
-@keyword_only_after(2)
 def consensus_segmentation(
     spectrum: Spectrum,
     mesh: MeshLike,
@@ -400,7 +396,7 @@ def consensus_segmentation(
     seed: int = 0,
     min_area: float = 0.01,
     weights: Literal["area", "uniform"] = "area",
-    areas: Any = None,
+    areas: AreasLike = None,
     tol: float = 1e-7,
     max_iter: int | None = None,
 ) -> RegionSet:
@@ -429,8 +425,7 @@ def consensus_segmentation(
         vertex areas or uniform. The k-means runs themselves are unweighted.
     areas : sparse matrix (n, n) or array_like (n,), optional
         Vertex areas, or a lumped mass whose diagonal gives them (e.g. ``Operator.mass``;
-        a Spectrum does not carry it). Default ``mesh.vertex_areas``. ``mass=`` is its
-        deprecated name.
+        a Spectrum does not carry it). Default ``mesh.vertex_areas``.
     tol, max_iter
         Consensus solver stopping rule, see :func:`consensus_from_labelings`.
 
@@ -473,7 +468,7 @@ def consensus_segmentation(
         label_matrix, vertex_weights, n_clusters=n_clusters, tol=tol, max_iter=max_iter
     )
     return RegionSet(
-        label_regions(mesh, result.labels, areas=areas, min_area=min_area),
+        tuple(label_regions(mesh, result.labels, areas=areas, min_area=min_area)),
         extras={"labels": result.labels, "objective": result.objective},
         detector="consensus",
         params={
@@ -488,12 +483,3 @@ def consensus_segmentation(
             "converged": result.converged,
         },
     )
-
-
-def __getattr__(name: str) -> Any:
-    # deprecated: ``Segmentation`` builds a RegionSet, with a DeprecationWarning when called
-    if name == "Segmentation":
-        from albo.regions.regionset import consensus_regions
-
-        return consensus_regions
-    raise AttributeError(f"module 'albo.regions.consensus' has no attribute {name!r}")

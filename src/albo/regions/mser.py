@@ -28,14 +28,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal, get_args
+from typing import Any, Literal, cast, get_args
 
 import numpy as np
 
-from albo.deprecation import keyword_only_after, renamed_keywords
 from albo.descriptors import default_times, hks
 from albo.mesh import Mesh, MeshLike, as_mesh
-from albo.regions.inputs import function_values, vertex_areas
+from albo.operators import Operator
+from albo.regions.inputs import AreasLike, function_values, vertex_areas
 from albo.regions.regionset import RegionSet
 from albo.regions.tree import (
     ComponentTree,
@@ -57,11 +57,11 @@ __all__ = [
 
 Polarity = Literal["min", "max", "both"]
 Stability = Literal["one-sided", "two-sided"]
+Kind = Literal["hks", "commute", "diffusion", "heat"]
 #: The variations :func:`select_stable` measures (see the module docstring, item 2).
 STABILITIES: tuple[str, ...] = get_args(Stability)
 
 
-@keyword_only_after(2)
 def select_stable(
     tree: ComponentTree,
     delta: float,
@@ -194,7 +194,7 @@ class _Selection:
     max_variation: float
     min_diversity: float
     polarity: str
-    stability: str
+    stability: Stability
 
     def params(self, **leading: Any) -> dict[str, Any]:
         """The ``RegionSet.params`` record: ``leading`` entries first, then the settings.
@@ -257,7 +257,8 @@ def _detect(
     sides = _polarities(selection.polarity)
     total_area = float(areas.sum())
     value_range = float(values.max() - values.min()) if values.size else 0.0
-    vertices, level, fraction, variation, signs = [], [], [], [], []
+    vertices: list[np.ndarray] = []
+    level, fraction, variation, signs = [], [], [], []
     for side in sides if value_range > 0.0 else []:  # a constant function has no regions
         sign = 1.0 if side == "min" else -1.0
         tree = build_tree(sign * values)
@@ -276,17 +277,15 @@ def _detect(
         fraction.append(tree.area[nodes] / total_area)
         variation.append(node_variation[nodes])
         signs.append(np.full(len(nodes), side))
-    values = {
+    region_values = {
         "level": np.concatenate(level) if level else np.zeros(0),
         "area_fraction": np.concatenate(fraction) if fraction else np.zeros(0),
         "variation": np.concatenate(variation) if variation else np.zeros(0),
         "polarity": np.concatenate(signs) if signs else np.zeros(0, dtype="<U3"),
     }
-    return RegionSet(vertices, values, params=params, detector="mser")
+    return RegionSet(tuple(vertices), region_values, params=params, detector="mser")
 
 
-@renamed_keywords(mass="areas")
-@keyword_only_after(2)
 def mser(
     mesh: MeshLike,
     f: np.ndarray,
@@ -297,7 +296,7 @@ def mser(
     max_variation: float = 0.25,
     min_diversity: float = 0.2,
     polarity: Polarity = "both",
-    areas: Any = None,
+    areas: AreasLike = None,
     stability: Stability = "one-sided",
 ) -> RegionSet:
     """Maximally stable components of the level sets of a vertex function.
@@ -321,7 +320,7 @@ def mser(
         ``"min"``: components of ``{f <= l}`` (around minima); ``"max"``: of ``{f >= l}``.
     areas : sparse matrix (n, n) or array_like (n,), optional
         Vertex areas, or a lumped mass whose diagonal gives them (e.g. ``Operator.mass``);
-        default the mesh's barycentric vertex areas. ``mass=`` is its deprecated name.
+        default the mesh's barycentric vertex areas.
     stability : {"one-sided", "two-sided"}, default "one-sided"
         VLFeat's variation over ``+delta``, or the area change across ``±delta``
         (:func:`select_stable`).
@@ -347,7 +346,7 @@ def mser(
 
 
 def _spectrum_and_areas(
-    op_or_spectrum: Any, mesh: Mesh, areas: Any, k: int
+    op_or_spectrum: Operator | Spectrum, mesh: Mesh, areas: AreasLike, k: int
 ) -> tuple[Spectrum, np.ndarray]:
     """The eigenpairs to use (computed for an Operator) and the vertex areas (n,)."""
     if isinstance(op_or_spectrum, Spectrum):
@@ -402,7 +401,7 @@ def _edge_distances(spectrum: Spectrum, edges: np.ndarray, kind: str, t: float) 
     return result
 
 
-def resolve_kind(weighting: str, kind: str | None) -> str:
+def resolve_kind(weighting: str, kind: str | None) -> Kind:
     """Check a weighting/kind pair of :func:`diffusion_mser` and fill in the default kind.
 
     Returns ``kind``, or ``"hks"`` (vertex) / ``"diffusion"`` (edge) when it is None.
@@ -415,25 +414,23 @@ def resolve_kind(weighting: str, kind: str | None) -> str:
         raise ValueError(
             f"kind {kind!r} does not go with {weighting} weighting; use one of {allowed}"
         )
-    return kind
+    return cast(Kind, kind)
 
 
-@renamed_keywords(mass="areas", n_eigen="k")
-@keyword_only_after(2)
 def diffusion_mser(
-    op_or_spectrum: Any,
+    op_or_spectrum: Operator | Spectrum,
     mesh: MeshLike,
     *,
     t: float | None = None,
     weighting: Literal["vertex", "edge"] = "vertex",
-    kind: Literal["hks", "commute", "diffusion", "heat"] | None = None,
+    kind: Kind | None = None,
     delta: float = 0.02,
     min_area: float = 0.005,
     max_area: float = 0.75,
     max_variation: float = 0.25,
     min_diversity: float = 0.2,
     polarity: Polarity | None = None,
-    areas: Any = None,
+    areas: AreasLike = None,
     k: int = 100,
     stability: Stability = "one-sided",
 ) -> RegionSet:
@@ -469,10 +466,9 @@ def diffusion_mser(
         distances) for edge weighting.
     areas : sparse matrix (n, n) or array_like (n,), optional
         Vertex areas or a lumped mass; default the operator's mass, else the mesh's
-        barycentric vertex areas. ``mass=`` is its deprecated name.
+        barycentric vertex areas.
     k : int, default 100
-        Number of eigenpairs computed when an Operator is given (``n_eigen=`` is its
-        deprecated name).
+        Number of eigenpairs computed when an Operator is given.
     stability : {"one-sided", "two-sided"}, default "one-sided"
         As in :func:`mser`.
 
@@ -510,12 +506,3 @@ def diffusion_mser(
         selection,
         selection.params(weighting=weighting, kind=kind, t=float(t)),
     )
-
-
-def __getattr__(name: str) -> Any:
-    # deprecated: ``Regions`` builds a RegionSet, with a DeprecationWarning when called
-    if name == "Regions":
-        from albo.regions.regionset import mser_regions
-
-        return mser_regions
-    raise AttributeError(f"module 'albo.regions.mser' has no attribute {name!r}")

@@ -10,19 +10,19 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike
 
 from albo.atomic import atomic_open
-from albo.deprecation import warn_renamed
 
-__all__ = ["RegionSet", "consensus_regions", "mser_regions", "read_only"]
+__all__ = ["RegionSet", "read_only"]
 
 
-def read_only(array: Any, dtype: Any = None) -> np.ndarray:
+def read_only(array: ArrayLike, dtype: DTypeLike | None = None) -> np.ndarray:
     """A read-only copy of ``array`` (optionally converted to ``dtype``)."""
     copy = np.array(array, dtype=dtype, copy=True)
     copy.setflags(write=False)
@@ -90,12 +90,6 @@ class RegionSet:
                 return arrays[name]
         raise AttributeError(f"RegionSet has no attribute or array {name!r}")
 
-    @property
-    def vertices(self) -> tuple[np.ndarray, ...]:
-        """Deprecated name of :attr:`regions` (MSER's former ``Regions.vertices``)."""
-        warn_renamed("RegionSet.vertices", "RegionSet.regions")
-        return self.regions
-
     def to_labels(self, n_vertices: int) -> np.ndarray:
         """One label per vertex: the index of the smallest region holding it, −1 for none.
 
@@ -156,7 +150,8 @@ class RegionSet:
         flat = np.asarray(arrays[f"{start}vertices"])
         regions = [flat[a:b] for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
         fixed = {f"{start}{name}" for name in ("vertices", "offsets", "params", "detector")}
-        values, extras = {}, {}
+        values: dict[str, np.ndarray] = {}
+        extras: dict[str, np.ndarray] = {}
         for key in arrays:
             if key.startswith(start) and key not in fixed:
                 array = np.asarray(arrays[key])
@@ -168,7 +163,7 @@ class RegionSet:
         params = arrays.get(f"{start}params")
         detector = arrays.get(f"{start}detector")
         return cls(
-            regions,
+            tuple(regions),
             values,
             extras,
             params={} if params is None else json.loads(str(params)),
@@ -178,7 +173,7 @@ class RegionSet:
     def save(self, path: str | os.PathLike, prefix: str = "region") -> None:
         """Write :meth:`to_arrays` to a compressed ``.npz`` file at exactly ``path``."""
         with atomic_open(path, "wb") as handle:
-            np.savez_compressed(handle, **self.to_arrays(prefix))
+            np.savez_compressed(handle, allow_pickle=False, **self.to_arrays(prefix))
 
     @classmethod
     def load(cls, path: str | os.PathLike, prefix: str = "region") -> RegionSet:
@@ -202,34 +197,3 @@ class _FrozenDict(dict):
         return type(self), (dict(self),)
 
     __setitem__ = __delitem__ = update = pop = popitem = clear = setdefault = _refuse  # type: ignore[assignment]
-
-
-def mser_regions(
-    regions: Sequence[np.ndarray],
-    level: Any,
-    area_fraction: Any,
-    variation: Any,
-    polarity: Any,
-    params: dict[str, Any] | None = None,
-) -> RegionSet:
-    """Deprecated ``Regions(...)`` constructor: an MSER region set (positional fields)."""
-    warn_renamed("albo.regions.Regions", "albo.regions.RegionSet")
-    values = {
-        "level": level,
-        "area_fraction": area_fraction,
-        "variation": variation,
-        "polarity": np.asarray(polarity, dtype="<U3"),
-    }
-    return RegionSet(regions, values, params=dict(params or {}), detector="mser")
-
-
-def consensus_regions(
-    labels: Any,
-    regions: Sequence[np.ndarray],
-    objective: Any,
-    params: dict[str, Any] | None = None,
-) -> RegionSet:
-    """Deprecated ``Segmentation(...)`` constructor: a consensus region set (positional)."""
-    warn_renamed("albo.regions.Segmentation", "albo.regions.RegionSet")
-    extras = {"labels": labels, "objective": objective}
-    return RegionSet(regions, extras=extras, params=dict(params or {}), detector="consensus")

@@ -29,6 +29,7 @@ __all__ = [
     "factorize",
     "lumped_diagonal",
     "mass_product",
+    "relative_residuals",
     "shift_for",
     "zero_count",
 ]
@@ -133,6 +134,20 @@ def mass_product(mass: sp.csr_matrix) -> MassProduct:
 def column_norms(block: np.ndarray) -> np.ndarray:
     """Euclidean norm of every column of ``block`` without an (n, k) temporary."""
     return np.sqrt(np.einsum("ij,ij->j", block, block))
+
+
+def relative_residuals(
+    s_block: np.ndarray, m_block: np.ndarray, values: np.ndarray, sigma: float
+) -> np.ndarray:
+    """Relative residuals ‖Sφ − λMφ‖ / (‖Sφ‖ + (|λ| + |σ|)‖Mφ‖) of c pairs (c,).
+
+    ``s_block`` and ``m_block`` (n, c) are Sφ and Mφ (``s_block`` is overwritten by the
+    residual vectors), ``values`` (c,) the eigenvalues; the measure of
+    :class:`albo.spectrum.Spectrum`.
+    """
+    s_norms, m_norms = column_norms(s_block), column_norms(m_block)
+    s_block -= m_block * values
+    return column_norms(s_block) / (s_norms + (np.abs(values) + abs(sigma)) * m_norms)
 
 
 def zero_count(values: np.ndarray, sigma: float) -> int:

@@ -40,6 +40,7 @@ from albo.linalg import (
     column_norms,
     lumped_diagonal,
     mass_product,
+    relative_residuals,
     shift_for,
     zero_count,
 )
@@ -47,6 +48,7 @@ from albo.memory import check_memory, dense_eigen_bytes
 from albo.mesh import Immutable, MeshLike, as_mesh, read_only
 from albo.operators import OperatorLike, as_operator
 from albo.slicing import SlicingError, slice_plan, solve_sliced
+from albo.subspace import hierarchical_eigenvectors
 
 __all__ = [
     "CHECK_COLUMNS",
@@ -54,6 +56,7 @@ __all__ = [
     "GRAM_ROWS",
     "NULL_VECTOR_RTOL",
     "ORTHONORMALITY_TOL",
+    "SOLVERS",
     "SOLVER_BLAS_THREADS",
     "ZERO_FLOOR_FACTOR",
     "ZERO_RTOL",
@@ -81,6 +84,8 @@ ORTHONORMALITY_TOL = 1e-12
 #: benchmarks/README.md, "Solver notes moved from the code"); small dense LAPACK
 #: problems (the "dense" solver) gain nothing from threads either.
 SOLVER_BLAS_THREADS = 1
+#: The ``solver`` values of :func:`eigen`.
+SOLVERS = ("auto", "block", "hierarchical", "arpack", "dense")
 #: Rows per chunk when ΦᵀMΦ is summed; columns per chunk when the returned pairs are checked.
 GRAM_ROWS = 2048
 CHECK_COLUMNS = 16
@@ -317,17 +322,14 @@ def _rayleigh(
     """Rayleigh quotients φᵀSφ (k,) and relative residuals (k,) of M-normalized columns."""
     times_mass = mass_product(mass)
     k = vectors.shape[1]
-    values, s_norms, m_norms, r_norms = np.empty((4, k))
+    values, residuals = np.empty((2, k))
     for start in range(0, k, CHECK_COLUMNS):
         columns = slice(start, start + CHECK_COLUMNS)
         block = np.ascontiguousarray(vectors[:, columns])
         s_block, m_block = stiffness @ block, times_mass(block)
         values[columns] = np.einsum("ij,ij->j", block, s_block)
-        s_norms[columns], m_norms[columns] = column_norms(s_block), column_norms(m_block)
-        m_block *= values[columns]
-        s_block -= m_block
-        r_norms[columns] = column_norms(s_block)
-    return values, r_norms / (s_norms + (np.abs(values) + abs(sigma)) * m_norms)
+        residuals[columns] = relative_residuals(s_block, m_block, values[columns], sigma)
+    return values, residuals
 
 
 def _mass_gram(vectors: np.ndarray, mass: sp.csr_matrix) -> np.ndarray:
@@ -484,8 +486,12 @@ def eigen(
     n = stiffness.shape[0]
     if boundary not in {"neumann", "dirichlet"}:
         raise ValueError(f"boundary must be 'neumann' or 'dirichlet', got {boundary!r}")
-    if solver not in {"auto", "block", "arpack", "dense"}:
-        raise ValueError(f"solver must be 'auto', 'block', 'arpack' or 'dense', got {solver!r}")
+    if solver not in SOLVERS:
+        raise ValueError(
+            "solver must be one of "
+            + ", ".join(repr(name) for name in SOLVERS)
+            + f", got {solver!r}"
+        )
     if not tol > 0:
         raise ValueError(f"tol must be positive, got {tol}")
     n_components, labels = _components(stiffness)
@@ -510,7 +516,7 @@ def eigen(
         slices, k, zero_pairs=len(free_components), factorization=factorization
     )
     null, floor = _null_space(s_active, m_active, labels[active], free_components, sigma)
-    backend = "lapack"
+    backend, levels = "lapack", None
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
             check_memory(
@@ -519,6 +525,16 @@ def eigen(
                 advice="use solver='block' (albo … --solver block) or a smaller mesh",
             )
             reduced = _solve_dense(s_active, m_active, k)
+        elif solver == "hierarchical":
+            reduced, backend, levels = hierarchical_eigenvectors(
+                s_active,
+                m_active,
+                k,
+                sigma=sigma,
+                tol=tol,
+                factorization=factorization,
+                null=null if null is not None and null.shape[1] < k else None,
+            )
         elif solver == "arpack":
             solve, backend = linalg.factorize(s_active - sigma * m_active, factorization)
             reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
@@ -575,6 +591,8 @@ def eigen(
         "zero_residual_floor": floor,
         "n_boundary_vertices": int(n - len(active)),
     }
+    if levels is not None:
+        params["levels"] = levels
     return Spectrum(values, vectors, residuals, params)
 
 

@@ -1,0 +1,351 @@
+"""Hierarchical subspace iteration for the smallest eigenpairs of S φ = λ M φ.
+
+Nasikun & Hildebrandt, "The Hierarchical Subspace Iteration Method for Laplace–Beltrami
+Eigenproblems" (ACM TOG 2022): the pencil is restricted to nested coarse spaces
+(:mod:`albo.hierarchy`), the m smallest eigenpairs of the coarsest are computed densely,
+and on every finer level the prolongated eigenvectors start a subspace iteration with the
+shift-inverted operator (S − σM)⁻¹M (one sparse Cholesky factor per level,
+:func:`albo.linalg.factorize`) and a Rayleigh–Ritz step after every block solve. The
+subspace holds m > k vectors, so the k wanted pairs converge at the rate
+(λ_i − σ)/(λ_{m+1} − σ) per iteration and a cluster of equal eigenvalues is never cut
+by the wanted range; a pair whose relative residual (in the sense of
+:class:`albo.spectrum.Spectrum`) is below :data:`albo.lanczos.ACCEPT_FRACTION`·tol is
+locked and no longer solved for. :func:`hierarchical_eigenvectors` returns the vectors
+and a per-level record; :func:`albo.spectrum.eigen` finalizes and checks them like any
+other solver's. ``benchmarks/README.md`` ("Hierarchical subspace iteration") has the
+measurements.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+
+from albo.hierarchy import build_hierarchy
+from albo.lanczos import ACCEPT_FRACTION
+from albo.linalg import MassProduct, Solve, factorize, mass_product, relative_residuals
+
+__all__ = [
+    "CHUNK_COLUMNS",
+    "CLUSTER_GAP",
+    "FILTER_DEGREE",
+    "LEVEL_TOL",
+    "MAX_ITERATIONS",
+    "RANK_RTOL",
+    "ROTATION_ROWS",
+    "SUBSPACE_FACTOR",
+    "hierarchical_eigenvectors",
+    "subspace_size",
+]
+
+#: The subspace carries ceil(SUBSPACE_FACTOR · k) vectors (at least k + 8) ...
+SUBSPACE_FACTOR = 1.5
+#: ... and more while the (m+1)-th coarse eigenvalue is within this relative gap of the
+#: k-th (a cluster straddling the wanted range is kept whole).
+CLUSTER_GAP = 0.05
+#: Relative residual the wanted pairs reach on the intermediate levels (their vectors only
+#: start the next finer level's iteration).
+LEVEL_TOL = 1e-3
+#: Applications of (S − σM)⁻¹M per iteration (the degree of its Chebyshev filter).
+FILTER_DEGREE = 3
+#: Directions of a block whose Gram eigenvalue is below this fraction of the largest are
+#: dropped before a Rayleigh–Ritz step (numerically dependent).
+RANK_RTOL = 1e-13
+#: Columns per chunk of the filter's solves and of the Gram products; rows per chunk of
+#: a rotation.
+CHUNK_COLUMNS = 32
+ROTATION_ROWS = 2048
+#: Iterations per level before the current pairs are returned unconverged.
+MAX_ITERATIONS = 60
+
+
+def subspace_size(k: int, n: int) -> int:
+    """The starting subspace size m for k wanted pairs on an n-row problem."""
+    return min(n, max(k + 8, int(np.ceil(SUBSPACE_FACTOR * k))))
+
+
+def _widened(values: np.ndarray, wanted: int, columns: int, limit: int) -> int:
+    """``columns``, grown while the next value is within :data:`CLUSTER_GAP` of the wanted-th.
+
+    ``values`` ascending (the coarsest level's, null pairs excluded); at most ``limit``
+    and at most ``len(values)``.
+    """
+    reference = values[wanted - 1]
+    beyond = np.flatnonzero(values[columns:] > reference + CLUSTER_GAP * abs(reference))
+    grown = columns + (int(beyond[0]) if beyond.size else len(values) - columns)
+    return min(grown, limit, len(values))
+
+
+def _m_project_out(block: np.ndarray, basis: np.ndarray, times_mass: MassProduct) -> None:
+    """``block -= basis · (basisᵀ M block)`` twice, in place (basis M-orthonormal)."""
+    if basis.shape[1] == 0:
+        return
+    weighted = times_mass(basis)
+    for _ in range(2):
+        block -= basis @ (weighted.T @ block)
+
+
+def _gram(left: np.ndarray, product: Solve, right: np.ndarray) -> np.ndarray:
+    """leftᵀ · product(right) (c, c), :data:`CHUNK_COLUMNS` columns of ``right`` at a time."""
+    gram = np.empty((left.shape[1], right.shape[1]))
+    for start in range(0, right.shape[1], CHUNK_COLUMNS):
+        columns = slice(start, start + CHUNK_COLUMNS)
+        gram[:, columns] = left.T @ product(np.ascontiguousarray(right[:, columns]))
+    return gram
+
+
+def _rayleigh_ritz(
+    stiffness: sp.csr_matrix, times_mass: MassProduct, block: np.ndarray, out: np.ndarray
+) -> np.ndarray:
+    """Ritz values (c,) ascending of span(block); the M-orthonormal Ritz vectors go to ``out``.
+
+    ``block`` (n, c) is scaled in place; ``out`` (n, c) is written row chunk by row chunk
+    (no (n, c) temporary). The small pencil is solved by LAPACK's generalized solver, or,
+    when a filtered block is too close to dependent for its Cholesky factorization, through
+    the eigen-decomposition of the Gram matrix with the directions below
+    :data:`RANK_RTOL` of the largest replaced by none (``out``'s surplus columns are then
+    zero, and the caller sees fewer Ritz values than columns).
+    """
+    block *= 1.0 / np.sqrt(np.einsum("ij,ij->j", block, times_mass(block)))
+    gram_m = _gram(block, times_mass, block)
+    gram_s = _gram(block, lambda columns: stiffness @ columns, block)
+    gram_m, gram_s = 0.5 * (gram_m + gram_m.T), 0.5 * (gram_s + gram_s.T)
+    try:
+        values, rotation = scipy.linalg.eigh(gram_s, gram_m, check_finite=False)
+    except np.linalg.LinAlgError:
+        spread, directions = scipy.linalg.eigh(gram_m, check_finite=False)
+        kept = spread > RANK_RTOL * spread[-1]
+        whitening = directions[:, kept] / np.sqrt(spread[kept])
+        projected = whitening.T @ gram_s @ whitening
+        values, rotation = scipy.linalg.eigh(0.5 * (projected + projected.T), check_finite=False)
+        rotation = np.hstack(
+            [whitening @ rotation, np.zeros((len(gram_m), len(gram_m) - kept.sum()))]
+        )
+    for start in range(0, block.shape[0], ROTATION_ROWS):
+        rows = slice(start, start + ROTATION_ROWS)
+        out[rows] = block[rows] @ rotation
+    return values
+
+
+def _chebyshev_filter(operator: Solve, block: np.ndarray, cutoff: float, out: np.ndarray) -> None:
+    """``out`` = p(T)·block for the Chebyshev polynomial p of degree :data:`FILTER_DEGREE`.
+
+    T = (S − σM)⁻¹M (``operator``) has θ = 1/(λ − σ) in (0, 1/(λ₁ − σ)]; p is bounded by 1
+    on the unwanted θ ∈ [0, ``cutoff``] and grows fastest above it (three-term
+    recurrence, one application of T per degree). The columns are independent, so
+    they are filtered :data:`CHUNK_COLUMNS` at a time (temporaries of that width only).
+    """
+    half = 0.5 * cutoff
+    for start in range(0, block.shape[1], CHUNK_COLUMNS):
+        columns = slice(start, start + CHUNK_COLUMNS)
+        previous = np.ascontiguousarray(block[:, columns])
+        current = (operator(previous) - half * previous) / half
+        for _ in range(FILTER_DEGREE - 1):
+            following = operator(current)
+            following -= half * current
+            following *= 2.0 / half
+            following -= previous
+            previous, current = current, following
+        out[:, columns] = current
+
+
+class _Timer:
+    """Wall seconds per phase of one level (``seconds[name]``)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    def add(self, name: str, since: float) -> float:
+        now = time.perf_counter()
+        self.seconds[name] = self.seconds.get(name, 0.0) + now - since
+        return now
+
+
+def _iterate(
+    stiffness: sp.csr_matrix,
+    mass: sp.csr_matrix,
+    start: np.ndarray,
+    wanted: int,
+    *,
+    sigma: float,
+    solve: Solve,
+    tol: float,
+    null: np.ndarray,
+    timer: _Timer,
+) -> tuple[np.ndarray, int, int]:
+    """Filtered subspace iteration with locking from ``start`` (n, m) for ``wanted`` pairs.
+
+    Every iteration filters the unlocked Ritz vectors (:func:`_chebyshev_filter`, the
+    cutoff at the largest current Ritz value), M-orthogonalizes them against ``null`` and
+    the locked ones, and takes a Rayleigh–Ritz step; the leading pairs whose relative
+    residual is at most :data:`albo.lanczos.ACCEPT_FRACTION`·tol are locked.
+
+    Returns the Ritz vectors (n, m) (ascending, M-orthonormal and M-orthogonal to ``null``;
+    fewer than m if a Rayleigh–Ritz step found the block dependent), the number of
+    iterations and the number of solved columns.
+    """
+    times_mass = mass_product(mass)
+    clock = time.perf_counter()
+    block = np.array(start, order="F")
+    _m_project_out(block, null, times_mass)
+    vectors = np.empty_like(block, order="F")
+    values = _rayleigh_ritz(stiffness, times_mass, block, vectors)
+    clock = timer.add("rayleigh_ritz", clock)
+    locked, iterations, solved = 0, 0, 0
+    while locked < wanted and iterations < MAX_ITERATIONS:
+        if len(values) < wanted - locked:
+            raise ValueError(
+                "the hierarchical subspace iteration lost rank (its filtered block became "
+                "numerically dependent); use solver='block'"
+            )
+        active = vectors[:, locked : locked + len(values)]
+        block = np.empty_like(active, order="F")
+
+        def shift_inverted(columns: np.ndarray) -> np.ndarray:
+            return solve(times_mass(columns))
+
+        _chebyshev_filter(shift_inverted, active, 1.0 / (values[-1] - sigma), block)
+        solved += block.shape[1] * FILTER_DEGREE
+        iterations += 1
+        clock = timer.add("solves", clock)
+        _m_project_out(block, np.hstack([null, vectors[:, :locked]]), times_mass)
+        values = _rayleigh_ritz(stiffness, times_mass, block, active)
+        del block
+        clock = timer.add("rayleigh_ritz", clock)
+        residuals = _residuals(
+            stiffness, times_mass, vectors[:, locked:wanted], values[: wanted - locked], sigma
+        )
+        clock = timer.add("residuals", clock)
+        passed = residuals <= ACCEPT_FRACTION * tol
+        newly = len(passed) if passed.all() else int(np.argmin(passed))
+        locked += newly
+        values = values[newly:]
+    return vectors[:, : locked + len(values)], iterations, solved
+
+
+def _residuals(
+    stiffness: sp.csr_matrix,
+    times_mass: MassProduct,
+    vectors: np.ndarray,
+    values: np.ndarray,
+    sigma: float,
+) -> np.ndarray:
+    """Relative residuals (c,) of the pairs (values, vectors (n, c)), in column chunks."""
+    residuals = np.empty(len(values))
+    for start in range(0, len(values), CHUNK_COLUMNS):
+        columns = slice(start, start + CHUNK_COLUMNS)
+        block = np.ascontiguousarray(vectors[:, columns])
+        residuals[columns] = relative_residuals(
+            stiffness @ block, times_mass(block), values[columns], sigma
+        )
+    return residuals
+
+
+def hierarchical_eigenvectors(
+    stiffness: sp.csr_matrix,
+    mass: sp.csr_matrix,
+    k: int,
+    *,
+    sigma: float,
+    tol: float,
+    factorization: str,
+    null: np.ndarray | None = None,
+) -> tuple[np.ndarray, str, list[dict[str, Any]]]:
+    """Eigenvectors of the k smallest eigenvalues by hierarchical subspace iteration.
+
+    Parameters
+    ----------
+    stiffness, mass : scipy.sparse.csr_matrix, shape (n, n)
+        S (symmetric positive semi-definite) and M (symmetric positive definite).
+    k : int
+        Number of eigenpairs.
+    sigma : float
+        The shift σ < 0 of the shift-inverted iterations (units of λ).
+    tol : float
+        Largest acceptable relative residual of a returned pair (the finest level's target;
+        intermediate levels stop at :data:`LEVEL_TOL`).
+    factorization : str
+        Passed to :func:`albo.linalg.factorize`, on every level but the coarsest.
+    null : numpy.ndarray, shape (n, z), optional
+        Known M-orthonormal null vectors of S (z < k). They are kept out of the finest
+        level's subspace and returned as the first z vectors; the partition of unity of
+        the prolongations gives the coarse levels the same null vectors, and their
+        lowest z Ritz pairs are dropped before the finest level.
+
+    Returns
+    -------
+    vectors : numpy.ndarray, shape (n, k)
+        The null vectors (if given), then the Ritz vectors in ascending order,
+        M-orthonormal to rounding.
+    backend : str
+        The factorization of the finest level.
+    levels : list of dict
+        Per level, finest first (JSON-serializable, for ``Spectrum.params["levels"]``):
+        ``size`` (rows), ``columns`` (subspace size), ``iterations`` and
+        ``solved_columns`` (0 on the coarsest, which is solved densely), and ``seconds``,
+        the wall time by phase: ``build`` (coarsening to this level and its Galerkin
+        projection), ``dense`` (the coarsest's LAPACK solve), ``factorization``,
+        ``solves`` (the filters), ``rayleigh_ritz`` (orthogonalization and rotation) and
+        ``residuals``.
+    """
+    n = stiffness.shape[0]
+    z = 0 if null is None else null.shape[1]
+    null = np.zeros((n, 0)) if null is None else null
+    wanted = k - z
+    columns = subspace_size(wanted, n - z)
+    levels = build_hierarchy(stiffness, mass, keep=z + columns)
+    timers = [_Timer() for _ in levels]
+    for level, timer in zip(levels, timers, strict=True):
+        timer.seconds["build"] = level.build_seconds
+    clock = time.perf_counter()
+    coarsest = levels[-1]
+    values, vectors = scipy.linalg.eigh(
+        coarsest.stiffness.toarray(),
+        coarsest.mass.toarray(),
+        subset_by_index=[0, min(coarsest.size, z + 2 * columns) - 1],
+    )
+    columns = _widened(values[z:], wanted, columns, coarsest.size - z)
+    vectors = vectors[:, : z + columns]
+    if len(levels) == 1:  # the coarsest is the finest: its pairs are the answer
+        vectors = vectors[:, z:]
+    timers[-1].add("dense", clock)
+    records = [{"size": coarsest.size, "columns": columns, "iterations": 0, "solved_columns": 0}]
+    backend = "lapack"
+    for index in range(len(levels) - 2, -1, -1):
+        clock = time.perf_counter()
+        level, finest = levels[index], index == 0
+        vectors = level.prolongation @ vectors
+        if finest:
+            vectors = vectors[:, z:]
+        solve, backend = factorize(level.stiffness - sigma * level.mass, factorization)
+        timers[index].add("factorization", clock)
+        vectors, iterations, solved = _iterate(
+            level.stiffness,
+            level.mass,
+            vectors,
+            wanted if finest else z + wanted,
+            sigma=sigma,
+            solve=solve,
+            tol=tol if finest else LEVEL_TOL,
+            null=null if finest else np.zeros((level.size, 0)),
+            timer=timers[index],
+        )
+        records.append(
+            {
+                "size": level.size,
+                "columns": vectors.shape[1],
+                "iterations": iterations,
+                "solved_columns": solved,
+            }
+        )
+    records.reverse()
+    for record, timer in zip(records, timers, strict=True):
+        record["seconds"] = {name: round(value, 4) for name, value in timer.seconds.items()}
+    result = np.empty((n, k), order="F")
+    result[:, :z] = null
+    result[:, z:] = vectors[:, :wanted]
+    return result, backend, records

@@ -8,6 +8,10 @@ stiffness, Voronoi mass, from ``albo.laplacian``) in one process:
 - ``albo-1``: ``albo.eigen(slices=1)``: one block Lanczos run on one CHOLMOD factorization
   (the solver before spectrum slicing, bit for bit).
 - ``albo-2``, ``albo-3``, …: ``albo.eigen(slices=s)`` (processes: min(s, usable CPUs)).
+- ``albo-hierarchical``: ``albo.eigen(solver="hierarchical")``: the hierarchical subspace
+  iteration (``albo.subspace``); its per-level record (sizes, iterations, solved columns,
+  seconds by phase) is printed after each timed run.
+- ``albo-block``: ``albo.eigen(solver="block")`` (what ``auto`` picks on these meshes).
 - ``albo-arpack``: ``albo.eigen(solver="arpack")``: SciPy's ARPACK driven by the same
   CHOLMOD factor (shows what the block solver adds on top of the factorization).
 - ``scipy``: ``scipy.sparse.linalg.eigsh(S, k, M, sigma=-0.01)``, SuperLU shift-invert
@@ -117,6 +121,8 @@ class PeakMemory:
 
 def _albo(op, k, solver="auto", slices="auto"):
     spectrum = albo.eigen(op, k=k, solver=solver, slices=slices)
+    for level in spectrum.params.get("levels", []):
+        print(f"    level {level}", file=sys.stderr, flush=True)
     return spectrum.values, spectrum.vectors
 
 
@@ -167,6 +173,8 @@ def main() -> int:
         runners = {
             "albo": lambda k, op=op: _albo(op, k),
             "albo-arpack": lambda k, op=op: _albo(op, k, solver="arpack"),
+            "albo-block": lambda k, op=op: _albo(op, k, solver="block"),
+            "albo-hierarchical": lambda k, op=op: _albo(op, k, solver="hierarchical"),
             "eigsh-cholmod": lambda k, op=op: _eigsh_cholmod(op, k),
             "scipy": lambda k, op=op: _scipy(op, k),
             "lapy": lambda k, op=op, mesh=mesh: _lapy(op, k, mesh),

@@ -57,7 +57,7 @@ FILTER_DEGREE = 3
 RANK_RTOL = 1e-13
 #: Columns per chunk of the filter's solves and of the Gram products; rows per chunk of
 #: a rotation.
-CHUNK_COLUMNS = 32
+CHUNK_COLUMNS = 16
 ROTATION_ROWS = 2048
 #: Iterations per level before the current pairs are returned unconverged.
 MAX_ITERATIONS = 60
@@ -80,13 +80,23 @@ def _widened(values: np.ndarray, wanted: int, columns: int, limit: int) -> int:
     return min(grown, limit, len(values))
 
 
-def _m_project_out(block: np.ndarray, basis: np.ndarray, times_mass: MassProduct) -> None:
-    """``block -= basis · (basisᵀ M block)`` twice, in place (basis M-orthonormal)."""
-    if basis.shape[1] == 0:
+def _m_project_out(
+    block: np.ndarray, bases: tuple[np.ndarray, ...], times_mass: MassProduct
+) -> None:
+    """Make ``block`` (n, c) M-orthogonal to ``bases`` (each (n, j), M-orthonormal) in place.
+
+    Two passes of block classical Gram-Schmidt, :data:`CHUNK_COLUMNS` columns at a time
+    (the bases are mutually M-orthogonal, so one pass treats them together).
+    """
+    bases = tuple(basis for basis in bases if basis.shape[1])
+    if not bases:
         return
-    weighted = times_mass(basis)
-    for _ in range(2):
-        block -= basis @ (weighted.T @ block)
+    for start in range(0, block.shape[1], CHUNK_COLUMNS):
+        chunk = block[:, start : start + CHUNK_COLUMNS]
+        for _ in range(2):
+            weighted = times_mass(chunk)
+            for basis in bases:
+                chunk -= basis @ (basis.T @ weighted)
 
 
 def _gram(left: np.ndarray, product: Solve, right: np.ndarray) -> np.ndarray:
@@ -94,26 +104,27 @@ def _gram(left: np.ndarray, product: Solve, right: np.ndarray) -> np.ndarray:
     gram = np.empty((left.shape[1], right.shape[1]))
     for start in range(0, right.shape[1], CHUNK_COLUMNS):
         columns = slice(start, start + CHUNK_COLUMNS)
-        gram[:, columns] = left.T @ product(np.ascontiguousarray(right[:, columns]))
+        gram[:, columns] = left.T @ product(right[:, columns])
     return gram
 
 
 def _rayleigh_ritz(
-    stiffness: sp.csr_matrix, times_mass: MassProduct, block: np.ndarray, out: np.ndarray
+    stiffness: sp.csr_matrix, times_mass: MassProduct, block: np.ndarray
 ) -> np.ndarray:
-    """Ritz values (c,) ascending of span(block); the M-orthonormal Ritz vectors go to ``out``.
+    """Rayleigh–Ritz on span(block) in place: Ritz values (c′,) ascending.
 
-    ``block`` (n, c) is scaled in place; ``out`` (n, c) is written row chunk by row chunk
-    (no (n, c) temporary). The small pencil is solved by LAPACK's generalized solver, or,
-    when a filtered block is too close to dependent for its Cholesky factorization, through
-    the eigen-decomposition of the Gram matrix with the directions below
-    :data:`RANK_RTOL` of the largest replaced by none (``out``'s surplus columns are then
-    zero, and the caller sees fewer Ritz values than columns).
+    The M-orthonormal Ritz vectors overwrite ``block[:, :c′]`` (F-ordered (n, c)), row
+    chunk by row chunk, so no (n, c) temporary is made. The small pencil (column-scaled
+    to unit M-norm) is solved by LAPACK's generalized solver, or, when a filtered block is
+    too close to dependent for its Cholesky factorization, through the eigen-decomposition
+    of its Gram matrix without the directions below :data:`RANK_RTOL` of the largest
+    (then c′ < c, and the columns from c′ on are left as they were).
     """
-    block *= 1.0 / np.sqrt(np.einsum("ij,ij->j", block, times_mass(block)))
     gram_m = _gram(block, times_mass, block)
     gram_s = _gram(block, lambda columns: stiffness @ columns, block)
-    gram_m, gram_s = 0.5 * (gram_m + gram_m.T), 0.5 * (gram_s + gram_s.T)
+    scale = 1.0 / np.sqrt(np.diag(gram_m))
+    gram_m = scale[:, None] * (0.5 * (gram_m + gram_m.T)) * scale
+    gram_s = scale[:, None] * (0.5 * (gram_s + gram_s.T)) * scale
     try:
         values, rotation = scipy.linalg.eigh(gram_s, gram_m, check_finite=False)
     except np.linalg.LinAlgError:
@@ -122,17 +133,16 @@ def _rayleigh_ritz(
         whitening = directions[:, kept] / np.sqrt(spread[kept])
         projected = whitening.T @ gram_s @ whitening
         values, rotation = scipy.linalg.eigh(0.5 * (projected + projected.T), check_finite=False)
-        rotation = np.hstack(
-            [whitening @ rotation, np.zeros((len(gram_m), len(gram_m) - kept.sum()))]
-        )
+        rotation = whitening @ rotation
+    rotation = scale[:, None] * rotation
     for start in range(0, block.shape[0], ROTATION_ROWS):
         rows = slice(start, start + ROTATION_ROWS)
-        out[rows] = block[rows] @ rotation
+        block[rows, : len(values)] = block[rows] @ rotation
     return values
 
 
-def _chebyshev_filter(operator: Solve, block: np.ndarray, cutoff: float, out: np.ndarray) -> None:
-    """``out`` = p(T)·block for the Chebyshev polynomial p of degree :data:`FILTER_DEGREE`.
+def _chebyshev_filter(operator: Solve, block: np.ndarray, cutoff: float) -> None:
+    """``block`` ← p(T)·block in place, p the Chebyshev polynomial of degree :data:`FILTER_DEGREE`.
 
     T = (S − σM)⁻¹M (``operator``) has θ = 1/(λ − σ) in (0, 1/(λ₁ − σ)]; p is bounded by 1
     on the unwanted θ ∈ [0, ``cutoff``] and grows fastest above it (three-term
@@ -142,7 +152,7 @@ def _chebyshev_filter(operator: Solve, block: np.ndarray, cutoff: float, out: np
     half = 0.5 * cutoff
     for start in range(0, block.shape[1], CHUNK_COLUMNS):
         columns = slice(start, start + CHUNK_COLUMNS)
-        previous = np.ascontiguousarray(block[:, columns])
+        previous = np.array(block[:, columns], order="F")
         current = (operator(previous) - half * previous) / half
         for _ in range(FILTER_DEGREE - 1):
             following = operator(current)
@@ -150,7 +160,7 @@ def _chebyshev_filter(operator: Solve, block: np.ndarray, cutoff: float, out: np
             following *= 2.0 / half
             following -= previous
             previous, current = current, following
-        out[:, columns] = current
+        block[:, columns] = current
 
 
 class _Timer:
@@ -190,10 +200,9 @@ def _iterate(
     """
     times_mass = mass_product(mass)
     clock = time.perf_counter()
-    block = np.array(start, order="F")
-    _m_project_out(block, null, times_mass)
-    vectors = np.empty_like(block, order="F")
-    values = _rayleigh_ritz(stiffness, times_mass, block, vectors)
+    vectors = start
+    _m_project_out(vectors, (null,), times_mass)
+    values = _rayleigh_ritz(stiffness, times_mass, vectors)
     clock = timer.add("rayleigh_ritz", clock)
     locked, iterations, solved = 0, 0, 0
     while locked < wanted and iterations < MAX_ITERATIONS:
@@ -203,18 +212,16 @@ def _iterate(
                 "numerically dependent); use solver='block'"
             )
         active = vectors[:, locked : locked + len(values)]
-        block = np.empty_like(active, order="F")
 
         def shift_inverted(columns: np.ndarray) -> np.ndarray:
             return solve(times_mass(columns))
 
-        _chebyshev_filter(shift_inverted, active, 1.0 / (values[-1] - sigma), block)
-        solved += block.shape[1] * FILTER_DEGREE
+        _chebyshev_filter(shift_inverted, active, 1.0 / (values[-1] - sigma))
+        solved += active.shape[1] * FILTER_DEGREE
         iterations += 1
         clock = timer.add("solves", clock)
-        _m_project_out(block, np.hstack([null, vectors[:, :locked]]), times_mass)
-        values = _rayleigh_ritz(stiffness, times_mass, block, active)
-        del block
+        _m_project_out(active, (null, vectors[:, :locked]), times_mass)
+        values = _rayleigh_ritz(stiffness, times_mass, active)
         clock = timer.add("rayleigh_ritz", clock)
         residuals = _residuals(
             stiffness, times_mass, vectors[:, locked:wanted], values[: wanted - locked], sigma
@@ -225,6 +232,15 @@ def _iterate(
         locked += newly
         values = values[newly:]
     return vectors[:, : locked + len(values)], iterations, solved
+
+
+def _prolonged(prolongation: sp.csr_matrix, vectors: np.ndarray) -> np.ndarray:
+    """P · vectors as a fresh F-ordered (n_fine, c) array, :data:`CHUNK_COLUMNS` at a time."""
+    out = np.empty((prolongation.shape[0], vectors.shape[1]), order="F")
+    for start in range(0, vectors.shape[1], CHUNK_COLUMNS):
+        columns = slice(start, start + CHUNK_COLUMNS)
+        out[:, columns] = prolongation @ vectors[:, columns]
+    return out
 
 
 def _residuals(
@@ -318,9 +334,7 @@ def hierarchical_eigenvectors(
     for index in range(len(levels) - 2, -1, -1):
         clock = time.perf_counter()
         level, finest = levels[index], index == 0
-        vectors = level.prolongation @ vectors
-        if finest:
-            vectors = vectors[:, z:]
+        vectors = _prolonged(level.prolongation, vectors[:, z:] if finest else vectors)
         solve, backend = factorize(level.stiffness - sigma * level.mass, factorization)
         timers[index].add("factorization", clock)
         vectors, iterations, solved = _iterate(

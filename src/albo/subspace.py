@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 
-from albo.hierarchy import build_hierarchy
+from albo.hierarchy import Level, build_hierarchy
 from albo.lanczos import ACCEPT_FRACTION
 from albo.linalg import MassProduct, Solve, factorize, mass_product, relative_residuals
 
@@ -243,6 +243,23 @@ def _prolonged(prolongation: sp.csr_matrix, vectors: np.ndarray) -> np.ndarray:
     return out
 
 
+def _level_nulls(levels: list[Level], null: np.ndarray) -> list[np.ndarray]:
+    """The null vectors (n_l, z) of every level, finest (``null``, M-orthonormal) first.
+
+    A prolongation column never spans two connected components and the rows sum to 1,
+    so the coarse indicator of a component (its aggregates) prolongates to the fine
+    indicator and is a null vector of the Galerkin S; it is M_l-normalized. They are
+    deflated on every level: a null vector's θ = 1/|σ| is so far above the others that
+    the Chebyshev filter would amplify its rounding traces in every column by ≈ 1e15.
+    """
+    nulls = [null]
+    for fine, coarse in zip(levels[:-1], levels[1:], strict=True):
+        indicators = (fine.prolongation.T @ nulls[-1] > 0).astype(np.float64)
+        norms = np.sqrt(np.einsum("ij,ij->j", indicators, coarse.mass @ indicators))
+        nulls.append(np.asfortranarray(indicators / norms))
+    return nulls
+
+
 def _residuals(
     stiffness: sp.csr_matrix,
     times_mass: MassProduct,
@@ -287,10 +304,10 @@ def hierarchical_eigenvectors(
     factorization : str
         Passed to :func:`albo.linalg.factorize`, on every level but the coarsest.
     null : numpy.ndarray, shape (n, z), optional
-        Known M-orthonormal null vectors of S (z < k). They are kept out of the finest
-        level's subspace and returned as the first z vectors; the partition of unity of
-        the prolongations gives the coarse levels the same null vectors, and their
-        lowest z Ritz pairs are dropped before the finest level.
+        Known M-orthonormal null vectors of S (z < k; the component indicators). They
+        are kept out of every level's subspace (the partition of unity of the
+        prolongations gives each level its own, :func:`_level_nulls`) and returned as
+        the first z vectors.
 
     Returns
     -------
@@ -310,10 +327,10 @@ def hierarchical_eigenvectors(
     """
     n = stiffness.shape[0]
     z = 0 if null is None else null.shape[1]
-    null = np.zeros((n, 0)) if null is None else null
     wanted = k - z
     columns = subspace_size(wanted, n - z)
     levels = build_hierarchy(stiffness, mass, keep=z + columns)
+    nulls = _level_nulls(levels, np.zeros((n, 0)) if null is None else null)
     timers = [_Timer() for _ in levels]
     for level, timer in zip(levels, timers, strict=True):
         timer.seconds["build"] = level.build_seconds
@@ -325,27 +342,25 @@ def hierarchical_eigenvectors(
         subset_by_index=[0, min(coarsest.size, z + 2 * columns) - 1],
     )
     columns = _widened(values[z:], wanted, columns, coarsest.size - z)
-    vectors = vectors[:, : z + columns]
-    if len(levels) == 1:  # the coarsest is the finest: its pairs are the answer
-        vectors = vectors[:, z:]
+    vectors = vectors[:, z : z + columns]
     timers[-1].add("dense", clock)
     records = [{"size": coarsest.size, "columns": columns, "iterations": 0, "solved_columns": 0}]
     backend = "lapack"
     for index in range(len(levels) - 2, -1, -1):
         clock = time.perf_counter()
-        level, finest = levels[index], index == 0
-        vectors = _prolonged(level.prolongation, vectors[:, z:] if finest else vectors)
+        level = levels[index]
+        vectors = _prolonged(level.prolongation, vectors)
         solve, backend = factorize(level.stiffness - sigma * level.mass, factorization)
         timers[index].add("factorization", clock)
         vectors, iterations, solved = _iterate(
             level.stiffness,
             level.mass,
             vectors,
-            wanted if finest else z + wanted,
+            wanted,
             sigma=sigma,
             solve=solve,
-            tol=tol if finest else LEVEL_TOL,
-            null=null if finest else np.zeros((level.size, 0)),
+            tol=tol if index == 0 else LEVEL_TOL,
+            null=nulls[index],
             timer=timers[index],
         )
         records.append(
@@ -360,6 +375,6 @@ def hierarchical_eigenvectors(
     for record, timer in zip(records, timers, strict=True):
         record["seconds"] = {name: round(value, 4) for name, value in timer.seconds.items()}
     result = np.empty((n, k), order="F")
-    result[:, :z] = null
+    result[:, :z] = nulls[0]
     result[:, z:] = vectors[:, :wanted]
     return result, backend, records

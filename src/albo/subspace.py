@@ -32,6 +32,7 @@ from albo.linalg import MassProduct, Solve, factorize, mass_product, relative_re
 __all__ = [
     "CHUNK_COLUMNS",
     "CLUSTER_GAP",
+    "FILTER_COLUMNS",
     "FILTER_DEGREE",
     "LEVEL_TOL",
     "MAX_ITERATIONS",
@@ -55,9 +56,10 @@ FILTER_DEGREE = 3
 #: Directions of a block whose Gram eigenvalue is below this fraction of the largest are
 #: dropped before a Rayleigh–Ritz step (numerically dependent).
 RANK_RTOL = 1e-13
-#: Columns per chunk of the filter's solves and of the Gram products; rows per chunk of
-#: a rotation.
-CHUNK_COLUMNS = 16
+#: Columns per chunk of the Gram products and projections, and of the filter's solves
+#: (each of its five temporaries is that wide); rows per chunk of a rotation.
+CHUNK_COLUMNS = 32
+FILTER_COLUMNS = 16
 ROTATION_ROWS = 2048
 #: Iterations per level before the current pairs are returned unconverged.
 MAX_ITERATIONS = 60
@@ -147,11 +149,11 @@ def _chebyshev_filter(operator: Solve, block: np.ndarray, cutoff: float) -> None
     T = (S − σM)⁻¹M (``operator``) has θ = 1/(λ − σ) in (0, 1/(λ₁ − σ)]; p is bounded by 1
     on the unwanted θ ∈ [0, ``cutoff``] and grows fastest above it (three-term
     recurrence, one application of T per degree). The columns are independent, so
-    they are filtered :data:`CHUNK_COLUMNS` at a time (temporaries of that width only).
+    they are filtered :data:`FILTER_COLUMNS` at a time (temporaries of that width only).
     """
     half = 0.5 * cutoff
-    for start in range(0, block.shape[1], CHUNK_COLUMNS):
-        columns = slice(start, start + CHUNK_COLUMNS)
+    for start in range(0, block.shape[1], FILTER_COLUMNS):
+        columns = slice(start, start + FILTER_COLUMNS)
         previous = np.array(block[:, columns], order="F")
         current = (operator(previous) - half * previous) / half
         for _ in range(FILTER_DEGREE - 1):

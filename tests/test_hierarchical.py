@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import warnings
 
 import numpy as np
@@ -37,6 +38,7 @@ def _same_answer(op, k: int, **options) -> albo.Spectrum:
         reference = eigen(op, k=k, solver="block", **options)
         spectrum = eigen(op, k=k, solver="hierarchical", **options)
     assert spectrum.params["solver"] == "hierarchical"
+    json.dumps(spectrum.params)  # the per-level record is saved with the spectrum
     assert spectrum.params["n_unconverged"] == 0
     assert spectrum.residuals.max() <= spectrum.params["tol"]
     zero = spectrum.params["n_zero"]

@@ -441,13 +441,20 @@ def eigen(
     tol : float, default 1e-8
         Largest acceptable relative residual (see :class:`Spectrum`); a
         :class:`SpectrumWarning` is issued for pairs above it.
-    solver : {"auto", "block", "arpack", "dense"}, default "auto"
+    solver : {"auto", "block", "hierarchical", "arpack", "dense"}, default "auto"
         "block": thick-restart block Lanczos on (S − σM)⁻¹M with block solves
         and BLAS-3 re-orthogonalization (the default, see
-        ``benchmarks/README.md``); "arpack": SciPy's ``eigsh`` with the
-        Cholesky factor as ``OPinv`` and 1.5k + 1 Lanczos vectors;
-        "dense": LAPACK on dense matrices ("auto" picks it when there are
-        at most 500 free vertices or fewer than 4k).
+        ``benchmarks/README.md``); "hierarchical": hierarchical subspace
+        iteration (Nasikun & Hildebrandt 2022, :mod:`albo.subspace`: a dense
+        solve on a coarse Galerkin level, then Chebyshev-filtered shift-invert
+        subspace iterations level by level; ``params["levels"]`` records each
+        level's size, iterations and seconds by phase); "arpack": SciPy's
+        ``eigsh`` with the Cholesky factor as ``OPinv`` and 1.5k + 1 Lanczos
+        vectors; "dense": LAPACK on dense matrices. "auto" picks "dense" when
+        there are at most 500 free vertices or fewer than 4k, else "block":
+        the hierarchical solver was slower than block Lanczos on every mesh and
+        k measured (``benchmarks/README.md``, "Hierarchical subspace
+        iteration"), so "auto" never picks it.
     factorization : {"auto", "cholmod", "scipy"}, default "auto"
         Sparse factorization of S − σM: CHOLMOD if scikit-sparse is installed,
         else SciPy SuperLU in symmetric mode.

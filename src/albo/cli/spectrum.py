@@ -67,7 +67,7 @@ def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int | None =
     Defaults are :func:`albo.eigen`'s, read from its signature (``default_k`` overrides k).
     """
     from albo.cli._common import library_default
-    from albo.spectrum import eigen
+    from albo.spectrum import SOLVERS, eigen
 
     k = library_default(eigen, "k") if default_k is None else default_k
     group = parser.add_argument_group("eigenpairs")
@@ -86,7 +86,7 @@ def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int | None =
     )
     group.add_argument(
         "--solver",
-        choices=["auto", "block", "arpack", "dense"],
+        choices=list(SOLVERS),
         default=library_default(eigen, "solver"),
         help="eigensolver (default %(default)s: block Lanczos, dense LAPACK for small meshes)",
     )

@@ -34,6 +34,7 @@ __all__ = [
     "CLUSTER_GAP",
     "FILTER_COLUMNS",
     "FILTER_DEGREE",
+    "FILTER_GAIN",
     "LEVEL_TOL",
     "MAX_ITERATIONS",
     "RANK_RTOL",
@@ -53,6 +54,8 @@ CLUSTER_GAP = 0.05
 LEVEL_TOL = 1e-3
 #: Applications of (S − σM)⁻¹M per iteration (the degree of its Chebyshev filter).
 FILTER_DEGREE = 3
+#: Largest amplification T_d of the lowest unlocked pair against the cutoff.
+FILTER_GAIN = 1e8
 #: Directions of a block whose Gram eigenvalue is below this fraction of the largest are
 #: dropped before a Rayleigh–Ritz step (numerically dependent).
 RANK_RTOL = 1e-13
@@ -143,8 +146,22 @@ def _rayleigh_ritz(
     return values
 
 
-def _chebyshev_filter(operator: Solve, block: np.ndarray, cutoff: float) -> None:
-    """``block`` ← p(T)·block in place, p the Chebyshev polynomial of degree :data:`FILTER_DEGREE`.
+def _filter_degree(top: float) -> int:
+    """The filter degree: :data:`FILTER_DEGREE`, lowered while T_d(top) > :data:`FILTER_GAIN`.
+
+    ``top`` is the lowest unlocked Ritz value's position on the filter's scale (the
+    cutoff at 1); T_d(top) is how much the filter amplifies that pair against the
+    cutoff, and a trace of it in another column grows by as much: capping the gain keeps
+    the filtered block well enough conditioned for its Rayleigh–Ritz step.
+    """
+    degree = FILTER_DEGREE
+    while degree > 1 and np.cosh(degree * np.arccosh(max(top, 1.0))) > FILTER_GAIN:
+        degree -= 1
+    return degree
+
+
+def _chebyshev_filter(operator: Solve, block: np.ndarray, cutoff: float, degree: int) -> None:
+    """``block`` ← p(T)·block in place, p the Chebyshev polynomial of the given degree.
 
     T = (S − σM)⁻¹M (``operator``) has θ = 1/(λ − σ) in (0, 1/(λ₁ − σ)]; p is bounded by 1
     on the unwanted θ ∈ [0, ``cutoff``] and grows fastest above it (three-term
@@ -156,7 +173,7 @@ def _chebyshev_filter(operator: Solve, block: np.ndarray, cutoff: float) -> None
         columns = slice(start, start + FILTER_COLUMNS)
         previous = np.array(block[:, columns], order="F")
         current = (operator(previous) - half * previous) / half
-        for _ in range(FILTER_DEGREE - 1):
+        for _ in range(degree - 1):
             following = operator(current)
             following -= half * current
             following *= 2.0 / half
@@ -208,23 +225,25 @@ def _iterate(
     clock = timer.add("rayleigh_ritz", clock)
     locked, iterations, solved = 0, 0, 0
     while locked < wanted and iterations < MAX_ITERATIONS:
-        if len(values) < wanted - locked:
-            raise ValueError(
-                "the hierarchical subspace iteration lost rank (its filtered block became "
-                "numerically dependent); use solver='block'"
-            )
         active = vectors[:, locked : locked + len(values)]
 
         def shift_inverted(columns: np.ndarray) -> np.ndarray:
             return solve(times_mass(columns))
 
-        _chebyshev_filter(shift_inverted, active, 1.0 / (values[-1] - sigma))
-        solved += active.shape[1] * FILTER_DEGREE
+        cutoff = 1.0 / (values[-1] - sigma)
+        degree = _filter_degree(2.0 * (values[-1] - sigma) / (values[0] - sigma) - 1.0)
+        _chebyshev_filter(shift_inverted, active, cutoff, degree)
+        solved += active.shape[1] * degree
         iterations += 1
         clock = timer.add("solves", clock)
         _m_project_out(active, (null, vectors[:, :locked]), times_mass)
         values = _rayleigh_ritz(stiffness, times_mass, active)
         clock = timer.add("rayleigh_ritz", clock)
+        if len(values) < wanted - locked:
+            raise ValueError(
+                "the hierarchical subspace iteration lost rank (its filtered block became "
+                "numerically dependent); use solver='block'"
+            )
         residuals = _residuals(
             stiffness, times_mass, vectors[:, locked:wanted], values[: wanted - locked], sigma
         )

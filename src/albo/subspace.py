@@ -4,15 +4,16 @@ Nasikun & Hildebrandt, "The Hierarchical Subspace Iteration Method for Laplace�
 Eigenproblems" (ACM TOG 2022): the pencil is restricted to nested coarse spaces
 (:mod:`albo.hierarchy`), the m smallest eigenpairs of the coarsest are computed densely,
 and on every finer level the prolongated eigenvectors start a subspace iteration with the
-shift-inverted operator (S − σM)⁻¹M (one sparse Cholesky factor per level,
-:func:`albo.linalg.factorize`) and a Rayleigh–Ritz step after every block solve. The
-subspace holds m > k vectors, so the k wanted pairs converge at the rate
-(λ_i − σ)/(λ_{m+1} − σ) per iteration and a cluster of equal eigenvalues is never cut
-by the wanted range; a pair whose relative residual (in the sense of
-:class:`albo.spectrum.Spectrum`) is below :data:`albo.lanczos.ACCEPT_FRACTION`·tol is
-locked and no longer solved for. :func:`hierarchical_eigenvectors` returns the vectors
-and a per-level record; :func:`albo.spectrum.eigen` finalizes and checks them like any
-other solver's. ``benchmarks/README.md`` ("Hierarchical subspace iteration") has the
+shift-inverted operator T = (S − σM)⁻¹M (one sparse Cholesky factor per level,
+:func:`albo.linalg.factorize`): each iteration applies a Chebyshev filter in T of degree
+≤ :data:`FILTER_DEGREE` to the block and takes a Rayleigh–Ritz step. The subspace holds
+m ≈ 1.5k vectors, so the filter damps everything above the m-th pair while the k wanted
+ones grow, and a cluster of equal eigenvalues is never cut by the wanted range; a pair
+whose relative residual (in the sense of :class:`albo.spectrum.Spectrum`) is at most
+:data:`albo.lanczos.ACCEPT_FRACTION`·tol is locked and no longer filtered. The component
+indicators are deflated on every level. :func:`hierarchical_eigenvectors` returns the
+vectors and a per-level record; :func:`albo.spectrum.eigen` finalizes and checks them like
+any other solver's. ``benchmarks/README.md`` ("Hierarchical subspace iteration") has the
 measurements.
 """
 

@@ -5,7 +5,8 @@ needs no mesh and serves every albo operator (and any sparse pencil with a local
 pattern): a distance-2 maximal independent set of the pattern graph (Luby's randomized
 rounds, vectorized) gives the seeds, every vertex joins its nearest seed (multi-source
 breadth-first distance), and the indicator prolongation of those aggregates is smoothed
-once by the row-normalized pattern (smoothed aggregation). Every row of the prolongation
+once over the pattern's neighbours, weight :data:`NEIGHBOUR_WEIGHT` against the vertex's
+own 1, rows then normalized (smoothed aggregation). Every row of the prolongation
 P is non-negative and sums to 1 (a partition of unity), so P reproduces constants
 exactly and the null space of a Laplacian survives on every level. The coarse pencil is
 the Galerkin projection (PᵀSP, PᵀMP). Nasikun & Hildebrandt (ACM TOG 2022, "The
@@ -114,17 +115,18 @@ def coarsen(
 
     Seeds from :func:`_independent_seeds`, topped up with random other vertices to
     ``at_least`` (so that the last step lands on the coarsest size instead of below it);
-    every vertex is assigned to its nearest seed
-    in edges (ties: the first seed scipy's breadth-first search reaches), vertices that
-    no seed reaches (a component without a seed cannot occur: each component holds one)
-    are impossible; the aggregate indicators are then smoothed once by the row-normalized
-    pattern, which keeps every row non-negative with sum 1.
+    every vertex is assigned to its nearest seed in edges (ties as scipy's multi-source
+    search breaks them; the set is maximal, so every connected component holds a seed and
+    no aggregate spans two components). Row i of P is then the vertex's own aggregate
+    (weight 1) plus :data:`NEIGHBOUR_WEIGHT` times each neighbour's, normalized to sum 1:
+    non-negative, a partition of unity.
     """
     pattern = _pattern(stiffness)
     seeds = _independent_seeds(pattern, rng)
     if len(seeds) < at_least:
         others = np.setdiff1d(np.arange(pattern.shape[0]), seeds)
-        extra = rng.choice(others, size=min(at_least, pattern.shape[0]) - len(seeds), replace=False)
+        count = min(at_least, pattern.shape[0]) - len(seeds)
+        extra = rng.choice(others, size=count, replace=False)
         seeds = np.sort(np.concatenate([seeds, extra]))
     graph = sp.csr_matrix(pattern - sp.identity(pattern.shape[0]))
     graph.eliminate_zeros()

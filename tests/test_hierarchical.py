@@ -127,3 +127,15 @@ def test_prolongations_are_partitions_of_unity_and_keep_the_null_space(horse):
 def test_unknown_solver_names_the_choices(wolf):
     with pytest.raises(ValueError, match="'hierarchical'"):
         eigen(albo.laplacian(wolf), k=5, solver="multigrid")
+
+
+def test_the_filter_degree_is_capped_by_its_gain():
+    """Degree 3 near the cutoff; lower where T_3 would amplify the lowest pair past 1e8."""
+    from albo.subspace import FILTER_DEGREE, FILTER_GAIN, _filter_degree
+
+    assert _filter_degree(2.0) == FILTER_DEGREE
+    for top in (300.0, 3e3, 3e5):
+        degree = _filter_degree(top)
+        assert np.cosh(degree * np.arccosh(top)) <= FILTER_GAIN or degree == 1
+        assert degree == 1 or np.cosh((degree + 1) * np.arccosh(top)) > FILTER_GAIN
+    assert _filter_degree(3e5) == 1

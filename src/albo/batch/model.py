@@ -116,14 +116,17 @@ class TaskRecord:
     Attributes
     ----------
     task : Task
-    status : {"ok", "error", "interrupted"}
-        ``interrupted``: the run stopped before the task finished.
+    status : {"ok", "error", "unconverged", "interrupted"}
+        ``unconverged``: some eigenpair failed its residual check (``albo spectrum``
+        refuses such a spectrum; nothing is stored); ``interrupted``: the run stopped
+        before the task finished.
     cached : bool
         The result existed from an earlier run and no task was submitted.
     seconds : float
         Compute time of the task in seconds (the earlier run's time when cached).
     error : str
-        ``"ExceptionType: message"`` when the status is ``error``.
+        ``"ExceptionType: message"`` when the status is ``error``; the residuals when
+        it is ``unconverged``.
 
     """
 
@@ -174,6 +177,11 @@ class Summary:
         return sum(record.status == status for record in self.records)
 
     @property
+    def n_failed(self) -> int:
+        """Tasks without a usable result: ``error`` and ``unconverged``."""
+        return self.count("error") + self.count("unconverged")
+
+    @property
     def n_cached(self) -> int:
         """Number of tasks whose earlier result was reused."""
         return sum(record.cached for record in self.records)
@@ -183,6 +191,8 @@ class Summary:
             f"{len(self.records)} tasks: {self.count('ok')} ok ({self.n_cached} cached), "
             f"{self.count('error')} failed"
         )
+        if self.count("unconverged"):
+            header += f", {self.count('unconverged')} unconverged"
         if self.count("interrupted"):
             header += f", {self.count('interrupted')} interrupted"
         header += (

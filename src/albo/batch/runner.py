@@ -48,7 +48,8 @@ def expand_inputs(inputs: str | os.PathLike | Iterable[str | os.PathLike]) -> li
     Raises
     ------
     FileNotFoundError
-        If a named file does not exist or a pattern matches no file.
+        If a named file does not exist, a folder holds no mesh file or a pattern
+        matches no file.
 
     """
     if isinstance(inputs, (str, os.PathLike)):
@@ -60,6 +61,10 @@ def expand_inputs(inputs: str | os.PathLike | Iterable[str | os.PathLike]) -> li
             matches = [path]
         elif path.is_dir():
             matches = sorted(p for p in path.rglob("*") if p.suffix.lower() in READ_FORMATS)
+            if not matches:
+                raise FileNotFoundError(
+                    f"no mesh file ({', '.join(READ_FORMATS)}) in the folder {str(item)!r}"
+                )
         else:
             matches = sorted(Path(p) for p in glob.glob(str(item), recursive=True))
             # A dangling symlink is kept: it becomes a failed task, never a silent gap.
@@ -111,6 +116,8 @@ def plan(
             kinds = tuple(step_kind(step.name) for step in normalized)
             params = [step.to_json() for step in normalized]
             source = {"input_sha256": digest} if digest else {"unreadable_path": str(path)}
+            # the suffix picks the parser: the same bytes as .off and .obj are two inputs
+            source["format"] = path.suffix.lower()
             key_source = {"albo": __version__, **source, "steps": params}
             key = hashlib.sha256(canonical_json(key_source).encode()).hexdigest()[:KEY_LENGTH]
             tasks.append(
@@ -166,8 +173,8 @@ def run(
 
     Raises
     ------
-    ValueError, FileNotFoundError
-        For invalid steps or inputs, before any task runs. Failures of single tasks
+    ValueError, FileNotFoundError, NotADirectoryError
+        For invalid steps, inputs or output folder, before any task runs. Failures of single tasks
         never raise: they are recorded.
 
     """
@@ -176,6 +183,8 @@ def run(
         raise ValueError(f"workers must be a non-negative integer, got {workers!r}")
     started = perf_counter()
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"the output folder {str(out)!r} is a file; give a folder")
     tasks = plan(inputs, steps)
     out.mkdir(parents=True, exist_ok=True)
     remove_incomplete_files(out)
@@ -202,18 +211,26 @@ def run(
                 records[task.key] = TaskRecord(
                     task, record["status"], False, record["seconds"], record["error"]
                 )
-                failed += record["status"] == "error"
+                failed += record["status"] != "ok"
                 bar.update()
                 bar.set_postfix(failed=failed)
     finally:
         ordered = [
             records.get(task.key) or TaskRecord(task, "interrupted", False, 0.0) for task in tasks
         ]
-        # tasks sharing a key (identical files) share one result
-        ordered = [replace(record, task=task) for record, task in zip(ordered, tasks, strict=True)]
+        # tasks sharing a key (identical files) share one result, each naming its own file
+        ordered = [_for_task(record, task) for record, task in zip(ordered, tasks, strict=True)]
         summary = Summary(ordered, len(to_run), out, perf_counter() - started)
         write_summary_csv(out / SUMMARY_FILE, summary.records)
     return summary
+
+
+def _for_task(record: TaskRecord, task: Task) -> TaskRecord:
+    """A record shared by identical files, as the record of ``task`` (its error names it)."""
+    error = record.error
+    if record.task.path != task.path:
+        error = error.replace(Path(record.task.path).name, Path(task.path).name)
+    return replace(record, task=task, error=error)
 
 
 def _display(path: Path) -> str:

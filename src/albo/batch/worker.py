@@ -15,9 +15,25 @@ from albo.batch.model import Task
 from albo.batch.probes import peak_rss_bytes, reset_peak_rss
 from albo.batch.steps import keep, keyword_args, result_params, step_kind
 
-__all__ = ["execute", "lost_task_record"]
+__all__ = ["UnconvergedSpectrum", "execute", "lost_task_record"]
 
 _TRACEBACK_FRAMES = 8  # innermost frames kept in a failed task's record
+
+
+class UnconvergedSpectrum(Exception):
+    """The spectrum step returned pairs above their residual limit (``albo spectrum`` refuses
+    them): the task's status is ``"unconverged"`` and nothing after that step runs."""
+
+
+def _check_converged(spectrum: Any) -> None:
+    """Raise :class:`UnconvergedSpectrum` when some eigenpair failed its residual check."""
+    failed = int(getattr(spectrum, "params", {}).get("n_unconverged", 0))
+    if failed:
+        raise UnconvergedSpectrum(
+            f"{failed} of {spectrum.k} eigenpairs did not converge (worst relative residual "
+            f"{float(spectrum.residuals.max()):.2e}, tol {spectrum.params['tol']:.0e}); "
+            "the task's results are not stored"
+        )
 
 
 def execute(task: Task) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -31,7 +47,9 @@ def execute(task: Task) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     -------
     record : dict
         The JSON record (see the module docstring); ``status`` is ``"error"`` with
-        ``error``, ``failed_step`` and ``traceback`` when a step raised.
+        ``error``, ``failed_step`` and ``traceback`` when a step raised, and
+        ``"unconverged"`` (with ``error`` and ``failed_step`` ``"spectrum"``) when some
+        eigenpair failed its residual check, as ``albo spectrum`` would refuse it.
     arrays : dict of str to ndarray
         The results to store (empty on error).
 
@@ -40,7 +58,7 @@ def execute(task: Task) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     arrays: dict[str, np.ndarray] = {}
     state: dict[str, Any] = {"path": task.path}
     current = "load"
-    error, failure_trace = "", ""
+    error, failure_trace, status = "", "", "ok"
     peak_scope = "task" if reset_peak_rss() else "process"
     started = perf_counter()
     with warnings.catch_warnings(record=True) as caught:
@@ -54,8 +72,12 @@ def execute(task: Task) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
                 result = function(state[kind.needs], **keyword_args(step, state, kind))
                 keep(step, kind, result, state, arrays)
                 timings[step.name] = perf_counter() - step_started
+                if step.name == "spectrum":
+                    _check_converged(result)
+        except UnconvergedSpectrum as exc:
+            error, status, arrays = f"unconverged: {exc}", "unconverged", {}
         except Exception as exc:  # every failure of a task is recorded, none stops the batch
-            error = f"{type(exc).__name__}: {exc}"
+            error, status = f"{type(exc).__name__}: {exc}", "error"
             failure_trace = "".join(traceback.format_exception(exc, limit=-_TRACEBACK_FRAMES))
             arrays = {}
     mesh = state.get("mesh")
@@ -71,7 +93,7 @@ def execute(task: Task) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         },
         "params": task.params,
         "label": task.label,
-        "status": "error" if error else "ok",
+        "status": status,
         "error": error,
         "failed_step": current if error else None,
         "traceback": failure_trace,

@@ -21,6 +21,8 @@ __all__ = [
     "add_operator_arguments",
     "build_operator",
     "finite_float",
+    "non_negative_float",
+    "positive_int",
     "given_options",
     "library_default",
     "mesh_path",
@@ -128,7 +130,7 @@ def add_operator_arguments(parser: argparse.ArgumentParser) -> None:
     suppress = argparse.SUPPRESS
     group.add_argument(
         "--alpha",
-        type=finite_float,
+        type=non_negative_float,
         default=suppress,
         help=f"anisotropy strength α, 0 = isotropic (default {default('alpha'):g})",
     )
@@ -209,6 +211,25 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """An argparse type: a finite number ≥ 0 (α, times, widths)."""
+    value = finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be ≥ 0, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number ≥ 1 (``-k``, counts)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
     return value
 
 

@@ -6,7 +6,7 @@ import argparse
 import math
 
 from albo.cli import EXIT_FAILURE, EXIT_OK
-from albo.cli._common import given_options, library_default
+from albo.cli._common import given_options, library_default, positive_int
 from albo.operators import MASS_TYPES
 from albo.tensor import PAIRINGS, PSI_FUNCTIONS
 
@@ -27,15 +27,27 @@ new local Dask cluster (--workers processes, one thread each), on a running sche
 OUT/<key>.json, where the key hashes the file's content, the parameters and the albo
 version; a rerun skips finished tasks (--force recomputes). Failed tasks are recorded,
 never stop the others, and are listed with their cause in the summary and in
-OUT/summary.csv. The exit status is 1 when some task failed.
+OUT/summary.csv. A task whose eigenpairs fail their residual check (what albo
+spectrum refuses) is "unconverged", stores nothing and counts as failed. The exit
+status is 1 when some task failed or did not converge.
 """
 
 
 def _numbers(text: str) -> list[float]:
     try:
-        return [float(item) for item in text.split(",") if item.strip()]
+        values = [float(item) for item in text.split(",") if item.strip()]
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"expected numbers separated by commas: {text!r}") from exc
+    if not all(math.isfinite(value) for value in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers: {text!r}")
+    return values
+
+
+def _alphas(text: str) -> list[float]:
+    values = _numbers(text)
+    if any(value < 0 for value in values):
+        raise argparse.ArgumentTypeError(f"α must be ≥ 0, got {text!r}")
+    return values
 
 
 def _names(choices: tuple[str, ...]):
@@ -78,7 +90,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     operator.add_argument("--operator", choices=list(OPERATOR_KINDS), default="alb")
     operator.add_argument(
         "--alpha",
-        type=_numbers,
+        type=_alphas,
         action="extend",
         metavar="A[,A...]",
         help="anisotropy strength α, repeatable "
@@ -107,7 +119,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     outputs = parser.add_argument_group("outputs")
     outputs.add_argument(
         "-k",
-        type=int,
+        type=positive_int,
         default=argparse.SUPPRESS,
         help=f"number of eigenpairs (default {library_default(eigen, 'k')})",
     )
@@ -182,4 +194,4 @@ def run(args: argparse.Namespace) -> int:
         progress=not (args.no_progress or args.quiet) and args.console.is_terminal(),
     )
     print(summary)
-    return EXIT_FAILURE if summary.count("error") else EXIT_OK
+    return EXIT_FAILURE if summary.n_failed else EXIT_OK

@@ -66,16 +66,16 @@ def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int | None =
 
     Defaults are :func:`albo.eigen`'s, read from its signature (``default_k`` overrides k).
     """
-    from albo.cli._common import library_default
+    from albo.cli._common import library_default, positive_int
     from albo.spectrum import eigen
 
     k = library_default(eigen, "k") if default_k is None else default_k
     group = parser.add_argument_group("eigenpairs")
     group.add_argument(
-        "-k", type=int, action=_CountOption, metavar="K", help=f"number of eigenpairs (default {k})"
+        "-k", type=positive_int, action=_CountOption, metavar="K", help=f"number of eigenpairs (default {k})"
     )
     group.add_argument(
-        "--eigenpairs", type=int, action=_CountOption, dest="k", help=argparse.SUPPRESS
+        "--eigenpairs", type=positive_int, action=_CountOption, dest="k", help=argparse.SUPPRESS
     )
     parser.set_defaults(k=k, eigenpairs=k)
     group.add_argument(

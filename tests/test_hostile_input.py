@@ -1,0 +1,121 @@
+"""A new user's third round of bad input (issue 21): each test names its item.
+
+Tests about a command run the real ``albo`` in a subprocess; each failed before the fix.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import albo
+from albo.io import save_mesh
+from shapes import grid_plane
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def albo_run(*argv, cwd=None, env=None, timeout=300) -> subprocess.CompletedProcess:
+    """Run ``python -m albo ARGV`` (this tree's sources first) and capture its output."""
+    environment = dict(os.environ if env is None else env)
+    environment["PYTHONPATH"] = os.pathsep.join(
+        [str(REPO / "src"), environment.get("PYTHONPATH", "")]
+    )
+    return subprocess.run(
+        [sys.executable, "-m", "albo", *map(str, argv)],
+        cwd=cwd,
+        env=environment,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def sliver_mesh(ratio: float, *, n: int = 12) -> albo.Mesh:
+    """A grid plane with one triangle of ``ratio`` × the mean area on its boundary."""
+    plane = grid_plane(n)
+    a, b = 5 * n, 6 * n
+    height = 2 * ratio * plane.face_areas.mean() * (n - 1)
+    tip = 0.5 * (plane.vertices[a] + plane.vertices[b]) - [0.0, height, 0.0]
+    vertices = np.vstack([plane.vertices, tip])
+    faces = np.vstack([plane.faces, [[b, a, len(plane.vertices)]]])
+    return albo.Mesh(vertices, faces)
+
+
+def no_traceback(done: subprocess.CompletedProcess) -> None:
+    assert "Traceback" not in done.stderr, done.stderr
+
+
+# -- items 1 and 2: batch ---------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def unconverged_mesh(tmp_path_factory) -> Path:
+    """A mesh albo spectrum refuses: its pairs fail the residual check."""
+    path = tmp_path_factory.mktemp("sliver") / "sliver.off"
+    save_mesh(path, sliver_mesh(1e-9))
+    return path
+
+
+def test_item1_spectrum_refuses_and_batch_says_unconverged(unconverged_mesh, tmp_path):
+    single = albo_run("spectrum", unconverged_mesh, "-k", "10", "-o", tmp_path / "s.npz")
+    assert single.returncode == 1 and "did not converge" in single.stderr
+    no_traceback(single)
+    done = albo_run(
+        "batch", unconverged_mesh, "-k", "10", "--workers", "0", "--out", tmp_path / "out"
+    )
+    no_traceback(done)
+    assert done.returncode == 1, done.stdout
+    header = done.stdout.splitlines()[0]
+    assert "0 ok" in header and "1 unconverged" in header, done.stdout
+    (record,) = [
+        json.loads(p.read_text()) for p in (tmp_path / "out").glob("*.json")
+    ]
+    assert record["status"] == "unconverged" and record["failed_step"] == "spectrum"
+    assert not list((tmp_path / "out").glob("*.npz"))
+
+
+def test_item2_same_bytes_with_another_extension_is_another_task(tmp_path):
+    text = albo.datasets.sample_path("wolf").read_text()
+    (tmp_path / "in").mkdir()
+    (tmp_path / "in" / "a.off").write_text(text)
+    (tmp_path / "in" / "a.obj").write_text(text)  # OFF text: not a valid OBJ
+    (tmp_path / "in" / "b.obj").write_text(text)
+    done = albo_run(
+        "batch", tmp_path / "in", "-k", "5", "--workers", "0", "--out", tmp_path / "out"
+    )
+    no_traceback(done)
+    rows = {}
+    for line in done.stdout.splitlines()[2:]:
+        status, shape = line.split()[0], next(w for w in line.split() if w.endswith((".off", ".obj")))
+        rows[Path(shape).name] = (status, line)
+    assert rows["a.off"][0] == "ok"
+    assert rows["a.obj"][0] == "error" and rows["b.obj"][0] == "error", done.stdout
+    # two identical .obj files share one result, and each row names its own file
+    assert "a.obj" in rows["a.obj"][1].split("error", 1)[1]
+    assert "b.obj" in rows["b.obj"][1].split("error", 1)[1]
+
+
+# -- item 10: batch on nothing, bad options, --out a file --------------------------------
+
+
+def test_item10_batch_refuses_an_empty_folder_bad_options_and_a_file_as_out(tmp_path):
+    (tmp_path / "empty").mkdir()
+    done = albo_run("batch", tmp_path / "empty", "--workers", "0", "--out", tmp_path / "o")
+    assert done.returncode != 0 and "no mesh file" in done.stderr, done.stdout + done.stderr
+    mesh = albo.datasets.sample_path("wolf")
+    for option in (["-k", "0"], ["--alpha", "-1"]):
+        done = albo_run("batch", mesh, mesh, *option, "--workers", "0", "--out", tmp_path / "o2")
+        no_traceback(done)
+        assert done.returncode == 2, (option, done.stdout, done.stderr)
+        assert done.stderr.count("error:") == 1 and option[0] in done.stderr, done.stderr
+        assert not (tmp_path / "o2").exists()
+    (tmp_path / "a.off").write_text("")
+    done = albo_run("batch", mesh, "--workers", "0", "--out", tmp_path / "a.off")
+    assert done.returncode == 1 and "is a file" in done.stderr and "Errno" not in done.stderr

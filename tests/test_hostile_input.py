@@ -74,9 +74,7 @@ def test_item1_spectrum_refuses_and_batch_says_unconverged(unconverged_mesh, tmp
     assert done.returncode == 1, done.stdout
     header = done.stdout.splitlines()[0]
     assert "0 ok" in header and "1 unconverged" in header, done.stdout
-    (record,) = [
-        json.loads(p.read_text()) for p in (tmp_path / "out").glob("*.json")
-    ]
+    (record,) = [json.loads(p.read_text()) for p in (tmp_path / "out").glob("*.json")]
     assert record["status"] == "unconverged" and record["failed_step"] == "spectrum"
     assert not list((tmp_path / "out").glob("*.npz"))
 
@@ -93,7 +91,10 @@ def test_item2_same_bytes_with_another_extension_is_another_task(tmp_path):
     no_traceback(done)
     rows = {}
     for line in done.stdout.splitlines()[2:]:
-        status, shape = line.split()[0], next(w for w in line.split() if w.endswith((".off", ".obj")))
+        status, shape = (
+            line.split()[0],
+            next(w for w in line.split() if w.endswith((".off", ".obj"))),
+        )
         rows[Path(shape).name] = (status, line)
     assert rows["a.off"][0] == "ok"
     assert rows["a.obj"][0] == "error" and rows["b.obj"][0] == "error", done.stdout
@@ -119,3 +120,36 @@ def test_item10_batch_refuses_an_empty_folder_bad_options_and_a_file_as_out(tmp_
     (tmp_path / "a.off").write_text("")
     done = albo_run("batch", mesh, "--workers", "0", "--out", tmp_path / "a.off")
     assert done.returncode == 1 and "is a file" in done.stderr and "Errno" not in done.stderr
+
+
+# -- item 16: albo --version and --help answer at once -------------------------------------
+
+
+@pytest.mark.parametrize("flag", ["--version", "--help"])
+def test_item16_version_and_help_import_no_numpy_and_take_under_0_3_s(flag):
+    script = (
+        "import resource, sys\n"
+        "from albo.cli import main\n"
+        "try:\n"
+        f"    main([{flag!r}])\n"
+        "except SystemExit as exc:\n"
+        "    assert exc.code == 0\n"
+        "assert 'numpy' not in sys.modules, 'numpy was imported'\n"
+    )
+    env = dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join([str(REPO / "src"), os.environ.get("PYTHONPATH", "")]),
+    )
+    subprocess.run([sys.executable, "-c", script], env=env, check=True, capture_output=True)
+    # CPU time of the real command (wall time on this shared machine is the load's)
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    done = albo_run(flag)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    assert done.returncode == 0 and ("albo" in done.stdout)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    assert cpu < 0.3, f"albo {flag} took {cpu:.2f} s of CPU"
+    if flag == "--help":
+        for command in ("spectrum", "batch", "info", "segment"):
+            assert f"  {command} " in done.stdout

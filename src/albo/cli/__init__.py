@@ -17,15 +17,17 @@ interrupt leaves the previous file, see :mod:`albo.atomic`).
 from __future__ import annotations
 
 import argparse
+import ast
 import contextlib
 import importlib
 import pkgutil
+import sys
+import textwrap
+from pathlib import Path
 
 from albo import __version__
 from albo.console import Console, clean_warnings, quiet_broken_pipe
 from albo.interrupt import sigint_terminates
-from albo.io import CorrespondenceError
-from albo.mesh import MeshError
 from albo.output_format import check_output
 
 __all__ = [
@@ -34,6 +36,7 @@ __all__ = [
     "EXIT_OK",
     "EXIT_UNUSABLE",
     "build_parser",
+    "command_summaries",
     "main",
 ]
 
@@ -44,21 +47,62 @@ EXIT_UNUSABLE = 2
 EXIT_INTERRUPTED = 130
 
 
+DESCRIPTION = (
+    "Anisotropic Laplace-Beltrami operators for 3D shape analysis: curvature, "
+    "operators, spectra, signatures, stable regions and the experiments of "
+    "Andreux et al. (2014). Run 'albo COMMAND --help' for each command."
+)
+
+
+def _subcommands() -> list[str]:
+    """The subcommand module names, sorted (no import: a folder listing)."""
+    return sorted(m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_"))
+
+
+def command_summaries() -> dict[str, str]:
+    """Each subcommand's one-line summary, read from its module docstring without importing it.
+
+    Returns
+    -------
+    dict of str to str
+        Command name → the first line of ``albo.cli.<name>``'s docstring after its
+        ``albo NAME:`` prefix.
+    """
+    summaries = {}
+    for name in _subcommands():
+        source = (Path(__path__[0]) / f"{name}.py").read_text(encoding="utf-8")
+        first = (ast.get_docstring(ast.parse(source)) or "").splitlines()[0]
+        summary = first.split(":", 1)[1] if ":" in first else first
+        summaries[name] = summary.replace("``", "").strip().rstrip(".")
+    return summaries
+
+
+def _top_level_help() -> str:
+    """``albo --help`` without importing any subcommand (numpy, SciPy): it answers at once."""
+    summaries = command_summaries()
+    width = max(map(len, summaries))
+    lines = [
+        "usage: albo [-h] [--version] COMMAND ...",
+        "",
+        *textwrap.wrap(DESCRIPTION, 79),
+        "",
+        "commands:",
+        *(f"  {name:<{width}}  {summary}" for name, summary in summaries.items()),
+        "",
+        "options:",
+        "  -h, --help  show this help message and exit",
+        "  --version   show program's version number and exit",
+    ]
+    return "\n".join(lines)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(
-        prog="albo",
-        description=(
-            "Anisotropic Laplace-Beltrami operators for 3D shape analysis: curvature, "
-            "operators, spectra, signatures, stable regions and the experiments of "
-            "Andreux et al. (2014). Run 'albo COMMAND --help' for each command."
-        ),
-    )
+    parser = argparse.ArgumentParser(prog="albo", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"albo {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if not info.name.startswith("_"):
-            importlib.import_module(f"{__name__}.{info.name}").register(subparsers)
+    for name in _subcommands():
+        importlib.import_module(f"{__name__}.{name}").register(subparsers)
     for command in subparsers.choices.values():
         command.add_argument(
             "-q", "--quiet", action="store_true", help="no warnings, notes or progress bars"
@@ -76,11 +120,25 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the ``albo`` command line and return its exit code."""
+    """Run the ``albo`` command line and return its exit code.
+
+    ``albo --version`` and ``albo --help`` answer before numpy and the subcommands
+    are imported.
+    """
+    words = sys.argv[1:] if argv is None else list(argv)
+    if words in (["--version"], ["-h"], ["--help"]):  # exit as argparse's actions do
+        print(f"albo {__version__}" if words == ["--version"] else _top_level_help())
+        raise SystemExit(EXIT_OK)
+    if not words:
+        print(_top_level_help())
+        return EXIT_FAILURE
+    from albo.io import CorrespondenceError
+    from albo.mesh import MeshError
+
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(words)
     if not getattr(args, "func", None):
-        parser.print_help()
+        print(_top_level_help())
         return EXIT_FAILURE
     console = Console(quiet=args.quiet)
     args.console = console
@@ -108,6 +166,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    import sys
-
     sys.exit(main())

@@ -72,7 +72,11 @@ def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int | None =
     k = library_default(eigen, "k") if default_k is None else default_k
     group = parser.add_argument_group("eigenpairs")
     group.add_argument(
-        "-k", type=positive_int, action=_CountOption, metavar="K", help=f"number of eigenpairs (default {k})"
+        "-k",
+        type=positive_int,
+        action=_CountOption,
+        metavar="K",
+        help=f"number of eigenpairs (default {k})",
     )
     group.add_argument(
         "--eigenpairs", type=positive_int, action=_CountOption, dest="k", help=argparse.SUPPRESS

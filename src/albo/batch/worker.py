@@ -21,8 +21,10 @@ _TRACEBACK_FRAMES = 8  # innermost frames kept in a failed task's record
 
 
 class UnconvergedSpectrum(Exception):
-    """The spectrum step returned pairs above their residual limit (``albo spectrum`` refuses
-    them): the task's status is ``"unconverged"`` and nothing after that step runs."""
+    """Some eigenpair is above its residual limit, so ``albo spectrum`` would refuse it.
+
+    The task's status is then ``"unconverged"`` and no later step runs.
+    """
 
 
 def _check_converged(spectrum: Any) -> None:

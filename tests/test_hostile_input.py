@@ -153,3 +153,43 @@ def test_item16_version_and_help_import_no_numpy_and_take_under_0_3_s(flag):
     if flag == "--help":
         for command in ("spectrum", "batch", "info", "segment"):
             assert f"  {command} " in done.stdout
+
+
+# -- item 3: a missing package stops the command before any work, with its install line ----
+
+
+def test_item3_the_readme_commands_need_no_extra_but_viz():
+    import tomllib
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    core = " ".join(project["dependencies"])
+    assert "dask[distributed]" in core and "potpourri3d" in core
+
+
+@pytest.mark.parametrize(
+    ("hidden", "argv", "install"),
+    [
+        (
+            "distributed",
+            ["batch", "{wolf}", "--out", "{tmp}/out"],
+            "pip install 'dask[distributed]",
+        ),
+        (
+            "pyvista",
+            ["match", "{wolf}", "{wolf}", "--png", "{tmp}/m.png"],
+            "pip install 'albo[viz]'",
+        ),
+    ],
+    ids=["batch-without-distributed", "match-png-without-pyvista"],
+)
+def test_item3_missing_package_is_named_before_any_work(tmp_path, hidden, argv, install):
+    from test_robustness import hide_modules
+
+    env = hide_modules(tmp_path / "hidden", hidden)
+    wolf = albo.datasets.sample_path("wolf")
+    argv = [word.format(wolf=wolf, tmp=tmp_path) for word in argv]
+    done = albo_run(*argv, env=env, timeout=120)
+    no_traceback(done)
+    assert done.returncode == 1 and install in done.stderr, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert not (tmp_path / "out").exists() and not list(tmp_path.glob("*.png"))

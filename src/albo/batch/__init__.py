@@ -55,7 +55,8 @@ step registry and pipeline checks), :mod:`~albo.batch.execute` (one task on a wo
 :mod:`~albo.batch.store` (atomic result files), :mod:`~albo.batch.results` (reading one
 back) and :mod:`~albo.batch.runner` (plan, run).
 
-Dask is imported only when a batch runs on it (it is the ``batch`` extra).
+Dask is imported only when a batch runs on it (a core dependency: one install runs every
+command; a missing ``distributed`` is named with its install line before any work).
 """
 
 from __future__ import annotations

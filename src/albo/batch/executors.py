@@ -13,7 +13,14 @@ import numpy as np
 from albo.batch.model import Task
 from albo.batch.worker import execute, lost_task_record
 
-__all__ = ["Results", "dask_results", "interruptible", "progress_bar", "serial_results"]
+__all__ = [
+    "Results",
+    "dask_results",
+    "interruptible",
+    "progress_bar",
+    "require_distributed",
+    "serial_results",
+]
 
 Results = Iterator[tuple[Task, dict[str, Any], dict[str, np.ndarray]]]
 
@@ -30,6 +37,20 @@ def serial_results(tasks: list[Task], scheduler: str | None, workers: int | None
     with threadpool_limits(limits=1):
         for task in tasks:
             yield (task, *execute(task))
+
+
+def require_distributed() -> None:
+    """Import Dask's ``distributed`` now, or raise an ImportError naming the install line.
+
+    Called before a batch plans or runs anything, so a missing package costs no work.
+    """
+    try:
+        import distributed  # noqa: F401
+    except ImportError as exc:
+        raise ImportError(
+            f"albo batch runs on Dask, and {exc.name or 'distributed'} is not installed: "
+            "pip install 'dask[distributed]>=2024.1' (or run in this process with --workers 0)"
+        ) from exc
 
 
 @contextlib.contextmanager

@@ -13,7 +13,12 @@ from pathlib import Path
 from time import perf_counter
 
 from albo import __version__
-from albo.batch.executors import dask_results, progress_bar, serial_results
+from albo.batch.executors import (
+    dask_results,
+    progress_bar,
+    require_distributed,
+    serial_results,
+)
 from albo.batch.model import SUMMARY_FILE, Step, Summary, Task, TaskRecord, canonical_json
 from albo.batch.steps import normalize_pipeline, step_kind
 from albo.batch.store import (
@@ -174,7 +179,9 @@ def run(
     Raises
     ------
     ValueError, FileNotFoundError, NotADirectoryError
-        For invalid steps, inputs or output folder, before any task runs. Failures of single tasks
+        For invalid steps, inputs or output folder, before any task runs.
+    ImportError
+        When Dask's ``distributed`` is missing and the run is not serial. Failures of single tasks
         never raise: they are recorded.
 
     """
@@ -185,6 +192,9 @@ def run(
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise NotADirectoryError(f"the output folder {str(out)!r} is a file; give a folder")
+    serial = scheduler == "serial" or workers == 0
+    if not serial:
+        require_distributed()
     tasks = plan(inputs, steps)
     out.mkdir(parents=True, exist_ok=True)
     remove_incomplete_files(out)
@@ -198,7 +208,6 @@ def run(
             records[task.key] = TaskRecord(task, "ok", True, float(done["seconds"]))
         else:
             to_run.setdefault(task.key, task)
-    serial = scheduler == "serial" or workers == 0
     executions = serial_results if serial or not to_run else dask_results
     failed = 0
     try:

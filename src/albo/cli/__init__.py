@@ -35,6 +35,7 @@ __all__ = [
     "EXIT_INTERRUPTED",
     "EXIT_OK",
     "EXIT_UNUSABLE",
+    "EXTRA_FORMATS",
     "build_parser",
     "command_summaries",
     "main",
@@ -110,13 +111,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Output formats written by an optional extra: suffix → (modules, the install line).
+EXTRA_FORMATS = {".png": (("pyvista", "matplotlib"), "pip install 'albo[viz]'")}
+
+
 def _check_outputs(args: argparse.Namespace) -> None:
-    """Refuse output names the command cannot write, before it does any work."""
+    """Refuse output names the command cannot write, before it does any work.
+
+    Also imports what an output's format needs (:data:`EXTRA_FORMATS`: PNGs need the
+    ``viz`` extra), so a missing package is named with its install line at once.
+    """
     for name, formats in getattr(args, "outputs", {}).items():
         value = getattr(args, name, None)
         if value is not None:
             option = "-o/--output" if name == "output" else f"--{name.replace('_', '-')}"
-            check_output(value, formats, what=option)
+            suffix = check_output(value, formats, what=option)
+            modules, install = EXTRA_FORMATS.get(suffix, ((), ""))
+            for module in modules:
+                try:
+                    importlib.import_module(module)
+                except ImportError as exc:
+                    raise ImportError(
+                        f"{option} {value!r} needs {', '.join(modules)}, and {module} is not "
+                        f"installed: {install}"
+                    ) from exc
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -155,6 +173,9 @@ def main(argv: list[str] | None = None) -> int:
         except MeshError as exc:
             console.error(args.command, f"unusable mesh: {exc}")
             return EXIT_UNUSABLE
+        except ImportError as exc:  # a missing package: its message names the install line
+            console.error(args.command, f"error: {exc}")
+            return EXIT_FAILURE
         except BrokenPipeError:
             raise  # stdout's reader is gone: quiet_broken_pipe ends the process
         except (OSError, ValueError) as exc:

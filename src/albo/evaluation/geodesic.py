@@ -49,7 +49,7 @@ def _solver(mesh: Mesh):
         import potpourri3d
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError(
-            "geodesic errors need potpourri3d (a dependency of albo): pip install 'potpourri3d>=1.0'"
+            "geodesic errors need potpourri3d (an albo dependency): pip install 'potpourri3d>=1.0'"
         ) from exc
     if mesh.n_components != 1:
         raise ValueError(

@@ -193,3 +193,61 @@ def test_item3_missing_package_is_named_before_any_work(tmp_path, hidden, argv, 
     assert done.returncode == 1 and install in done.stderr, done.stderr
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob("*.png"))
+
+
+# -- items 4 and 9: overflow and underflow are named with the remedy; bad lines are named --
+
+
+def _scaled_wolf(path: Path, size: float) -> Path:
+    wolf = albo.datasets.sample("wolf")
+    save_mesh(path, albo.Mesh(wolf.vertices * (size / np.abs(wolf.vertices).max()), wolf.faces))
+    return path
+
+
+@pytest.mark.parametrize("size", [1e150, 1e100, 1e78])
+def test_item4_overflowing_derived_quantities_are_fatal_with_rescale(tmp_path, size):
+    mesh = _scaled_wolf(tmp_path / "huge.off", size)
+    done = albo_run("info", mesh)
+    assert done.returncode == 2, done.stdout
+    assert "coordinate_overflow" in done.stdout and "rescale" in done.stdout
+    assert "clean" not in done.stdout and "overflow encountered" not in done.stderr
+    spectrum = albo_run("spectrum", mesh, "-k", "5", "-o", tmp_path / "s.npz")
+    assert spectrum.returncode == 2 and "rescale" in spectrum.stderr
+    assert not (tmp_path / "s.npz").exists()
+    no_traceback(spectrum)
+
+
+def test_item9_a_tiny_mesh_is_told_to_rescale_not_to_repair(tmp_path):
+    mesh = _scaled_wolf(tmp_path / "tiny.off", 1e-300)
+    done = albo_run("info", mesh)
+    assert done.returncode == 2 and "coordinate_underflow" in done.stdout
+    finding = next(line for line in done.stdout.splitlines() if "FATAL" in line)
+    assert "rescale" in finding and "zero_area" not in done.stdout
+    repaired = albo_run("info", mesh, "--repair")
+    assert repaired.returncode == 2 and "rescale" in repaired.stderr
+    assert "remove every face" not in repaired.stderr
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "expected"),
+    [
+        (
+            "nan.off",
+            "OFF\n4 2 0\n0 0 0\n1 0 0\nnan 1 0\n0 0 1\n3 0 1 2\n3 0 2 3\n",
+            "line 5: vertex 2",
+        ),
+        ("oob.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 2 7\n", "line 8: face 1"),
+        (
+            "neg.off",
+            "OFF\n# x\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 -2 3\n",
+            "line 9: face 1",
+        ),
+        ("nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n", "vertex 2"),
+    ],
+)
+def test_item9_bad_rows_name_file_line_and_index(tmp_path, name, text, expected):
+    (tmp_path / name).write_text(text)
+    done = albo_run("info", tmp_path / name)
+    assert done.returncode == 2 and f"{name}: " in done.stderr and expected in done.stderr, (
+        done.stderr
+    )

@@ -24,6 +24,8 @@ from albo.mesh import Mesh, MeshError, MeshLike, ReindexedMesh, as_mesh
 __all__ = [
     "ZERO_AREA_RTOL",
     "MAX_COORDINATE",
+    "MAX_TOTAL_AREA",
+    "MIN_FACE_SPAN",
     "check",
     "coincident_vertices",
     "degenerate_faces",
@@ -38,10 +40,19 @@ __all__ = [
 ]
 
 ZERO_AREA_RTOL = 1e-12
-#: Largest |coordinate| accepted: squared lengths and cross products (areas, cotangents)
-#: stay far from float64's 1.8e308 below it.
-MAX_COORDINATE = 1e150
 """A face is degenerate when 2·area ≤ ZERO_AREA_RTOL · (longest edge)² (scale-free)."""
+
+MAX_COORDINATE = 1e150
+"""Largest |coordinate| accepted; below it, overflow of the derived quantities (squared
+lengths, areas, their sum) is still checked one by one."""
+
+MAX_TOTAL_AREA = 1e150
+"""Largest surface area accepted: the eigensolver forms sums of squared mass entries
+(length⁴ · vertices), which overflow float64 above about this area."""
+
+MIN_FACE_SPAN = (np.finfo(np.float64).tiny / np.finfo(np.float64).eps) ** 0.25
+"""Smallest edge extent (≈ 1e-73 length units) of a face whose squared area (length⁴)
+keeps full float64 precision; smaller non-degenerate faces underflow."""
 
 
 class MeshWarning(UserWarning):
@@ -226,6 +237,55 @@ def _signed_volumes(mesh: Mesh, face_component: np.ndarray) -> np.ndarray:
     return np.bincount(face_component, weights=tet / 6.0)
 
 
+def _face_spans(mesh: Mesh) -> np.ndarray:
+    """Largest coordinate difference along any edge of each face, shape (m,) (never squared)."""
+    v = mesh.vertices[mesh.faces]
+    return np.abs(v - v[:, [1, 2, 0]]).max(axis=(1, 2))
+
+
+def _scale_findings(mesh: Mesh) -> list[Finding]:
+    """Overflow or underflow of what albo derives from the coordinates, with the remedy.
+
+    Squared edge lengths and areas (the square root of a sum of squared cross-product
+    entries, in length⁴ before the root) must be finite, their sum at most
+    :data:`MAX_TOTAL_AREA`, and the squared
+    areas of faces with distinct corners must stay above float64's normal range
+    (:data:`MIN_FACE_SPAN`); both are cured by rescaling, never by ``--repair``.
+    """
+    advice = "rescale the mesh (e.g. to unit size) before using it"
+    largest = float(np.abs(mesh.vertices).max())
+    if largest > MAX_COORDINATE:
+        message = (
+            f"coordinates reach {largest:.3g}: squared lengths and areas overflow double "
+            f"precision above about {MAX_COORDINATE:.0e}; {advice}"
+        )
+        return [Finding("coordinate_overflow", 1, True, message)]
+    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        areas = mesh.face_areas
+        total = float(areas.sum())
+        squared = np.square(_face_spans(mesh))
+    overflowing = ~np.isfinite(areas) | ~np.isfinite(squared)
+    if overflowing.any() or not total <= MAX_TOTAL_AREA:
+        count = int(np.count_nonzero(overflowing)) or mesh.n_faces
+        message = (
+            f"{count} face(s) overflow double precision (edges up to "
+            f"{float(_face_spans(mesh).max()):.3g} long, surface area {total:.3g}: areas, "
+            f"or products of the mass matrix above about {MAX_TOTAL_AREA:.0e}, are "
+            f"infinite); {advice}"
+        )
+        return [Finding("coordinate_overflow", count, True, message)]
+    spans = _face_spans(mesh)
+    tiny = (spans > 0) & (spans < MIN_FACE_SPAN)
+    if tiny.any():
+        message = (
+            f"{int(np.count_nonzero(tiny))} face(s) are so small (edges down to "
+            f"{float(spans[tiny].min()):.3g}) that their squared areas underflow double "
+            f"precision and they look degenerate; {advice} (--repair would remove them)"
+        )
+        return [Finding("coordinate_underflow", int(np.count_nonzero(tiny)), True, message)]
+    return []
+
+
 def _face_components(mesh: Mesh) -> np.ndarray:
     """Component label of every face, shape (m,)."""
     return mesh.component_labels[mesh.faces[:, 0]]
@@ -265,15 +325,9 @@ def validate(mesh: MeshLike) -> ValidationReport:
     )
     if bad_rows:
         return ValidationReport(findings)
-    largest = float(np.abs(mesh.vertices).max())
-    add(
-        "coordinate_overflow",
-        int(largest > MAX_COORDINATE),
-        True,
-        f"coordinates reach {largest:.3g}: squared lengths and areas overflow double "
-        f"precision above about {MAX_COORDINATE:.0e}; rescale the mesh (e.g. to unit size)",
-    )
-    if largest > MAX_COORDINATE:
+    scale_problems = _scale_findings(mesh)
+    findings.extend(scale_problems)
+    if scale_problems:
         return ValidationReport(findings)
     n_degenerate = int(np.count_nonzero(degenerate_faces(mesh)))
     add("zero_area_faces", n_degenerate, True, f"{n_degenerate} zero-area faces; {repair_hint}")
@@ -416,11 +470,10 @@ def repair(mesh: MeshLike) -> ReindexedMesh:
     mesh = as_mesh(mesh)
     if not np.all(np.isfinite(mesh.vertices)):
         raise MeshError("cannot repair non-finite vertex coordinates; fix them in the source")
-    if mesh.n_vertices and np.abs(mesh.vertices).max() > MAX_COORDINATE:
-        raise MeshError(
-            f"cannot repair coordinates above {MAX_COORDINATE:.0e} (they overflow); "
-            "rescale the mesh first"
-        )
+    if mesh.n_faces:
+        scale_problems = _scale_findings(mesh)
+        if scale_problems:
+            raise MeshError(f"cannot repair: {scale_problems[0].message}")
     keep = ~degenerate_faces(mesh)
     if not np.any(keep):
         raise MeshError(

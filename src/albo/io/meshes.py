@@ -157,24 +157,29 @@ def parse_mesh(path: str | Path) -> Mesh:
 def _make_mesh(vertices: np.ndarray, faces: list[np.ndarray], path: Path) -> Mesh:
     if len(vertices) == 0:
         raise MeshError(f"{path.name}: the mesh has no vertices")
-    if not np.all(np.isfinite(vertices)):
-        bad = int(np.count_nonzero(~np.all(np.isfinite(vertices), axis=1)))
+    nonfinite = np.flatnonzero(~np.all(np.isfinite(vertices), axis=1))
+    if nonfinite.size:
         raise MeshError(
-            f"{path.name}: {bad} vertex coordinate row(s) are NaN or infinite; "
-            "fix or remove those vertices in the file"
+            f"{path.name}: vertex {int(nonfinite[0])} (0-based) has a NaN or infinite "
+            f"coordinate ({nonfinite.size} such vertex row(s)); fix or remove those vertices "
+            "in the file"
         )
     tri = faces[0] if faces else np.zeros((0, 3), dtype=np.int64)
     if len(tri) == 0:
         raise MeshError(f"{path.name}: the mesh has no faces (a point cloud?)")
     n = len(vertices)
-    negative = int(np.count_nonzero(np.any(tri < 0, axis=1)))
-    if negative:
-        raise MeshError(f"{path.name}: {negative} face(s) have negative vertex indices")
-    too_big = int(np.count_nonzero(np.any(tri >= n, axis=1)))
-    if too_big:
+    negative = np.flatnonzero(np.any(tri < 0, axis=1))
+    if negative.size:
         raise MeshError(
-            f"{path.name}: {too_big} face(s) reference vertex indices ≥ {n} (the vertex "
-            f"count); the file is truncated, corrupt or uses 1-based indices"
+            f"{path.name}: {negative.size} face(s) have negative vertex indices, the first "
+            f"is face {int(negative[0])} (0-based, after triangulation) {tri[negative[0]].tolist()}"
+        )
+    too_big = np.flatnonzero(np.any(tri >= n, axis=1))
+    if too_big.size:
+        raise MeshError(
+            f"{path.name}: {too_big.size} face(s) reference vertex indices ≥ {n} (the vertex "
+            f"count), the first is face {int(too_big[0])} (0-based, after triangulation) "
+            f"{tri[too_big[0]].tolist()}; the file is truncated, corrupt or uses 1-based indices"
         )
     return Mesh(vertices, tri, name=path.stem)
 
@@ -192,11 +197,12 @@ def _read_off(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
         text = path.read_text(encoding="utf-8", errors="strict")
     except UnicodeDecodeError as exc:
         raise MeshError(f"{path.name}: not a text OFF file (binary OFF is not supported)") from exc
-    lines = []
-    for raw in text.splitlines():
+    lines, numbers = [], []  # the data lines and their 1-based line numbers in the file
+    for number, raw in enumerate(text.splitlines(), start=1):
         content = raw.split("#", 1)[0].strip()
         if content:
             lines.append(content)
+            numbers.append(number)
     if not lines:
         raise MeshError(f"{path.name}: the file holds no data")
     header = lines[0].split()
@@ -216,7 +222,7 @@ def _read_off(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
     if len(counts) < 2 or counts[0] < 0 or counts[1] < 0:
         raise MeshError(f"{path.name}: the counts line must give nV nF (nE), got {counts_tokens}")
     n_vertices, n_faces = counts[0], counts[1]
-    body = lines[body_start:]
+    body, body_numbers = lines[body_start:], numbers[body_start:]
     if len(body) < n_vertices + n_faces:
         raise MeshError(
             f"{path.name}: the header announces {n_vertices} vertices and {n_faces} faces "
@@ -227,17 +233,27 @@ def _read_off(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
             f"{path.name}: the header announces {n_vertices} vertices and {n_faces} faces "
             f"but the file has {len(body)} data lines; the counts in the header are wrong"
         )
-    vertices = _parse_rows(body[:n_vertices], float, path, body_start + 1, "vertex")
+    vertices = _parse_rows(body[:n_vertices], float, path, body_numbers, "vertex")
     if vertices.ndim != 2 or vertices.shape[1] < 3:
         raise MeshError(f"{path.name}: vertex lines must hold x y z")
     vertices = vertices[:, :3]
+    nonfinite = np.flatnonzero(~np.all(np.isfinite(vertices), axis=1))
+    if nonfinite.size:
+        first = int(nonfinite[0])
+        raise MeshError(
+            f"{path.name}: line {body_numbers[first]}: vertex {first} has a NaN or infinite "
+            f"coordinate in {body[first]!r} ({nonfinite.size} such vertex row(s)); fix or "
+            "remove those vertices in the file"
+        )
     face_lines = body[n_vertices:]
-    face_start = body_start + 1 + n_vertices
-    return vertices, _parse_off_faces(face_lines, n_vertices, path, face_start)
+    face_numbers = body_numbers[n_vertices:]
+    return vertices, _parse_off_faces(face_lines, n_vertices, path, face_numbers)
 
 
-def _parse_rows(lines: list[str], kind: type, path: Path, first: int, what: str) -> np.ndarray:
-    """Parse equal-length whitespace rows; report the first bad line on failure."""
+def _parse_rows(
+    lines: list[str], kind: type, path: Path, numbers: list[int], what: str
+) -> np.ndarray:
+    """Parse equal-length whitespace rows; on failure name the first bad line (``numbers``)."""
     if not lines:
         return np.zeros((0, 3))
     try:
@@ -250,13 +266,16 @@ def _parse_rows(lines: list[str], kind: type, path: Path, first: int, what: str)
             [kind(t) for t in tokens]
         except ValueError:
             raise MeshError(
-                f"{path.name}: {what} data line {first + offset}: non-numeric token in {row!r}"
+                f"{path.name}: line {numbers[offset]}: non-numeric token in {what} {offset} {row!r}"
             ) from None
     lengths = sorted({len(r.split()) for r in lines})
     raise MeshError(f"{path.name}: {what} lines have different lengths ({lengths})")
 
 
-def _parse_off_faces(lines: list[str], n_vertices: int, path: Path, first: int) -> list[np.ndarray]:
+def _parse_off_faces(
+    lines: list[str], n_vertices: int, path: Path, numbers: list[int]
+) -> list[np.ndarray]:
+    """Face groups of OFF face lines (``numbers``: their line numbers in the file)."""
     if not lines:
         return []
     rows = [row.split() for row in lines]
@@ -266,11 +285,11 @@ def _parse_off_faces(lines: list[str], n_vertices: int, path: Path, first: int) 
     except (ValueError, IndexError):
         bad = next(i for i, r in enumerate(rows) if not r or not _is_int(r[0]))
         raise MeshError(
-            f"{path.name}: face data line {first + bad}: non-integer token in {lines[bad]!r}"
+            f"{path.name}: line {numbers[bad]}: non-integer token in face {bad} {lines[bad]!r}"
         ) from None
     if np.all(lengths == 3) and not np.all(first_token == 3):
         # SHREC'10 variant: "i j k", 1-based, no leading count
-        faces = _int_rows(rows, path, first) - 1
+        faces = _int_rows(rows, path, numbers) - 1
         if faces.min() < 0 or faces.max() >= n_vertices:
             raise MeshError(
                 f"{path.name}: faces have three entries without a count (SHREC'10 style, "
@@ -282,13 +301,28 @@ def _parse_off_faces(lines: list[str], n_vertices: int, path: Path, first: int) 
     if np.any(lengths < declared + 1) or np.any(declared < 3):
         bad = int(np.flatnonzero((lengths < declared + 1) | (declared < 3))[0])
         raise MeshError(
-            f"{path.name}: face data line {first + bad}: {lines[bad]!r} does not give "
+            f"{path.name}: line {numbers[bad]}: face {bad} {lines[bad]!r} does not give "
             "'count i j k ...' with count ≥ 3 indices"
         )
     groups = []
     for size in np.unique(declared):
-        rows_d = [rows[i][1 : size + 1] for i in np.flatnonzero(declared == size)]
-        groups.append(_int_rows(rows_d, path, first))
+        which = np.flatnonzero(declared == size)
+        group = _int_rows([rows[i][1 : size + 1] for i in which], path, [numbers[i] for i in which])
+        outside = np.flatnonzero(np.any((group < 0) | (group >= n_vertices), axis=1))
+        if outside.size:
+            face, row = int(which[outside[0]]), group[outside[0]]
+            index = int(row[(row < 0) | (row >= n_vertices)][0])
+            problem = (
+                f"the negative vertex index {index}"
+                if index < 0
+                else f"vertex index {index} ≥ {n_vertices} (the vertex count)"
+            )
+            raise MeshError(
+                f"{path.name}: line {numbers[face]}: face {face} {lines[face]!r} uses {problem} "
+                f"({outside.size} such face(s) of {size} vertices); the file is truncated, "
+                "corrupt or uses 1-based indices"
+            )
+        groups.append(group)
     return groups
 
 
@@ -300,12 +334,14 @@ def _is_int(token: str) -> bool:
     return True
 
 
-def _int_rows(rows: list[list[str]], path: Path, first: int) -> np.ndarray:
+def _int_rows(rows: list[list[str]], path: Path, numbers: list[int]) -> np.ndarray:
     try:
         return np.array(rows, dtype=np.int64)
     except ValueError:
+        bad = next(i for i, row in enumerate(rows) if not all(map(_is_int, row)))
         raise MeshError(
-            f"{path.name}: face lines starting at data line {first} hold non-integer vertex indices"
+            f"{path.name}: line {numbers[bad]}: face {bad} holds a non-integer vertex index "
+            f"in {' '.join(rows[bad])!r}"
         ) from None
 
 

@@ -55,21 +55,14 @@ def no_traceback(done: subprocess.CompletedProcess) -> None:
 # -- items 1 and 2: batch ---------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def unconverged_mesh(tmp_path_factory) -> Path:
-    """A mesh albo spectrum refuses: its pairs fail the residual check."""
-    path = tmp_path_factory.mktemp("sliver") / "sliver.off"
-    save_mesh(path, sliver_mesh(1e-9))
-    return path
-
-
-def test_item1_spectrum_refuses_and_batch_says_unconverged(unconverged_mesh, tmp_path):
-    single = albo_run("spectrum", unconverged_mesh, "-k", "10", "-o", tmp_path / "s.npz")
+def test_item1_spectrum_refuses_and_batch_says_unconverged(tmp_path):
+    wolf = albo.datasets.sample_path("wolf")
+    damping = ["--psi", "exp", "--alpha", "200", "-k", "10"]  # decouples vertices
+    single = albo_run("spectrum", wolf, *damping, "-o", tmp_path / "s.npz")
     assert single.returncode == 1 and "did not converge" in single.stderr
+    assert "lower --alpha" in single.stderr
     no_traceback(single)
-    done = albo_run(
-        "batch", unconverged_mesh, "-k", "10", "--workers", "0", "--out", tmp_path / "out"
-    )
+    done = albo_run("batch", wolf, *damping, "--workers", "0", "--out", tmp_path / "out")
     no_traceback(done)
     assert done.returncode == 1, done.stdout
     header = done.stdout.splitlines()[0]
@@ -77,6 +70,36 @@ def test_item1_spectrum_refuses_and_batch_says_unconverged(unconverged_mesh, tmp
     (record,) = [json.loads(p.read_text()) for p in (tmp_path / "out").glob("*.json")]
     assert record["status"] == "unconverged" and record["failed_step"] == "spectrum"
     assert not list((tmp_path / "out").glob("*.npz"))
+
+
+# -- item 5: a boundary sliver converges (its residual was the solver's, not the pencil's) --
+
+
+@pytest.mark.parametrize("ratio", [1e-6, 1e-9])
+@pytest.mark.parametrize("operator", ["alb", "lb"])
+def test_item5_a_boundary_sliver_converges_to_the_right_eigenvalues(tmp_path, ratio, operator):
+    import scipy.sparse.linalg as sla
+
+    from albo.operators import build
+
+    mesh = sliver_mesh(ratio)
+    save_mesh(tmp_path / "sliver.off", mesh)
+    info = albo_run("info", tmp_path / "sliver.off")
+    assert info.returncode == 0, info.stdout
+    output = tmp_path / "s.npz"
+    done = albo_run(
+        "spectrum", tmp_path / "sliver.off", "--operator", operator, "-k", "10", "-o", output
+    )
+    assert done.returncode == 0, done.stderr
+    spectrum = albo.Spectrum.load(output)
+    assert spectrum.params["n_unconverged"] == 0 and spectrum.residuals.max() <= 1e-8
+    # oracle: ARPACK's shift-invert eigenvalues on the same matrices
+    op = build(operator, mesh)
+    reference = np.sort(
+        sla.eigsh(op.stiffness, k=10, M=op.mass, sigma=-0.01, return_eigenvectors=False)
+    )
+    np.testing.assert_allclose(spectrum.values, reference, atol=1e-6 * reference[-1])
+    assert abs(spectrum.values[0]) < 1e-6 * reference[-1]
 
 
 def test_item2_same_bytes_with_another_extension_is_another_task(tmp_path):

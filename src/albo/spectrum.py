@@ -311,6 +311,31 @@ def _finalize(
     return values, vectors, residuals
 
 
+def _refine(
+    stiffness: sp.csr_matrix,
+    mass: sp.csr_matrix,
+    vectors: np.ndarray,
+    sigma: float,
+    factorization: str,
+) -> np.ndarray:
+    """One subspace-iteration step with Rayleigh-Ritz: the Ritz vectors (n, k) of
+    span((S − σM)⁻¹MΦ).
+
+    Run when some pair fails its residual check. Near a sliver or needle triangle
+    (a near-zero angle: cotangent weights of 1e5 or more beside a vertex of almost no
+    mass) the solvers determine an eigenvector only in the M-norm, so an error of
+    1e-12 at that vertex, invisible to the eigenvalue, is multiplied by the huge
+    entries of S in the residual ‖Sφ − λMφ‖. After one solve with S − σM the
+    residual is (λ − σ)M(φ − φ'): weighted by the mass, as the pencil measures it.
+    """
+    solve, _ = linalg.factorize(stiffness - sigma * mass, factorization)
+    image = np.asarray(solve(np.ascontiguousarray(mass @ vectors)))
+    gram = image.T @ (mass @ image)
+    projected = image.T @ (stiffness @ image)
+    _, ritz = scipy.linalg.eigh(0.5 * (projected + projected.T), 0.5 * (gram + gram.T))
+    return image @ ritz
+
+
 def _rayleigh(
     stiffness: sp.csr_matrix, mass: sp.csr_matrix, vectors: np.ndarray, sigma: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -504,12 +529,26 @@ def eigen(
     sigma = shift_for(stiffness, mass) if sigma is None else float(sigma)
     if not sigma < 0:
         raise ValueError(f"sigma must be negative (S − σM must be positive definite), got {sigma}")
+    dense_by_default = solver == "auto" and 4 * k < len(active)
     if solver == "auto":
         solver = "dense" if len(active) <= max(DENSE_LIMIT, 4 * k) else "block"
     count, workers = slice_plan(
         slices, k, zero_pairs=len(free_components), factorization=factorization
     )
     null, floor = _null_space(s_active, m_active, labels[active], free_components, sigma)
+    deflated = null if null is not None and null.shape[1] < k else None
+
+    def lanczos() -> tuple[np.ndarray, str]:
+        return block_lanczos(
+            s_active - sigma * m_active,
+            m_active,
+            k,
+            sigma=sigma,
+            tol=tol,
+            factorization=factorization,
+            null=deflated,
+        )
+
     backend = "lapack"
     with threadpool_limits(limits=SOLVER_BLAS_THREADS, user_api="blas"):
         if solver == "dense":
@@ -524,7 +563,6 @@ def eigen(
             reduced = _solve_arpack(s_active, m_active, k, sigma, solve, 1e-2 * tol)
         else:
             reduced = None
-            deflated = null if null is not None and null.shape[1] < k else None
             if count > 1:
                 try:
                     reduced, backend = solve_sliced(
@@ -541,16 +579,17 @@ def eigen(
                 except SlicingError:  # slices that do not fit together: one slice instead
                     count = 1
             if reduced is None:
-                reduced, backend = block_lanczos(
-                    s_active - sigma * m_active,
-                    m_active,
-                    k,
-                    sigma=sigma,
-                    tol=tol,
-                    factorization=factorization,
-                    null=deflated,
-                )
+                reduced, backend = lanczos()
         values, reduced, residuals = _finalize(s_active, m_active, reduced, sigma, tol)
+        expected_zero = min(len(free_components), k)
+        limits = _pair_limits(k, tol, zero_count(values, sigma), expected_zero, floor)
+        if np.any(residuals > limits):
+            # LAPACK's generalized solver factors M, which a sliver makes near-singular:
+            # the small mesh is solved like a large one instead
+            if solver == "dense" and dense_by_default:
+                solver, (reduced, backend) = "block", lanczos()
+            refined = _refine(s_active, m_active, reduced, sigma, factorization)
+            values, reduced, residuals = _finalize(s_active, m_active, refined, sigma, tol)
     if len(active) == n:
         vectors = reduced
     else:

@@ -145,11 +145,17 @@ def eigenpairs(mesh, op, args: argparse.Namespace):
     spectrum = eigen(op, k=args.k, boundary=args.boundary, mesh=mesh, solver=args.solver)
     failed = int(spectrum.params.get("n_unconverged", 0))
     if failed and not args.allow_unconverged:
+        operator = spectrum.params.get("operator", {})
+        if operator.get("psi") == "exp" and operator.get("alpha", 0) > 0:
+            cause = "strong damping that decouples vertices does this: lower --alpha"
+        elif operator.get("alpha", 0) > 0:
+            cause = "strong damping or near-degenerate faces do this: lower --alpha or remesh"
+        else:
+            cause = "near-degenerate (sliver or needle) faces do this: remesh them"
         raise ValueError(
             f"{failed} of {spectrum.k} eigenpairs did not converge (worst relative residual "
             f"{spectrum.residuals.max():.2e}, tol {spectrum.params['tol']:.0e}); nothing was "
-            "written (strong damping that decouples vertices does this: lower --alpha or use "
-            "--psi rational); --allow-unconverged keeps the pairs anyway"
+            f"written ({cause}); --allow-unconverged keeps the pairs anyway"
         )
     return spectrum
 

@@ -318,8 +318,7 @@ def _refine(
     sigma: float,
     factorization: str,
 ) -> np.ndarray:
-    """One subspace-iteration step with Rayleigh-Ritz: the Ritz vectors (n, k) of
-    span((S − σM)⁻¹MΦ).
+    """One subspace-iteration step: the Ritz vectors (n, k) of span((S − σM)⁻¹MΦ).
 
     Run when some pair fails its residual check. Near a sliver or needle triangle
     (a near-zero angle: cotangent weights of 1e5 or more beside a vertex of almost no

@@ -13,7 +13,7 @@ HAVE_CHOLMOD := $(shell [ -e /usr/include/suitesparse/cholmod.h ] && echo yes)
 EXTRAS_TEST := test$(if $(HAVE_CHOLMOD),$(comma)fast)
 EXTRAS_DEMO := viz$(if $(HAVE_CHOLMOD),$(comma)fast)
 
-.PHONY: demo demo-bare test test-bare lint clean
+.PHONY: demo demo-bare test test-bare fuzz lint clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -55,9 +55,16 @@ test-bare: $(BARE_VENV)/.installed-test
 	    { echo "$(BARE_VENV) has scikit-sparse; run 'make clean'" >&2; exit 1; }
 	$(BARE_BIN)/python -m pytest -p no:cacheprovider
 
+# 10,000 hostile meshes through the commands (tests/fuzz; `make test` runs 300 of them).
+FUZZ_SEED ?= 21
+FUZZ_CASES ?= 10000
+fuzz: $(VENV)/.installed-test
+	$(BIN)/python tests/fuzz/fuzz_run.py --cases $(FUZZ_CASES) --seed $(FUZZ_SEED) \
+	    --report fuzz-report.json
+
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 
 clean:
-	rm -rf $(VENV) $(BARE_VENV) out out-bare build *.egg-info src/*.egg-info
+	rm -rf $(VENV) $(BARE_VENV) out out-bare build *.egg-info src/*.egg-info fuzz-report.json

@@ -352,7 +352,10 @@ def _read_with_trimesh(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
     import trimesh
 
     try:
-        loaded = trimesh.load(path, process=False, maintain_order=True, force="mesh")
+        # NaN/inf coordinates (STL's float32 turns 1e300 into inf) are reported below,
+        # not as NumPy warnings from trimesh's normals
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            loaded = trimesh.load(path, process=False, maintain_order=True, force="mesh")
     except Exception as exc:  # trimesh raises many types on malformed files
         raise MeshError(
             f"{path.name}: could not be parsed as {path.suffix[1:].upper()}: {exc}"

@@ -274,3 +274,93 @@ def test_item9_bad_rows_name_file_line_and_index(tmp_path, name, text, expected)
     assert done.returncode == 2 and f"{name}: " in done.stderr and expected in done.stderr, (
         done.stderr
     )
+
+
+# -- items 8, 11, 12: options checked before work, in their own terms; void ones warned -----
+
+
+def test_item8_consensus_options_are_checked_against_k_before_solving(tmp_path):
+    wolf = albo.datasets.sample_path("wolf")
+    output = tmp_path / "r.npz"
+    done = albo_run("segment", wolf, "--method", "consensus", "-k", "10", "-o", output)
+    assert done.returncode == 1 and "--dims" in done.stderr and "-k" in done.stderr
+    assert "eigenpairs" in done.stderr and "computing" not in done.stderr  # before the solve
+    for clusters, expected in (("0", "--clusters must be at least 1"), ("5000", "exceeds")):
+        done = albo_run("segment", wolf, "--clusters", clusters, "-k", "20", "-o", output)
+        assert done.returncode == 1 and expected in done.stderr, done.stderr
+        assert "computing" not in done.stderr and "sklearn" not in done.stderr
+    assert not output.exists()
+
+
+def test_item11_alpha_and_variance_are_refused_in_their_own_terms(tmp_path):
+    wolf = albo.datasets.sample_path("wolf")
+    done = albo_run("spectrum", wolf, "--alpha", "1e300", "-o", tmp_path / "s.npz")
+    assert done.returncode == 2 and "--alpha" in done.stderr and "at most" in done.stderr
+    assert "overflow" not in done.stderr and "infs or NaNs" not in done.stderr
+    done = albo_run(
+        "descriptors",
+        wolf,
+        "--kind",
+        "wks",
+        "--variance",
+        "-1",
+        "-k",
+        "5",
+        "-o",
+        tmp_path / "d.npz",
+    )
+    assert done.returncode == 1 and "variance must be positive" in done.stderr
+    assert "sigma" not in done.stderr
+
+
+def test_item12_options_that_do_nothing_are_warned_once(tmp_path):
+    wolf = albo.datasets.sample_path("wolf")
+    done = albo_run(
+        "spectrum",
+        wolf,
+        "--operator",
+        "lb",
+        "--alpha",
+        "5",
+        "--psi",
+        "exp",
+        "-k",
+        "3",
+        "-o",
+        tmp_path / "s.npz",
+    )
+    assert done.returncode == 0
+    warned = [line for line in done.stderr.splitlines() if "nothing with --operator lb" in line]
+    assert len(warned) == 1 and "--alpha" in warned[0] and "--psi" in warned[0]
+    done = albo_run(
+        "segment",
+        wolf,
+        "--method",
+        "mser",
+        "--clusters",
+        "0",
+        "-k",
+        "10",
+        "-o",
+        tmp_path / "r.npz",
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.count("--clusters does nothing with --method mser") == 1
+
+
+# -- item 17: a symlinked output is written through the link --------------------------------
+
+
+def test_item17_a_symlinked_output_stays_a_link(tmp_path):
+    (tmp_path / "real").mkdir()
+    target = tmp_path / "real" / "spectrum.npz"
+    link = tmp_path / "link.npz"
+    link.symlink_to(target)  # dangling first: the target is created
+    wolf = albo.datasets.sample_path("wolf")
+    for _ in range(2):  # create, then overwrite through the link
+        done = albo_run("spectrum", wolf, "-k", "3", "-o", link)
+        assert done.returncode == 0, done.stderr
+        assert link.is_symlink() and target.is_file()
+    assert albo.Spectrum.load(link).k == 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.npz", "real"]
+    assert [p.name for p in (tmp_path / "real").iterdir()] == ["spectrum.npz"]

@@ -9,6 +9,10 @@ If anything goes wrong first, an exception, a full disk (``OSError`` ENOSPC) or
 Ctrl-C (``KeyboardInterrupt``), the temporary file is removed, the previous file
 at the final path (if any) is left untouched and the exception propagates.
 
+A final path that is a symbolic link is written *through* the link: the
+temporary file goes beside the link's target and replaces the target, so the link
+stays a link (a dangling link gets its target created).
+
 The temporary name is hidden (leading dot) and ends with the final name's
 suffix, so writers that pick the format or append an extension by suffix
 (``numpy.savez`` adds ``.npz`` otherwise) write the intended format.
@@ -80,7 +84,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     Parameters
     ----------
     path : str or path-like
-        The final path. Its folder must exist.
+        The final path. Its folder must exist. A symbolic link is followed: its
+        target is replaced and the link is kept.
 
     Yields
     ------
@@ -102,6 +107,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     ...     np.savez(tmp, values=values)
     """
     final = Path(path)
+    if final.is_symlink():  # write through the link; never replace the link by a file
+        final = Path(os.path.realpath(final))
     temporary = temporary_name(final)
     # Ctrl-C must raise here (not kill the process) so the cleanup below runs.
     with sigint_raises():

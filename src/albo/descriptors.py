@@ -233,6 +233,8 @@ def wks(
     if energies.size == 0 or not np.all(np.isfinite(energies)):
         raise ValueError("energies must be finite")
     if sigma is None:
+        if not variance > 0:
+            raise ValueError(f"variance must be positive, got {variance:g}")
         if energies.size < 2:
             raise ValueError("give sigma= when passing a single energy")
         sigma = variance * (energies.max() - energies.min()) / (energies.size - 1)

@@ -62,7 +62,11 @@ __all__ = [
     "PsiLike",
     "resolve_curvature_scale",
     "TensorWarning",
+    "MAX_ALPHA",
 ]
+
+MAX_ALPHA = 1e8
+"""Largest anisotropy strength α accepted (paper values: 5 to 20)."""
 
 PsiLike = str | Callable[[np.ndarray, float], np.ndarray]
 CURVATURE_SCALES = ("mean_edge", "sqrt_area", "none")
@@ -378,8 +382,11 @@ def face_tensors(
     """
     mesh = as_mesh(mesh)
     alpha = float(alpha)
-    if not np.isfinite(alpha) or alpha < 0:
-        raise ValueError(f"alpha must be a finite number >= 0, got {alpha}")
+    if not np.isfinite(alpha) or not 0 <= alpha <= MAX_ALPHA:
+        raise ValueError(
+            f"alpha must be a number in [0, {MAX_ALPHA:g}] (above it ψ_α vanishes on every "
+            f"curved face and α·|κ| overflows), got {alpha:g}"
+        )
     if pairing not in PAIRINGS:
         raise ValueError(f"unknown pairing {pairing!r}; choose one of {PAIRINGS}")
     face = face_curvature(mesh, curvature)

@@ -13,12 +13,14 @@ from typing import Any
 from albo.curvature import CURVATURE_METHODS
 from albo.mesh import Mesh
 from albo.operators import MASS_TYPES
-from albo.tensor import PAIRINGS, PSI_FUNCTIONS
+from albo.tensor import MAX_ALPHA, PAIRINGS, PSI_FUNCTIONS
 
 __all__ = [
     "OPERATOR_OPTIONS",
     "add_mesh_argument",
     "add_operator_arguments",
+    "alpha_value",
+    "warn_ignored",
     "build_operator",
     "finite_float",
     "non_negative_float",
@@ -130,7 +132,7 @@ def add_operator_arguments(parser: argparse.ArgumentParser) -> None:
     suppress = argparse.SUPPRESS
     group.add_argument(
         "--alpha",
-        type=non_negative_float,
+        type=alpha_value,
         default=suppress,
         help=f"anisotropy strength α, 0 = isotropic (default {default('alpha'):g})",
     )
@@ -191,11 +193,14 @@ def build_operator(mesh: Mesh, args: argparse.Namespace):
     from albo.operators import OPERATOR_KINDS, build
 
     accepted = inspect.signature(OPERATOR_KINDS[args.operator]).parameters
-    options = {
-        name: value
-        for name, value in given_options(args, OPERATOR_OPTIONS).items()
-        if name in accepted
-    }
+    given = given_options(args, OPERATOR_OPTIONS)
+    used_anyway = ("curvature_method", "normalize_area") if args.command == "operator" else ()
+    warn_ignored(
+        args,
+        [name for name in given if name not in accepted and name not in used_anyway],
+        f"--operator {args.operator}",
+    )
+    options = {name: value for name, value in given.items() if name in accepted}
     if "angle" in options:
         options["angle"] = math.radians(options["angle"])
     if "curvature_scale" in options:
@@ -211,6 +216,36 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def warn_ignored(args: argparse.Namespace, names: list[str], context: str) -> None:
+    """Warn once that options given on the command line do nothing in ``context``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``console`` (:class:`albo.console.Console`).
+    names : list of str
+        Option destinations (``"alpha"``, shown as ``--alpha``) or flags (``"--clusters"``).
+    context : str
+        What makes them void, e.g. ``"--operator lb"``.
+    """
+    if names and getattr(args, "console", None) is not None:
+        flags = ", ".join(
+            name if name.startswith("-") else "--" + name.replace("_", "-") for name in names
+        )
+        verb = "does" if len(names) == 1 else "do"
+        args.console.warning(f"{flags} {verb} nothing with {context} (ignored)")
+
+
+def alpha_value(text: str) -> float:
+    """An argparse type: the anisotropy strength α, a number in [0, MAX_ALPHA]."""
+    value = non_negative_float(text)
+    if value > MAX_ALPHA:
+        raise argparse.ArgumentTypeError(
+            f"must be at most {MAX_ALPHA:g} (ψ_α vanishes on every curved face above), got {text!r}"
+        )
     return value
 
 

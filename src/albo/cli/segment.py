@@ -13,6 +13,7 @@ from albo.cli._common import (
     given_options,
     library_default,
     read_mesh,
+    warn_ignored,
 )
 from albo.cli.spectrum import add_eigen_arguments, eigenpairs
 from albo.regions.mser import STABILITIES
@@ -139,6 +140,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
 
 
+def _check_consensus_options(args: argparse.Namespace) -> None:
+    """Refuse consensus options that cannot work with ``-k``, before any work.
+
+    GPS uses the non-zero eigenpairs, so ``--dims`` needs ``-k`` ≥ dims + 1 (one zero
+    pair per connected component: more components need more).
+    """
+    from albo.regions import consensus_segmentation
+
+    def value(name: str) -> int:
+        return getattr(args, name, library_default(consensus_segmentation, name))
+
+    for flag, name in (("--clusters", "n_clusters"), ("--runs", "n_runs"), ("--dims", "dims")):
+        if value(name) < 1:
+            raise ValueError(f"{flag} must be at least 1, got {value(name)}")
+    if value("dims") > args.k - 1:
+        raise ValueError(
+            f"--dims {value('dims')} GPS dimensions need -k ≥ {value('dims') + 1} eigenpairs "
+            f"(the zero pair is skipped), got -k {args.k}: raise -k or lower --dims"
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     """Compute the regions and write the .npz and .ply files."""
     from dataclasses import replace
@@ -148,17 +170,27 @@ def run(args: argparse.Namespace) -> int:
     from albo.regions import consensus_segmentation, diffusion_mser
     from albo.regions.mser import resolve_kind
 
+    consensus_names = tuple(name for _, name, _ in CONSENSUS_OPTIONS)
     if args.method == "mser":  # reject a bad pair before the long work
         resolve_kind(args.weighting, getattr(args, "kind", None))
+        given = [flag for flag, name, _ in CONSENSUS_OPTIONS if hasattr(args, name)]
+        warn_ignored(args, given, "--method mser")
+    else:
+        _check_consensus_options(args)
+        ignored = [name for name in MSER_OPTIONS if hasattr(args, name)]
+        warn_ignored(args, ["time" if n == "t" else n for n in ignored], "--method consensus")
     output = Path(args.output)
     ply = Path(args.ply) if args.ply else output.with_suffix(".ply")
     mesh = read_mesh(args)
+    clusters = getattr(args, "n_clusters", library_default(consensus_segmentation, "n_clusters"))
+    if args.method == "consensus" and clusters > mesh.n_vertices:
+        raise ValueError(f"--clusters {clusters} exceeds the {mesh.n_vertices} vertices")
     print(f"albo segment: {mesh.n_vertices} vertices; building the operator", file=sys.stderr)
     op = build_operator(mesh, args)
     print(f"albo segment: computing {args.k} eigenpairs", file=sys.stderr)
     spectrum = eigenpairs(mesh, op, args)
     if args.method == "consensus":
-        options = given_options(args, tuple(name for _, name, _ in CONSENSUS_OPTIONS))
+        options = given_options(args, consensus_names)
         options.update(given_options(args, ("min_area",)))
         result = consensus_segmentation(spectrum, mesh, areas=op.mass, **options)
     else:

@@ -364,3 +364,50 @@ def test_item17_a_symlinked_output_stays_a_link(tmp_path):
     assert albo.Spectrum.load(link).k == 3
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link.npz", "real"]
     assert [p.name for p in (tmp_path / "real").iterdir()] == ["spectrum.npz"]
+
+
+# -- item 13: long steps show a stage bar on a terminal; notes keep their own line ----------
+
+
+def in_a_terminal(*argv: str) -> str:
+    """What a 120-column terminal shows for ``albo ARGV`` (``script`` gives it a pty)."""
+    import shlex
+    import shutil
+
+    if shutil.which("script") is None:
+        pytest.skip("needs util-linux script for a pseudo-terminal")
+    command = shlex.join([sys.executable, "-m", "albo", *map(str, argv)])
+    environment = dict(os.environ)
+    environment["PYTHONPATH"] = os.pathsep.join(
+        [str(REPO / "src"), os.environ.get("PYTHONPATH", "")]
+    )
+    done = subprocess.run(
+        ["script", "-qec", f"stty cols 120 rows 40; {command}", "/dev/null"],
+        env=environment,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout
+    return done.stdout.replace("\r", "\n")
+
+
+@pytest.mark.parametrize(
+    ("command", "options"),
+    [
+        ("segment", ["--method", "mser", "-k", "12"]),
+        ("descriptors", ["--kind", "hks", "-k", "12"]),
+        ("spectrum", ["-k", "12"]),
+    ],
+)
+def test_item13_stage_bars_on_a_terminal_with_notes_on_their_own_line(tmp_path, command, options):
+    suffix = ".npz"
+    screen = in_a_terminal(command, "sample:wolf", *options, "-o", tmp_path / f"out{suffix}")
+    lines = screen.splitlines()
+    bars = [line for line in lines if line.startswith(f"albo {command}:") and "%|" in line]
+    assert any("eigenpairs" in line for line in bars), screen
+    # the backend note is a line of its own, never glued to a bar
+    assert any(line.startswith("albo: sparse factorization") for line in lines), screen
+    assert not any("%|" in line and "sparse factorization" in line for line in lines), screen
+    quiet = in_a_terminal(command, "sample:wolf", *options, "-q", "-o", tmp_path / "q.npz")
+    assert "%|" not in quiet

@@ -5,7 +5,8 @@ Rules (every subcommand):
 - A warning is one line, ``albo: warning: MESSAGE``, never the Python source path
   and code line that :func:`warnings.showwarning` prints (:func:`clean_warnings`).
 - ``--quiet`` silences warnings, notes and progress bars; errors still print.
-- Progress bars are drawn only when stderr is a terminal (:func:`progress`).
+- Progress bars are drawn only when stderr is a terminal (:func:`progress`); a
+  warning or note printed while a bar is drawn goes above the bar, on its own line.
 - A closed stdout (``albo info MESH | head -3``) ends the command quietly
   (:func:`quiet_broken_pipe`), with the exit status of a process killed by SIGPIPE.
 """
@@ -75,15 +76,24 @@ class Console:
         isatty = getattr(self.stream, "isatty", None)
         return bool(isatty and isatty())
 
+    def _line(self, text: str) -> None:
+        """Print one line; above the progress bars when some are drawn."""
+        tqdm = getattr(sys.modules.get("tqdm"), "tqdm", None)  # no bar without tqdm loaded
+        if tqdm is not None and getattr(tqdm, "_instances", None):
+            tqdm.write(text, file=self.stream)
+            self.stream.flush()
+        else:
+            print(text, file=self.stream, flush=True)
+
     def warning(self, message: Warning | str) -> None:
         """Print ``albo: warning: MESSAGE`` unless quiet."""
         if not self.quiet:
-            print(format_warning(message), file=self.stream, flush=True)
+            self._line(format_warning(message))
 
     def note(self, message: str) -> None:
         """Print ``albo: MESSAGE`` (which backend runs, what was skipped) unless quiet."""
         if not self.quiet:
-            print(f"albo: {message}", file=self.stream, flush=True)
+            self._line(f"albo: {message}")
 
     def note_once(self, message: str) -> None:
         """:meth:`note`, but each distinct message only the first time."""

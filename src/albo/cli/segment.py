@@ -3,19 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from albo.cli._common import (
     add_mesh_argument,
     add_operator_arguments,
-    build_operator,
     given_options,
     library_default,
-    read_mesh,
     warn_ignored,
 )
-from albo.cli.spectrum import add_eigen_arguments, eigenpairs
+from albo.cli.spectrum import Stages, add_eigen_arguments, compute_spectrum
 from albo.regions.mser import STABILITIES
 
 __all__ = [
@@ -161,6 +158,17 @@ def _check_consensus_options(args: argparse.Namespace) -> None:
         )
 
 
+def _check_clusters(mesh, args: argparse.Namespace) -> None:
+    """Refuse more consensus clusters than vertices (once the mesh is read, before solving)."""
+    from albo.regions import consensus_segmentation
+
+    if args.method != "consensus":
+        return
+    clusters = getattr(args, "n_clusters", library_default(consensus_segmentation, "n_clusters"))
+    if clusters > mesh.n_vertices:
+        raise ValueError(f"--clusters {clusters} exceeds the {mesh.n_vertices} vertices")
+
+
 def run(args: argparse.Namespace) -> int:
     """Compute the regions and write the .npz and .ply files."""
     from dataclasses import replace
@@ -181,26 +189,35 @@ def run(args: argparse.Namespace) -> int:
         warn_ignored(args, ["time" if n == "t" else n for n in ignored], "--method consensus")
     output = Path(args.output)
     ply = Path(args.ply) if args.ply else output.with_suffix(".ply")
-    mesh = read_mesh(args)
-    clusters = getattr(args, "n_clusters", library_default(consensus_segmentation, "n_clusters"))
-    if args.method == "consensus" and clusters > mesh.n_vertices:
-        raise ValueError(f"--clusters {clusters} exceeds the {mesh.n_vertices} vertices")
-    print(f"albo segment: {mesh.n_vertices} vertices; building the operator", file=sys.stderr)
-    op = build_operator(mesh, args)
-    print(f"albo segment: computing {args.k} eigenpairs", file=sys.stderr)
-    spectrum = eigenpairs(mesh, op, args)
-    if args.method == "consensus":
-        options = given_options(args, consensus_names)
-        options.update(given_options(args, ("min_area",)))
-        result = consensus_segmentation(spectrum, mesh, areas=op.mass, **options)
-    else:
-        options = given_options(args, (*MSER_OPTIONS, "min_area"))
-        result = diffusion_mser(spectrum, mesh, weighting=args.weighting, areas=op.mass, **options)
-    params = {"method": args.method, "operator": op.params, **result.params}
-    result = replace(result, params=params)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    result.save(output)
-    per_vertex = result.to_labels(mesh.n_vertices)
-    save_mesh(ply, mesh, vertex_colors=label_colors(per_vertex), vertex_data={"region": per_vertex})
+    stages = Stages(
+        ["loading mesh", "building operator", "eigenpairs", args.method, "saving"],
+        "albo segment",
+        console=args.console,
+    )
+    try:
+        mesh, op, spectrum = compute_spectrum(args, stages, check=_check_clusters)
+        with stages.stage(args.method):
+            if args.method == "consensus":
+                options = given_options(args, consensus_names)
+                options.update(given_options(args, ("min_area",)))
+                result = consensus_segmentation(spectrum, mesh, areas=op.mass, **options)
+            else:
+                options = given_options(args, (*MSER_OPTIONS, "min_area"))
+                result = diffusion_mser(
+                    spectrum, mesh, weighting=args.weighting, areas=op.mass, **options
+                )
+        params = {"method": args.method, "operator": op.params, **result.params}
+        result = replace(result, params=params)
+        with stages.stage("saving"):
+            result.save(output)
+            per_vertex = result.to_labels(mesh.n_vertices)
+            save_mesh(
+                ply,
+                mesh,
+                vertex_colors=label_colors(per_vertex),
+                vertex_data={"region": per_vertex},
+            )
+    finally:
+        stages.close()
     print(f"{len(result)} regions -> {output}, {ply}")
     return 0

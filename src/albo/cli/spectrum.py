@@ -160,10 +160,16 @@ def eigenpairs(mesh, op, args: argparse.Namespace):
     return spectrum
 
 
-def compute_spectrum(args: argparse.Namespace, stages: Stages):
-    """Load the mesh, build the operator and solve for the eigenpairs; return (mesh, op, spec)."""
+def compute_spectrum(args: argparse.Namespace, stages: Stages, *, check=None):
+    """Load the mesh, build the operator and solve for the eigenpairs; return (mesh, op, spec).
+
+    ``check(mesh, args)``, when given, runs once the mesh is read, before any other work
+    (options that depend on the mesh size).
+    """
     with stages.stage("loading mesh"):
         mesh = read_mesh(args)
+        if check is not None:
+            check(mesh, args)
     with stages.stage("building operator"):
         op = build_operator(mesh, args)
     with stages.stage(f"{args.k} eigenpairs"):

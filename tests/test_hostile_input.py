@@ -411,3 +411,67 @@ def test_item13_stage_bars_on_a_terminal_with_notes_on_their_own_line(tmp_path, 
     assert not any("%|" in line and "sparse factorization" in line for line in lines), screen
     quiet = in_a_terminal(command, "sample:wolf", *options, "-q", "-o", tmp_path / "q.npz")
     assert "%|" not in quiet
+
+
+# -- item 14: help with examples and defaults; the README's Python block runs -------------
+
+OWNED_HELP = (
+    "info",
+    "curvature",
+    "operator",
+    "spectrum",
+    "heat",
+    "descriptors",
+    "segment",
+    "batch",
+)
+
+
+@pytest.mark.parametrize("command", OWNED_HELP)
+def test_item14_help_has_runnable_examples_and_every_default(command, capsys):
+    import argparse
+    import shlex
+
+    from albo.cli import build_parser
+    from albo.cli._examples import EXAMPLES
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command").choices[command]
+    help_text = sub.format_help()
+    assert "examples:" in help_text and len(EXAMPLES[command]) >= 2
+    for example in EXAMPLES[command]:
+        words = shlex.split(example.split("#", 1)[0])
+        assert words[:2] == ["albo", command]
+        parser.parse_args(words[1:])  # every flag of every example exists
+    if command != "info":
+        assert "replaced" in help_text
+    for action in sub._actions:
+        silent = isinstance(action.default, bool) or action.default in (None, argparse.SUPPRESS)
+        if action.option_strings and action.help != argparse.SUPPRESS and not silent:
+            assert "default" in (action.help or "").lower(), (command, action.option_strings)
+
+
+def test_item14_the_real_help_lists_examples():
+    done = albo_run("descriptors", "--help")
+    assert done.returncode == 0 and "examples:" in done.stdout
+    assert "(default hks)" in done.stdout and "(default descriptors.npz)" in done.stdout
+
+
+def test_item14_the_readme_usage_block_runs_and_load_mesh_takes_samples(tmp_path):
+    text = (REPO / "README.md").read_text()
+    block = text.split("```python\n", 1)[1].split("```", 1)[0]
+    assert "sample:horse" in block
+    script = block.replace("sample:horse", "sample:wolf")  # same code, the smaller shape
+    done = subprocess.run(
+        [sys.executable, "-c", script + "\nprint(u.shape, len(seg))\n"],
+        env=dict(
+            os.environ,
+            PYTHONPATH=os.pathsep.join([str(REPO / "src"), os.environ.get("PYTHONPATH", "")]),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert albo.load_mesh("sample:wolf").n_vertices == 4344
+    assert albo.load_repaired("sample:wolf").mesh.n_vertices == 4344

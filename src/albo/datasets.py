@@ -6,19 +6,20 @@ import hashlib
 import os
 import re
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from albo.io import (
     BARYCENTRIC_SUFFIX,
+    SAMPLES,
     WEIGHT_TOLERANCE,
     Barycentric,
     off_vertex_count,
     read_barycentric,
     read_correspondence,
     remap_labels,
+    sample_path,
 )
 from albo.mesh import Mesh
 
@@ -38,23 +39,6 @@ __all__ = [
     "sample",
     "sample_path",
 ]
-
-SAMPLES = {"horse": "horse0.off", "wolf": "wolf0.off"}
-"""Bundled TOSCA shapes (see ``albo/data/SOURCE.md`` for origin and citation)."""
-
-
-def sample_path(name: str = "horse") -> Path:
-    """Path of a bundled sample shape file.
-
-    Parameters
-    ----------
-    name : {"horse", "wolf"}
-        ``horse`` is TOSCA horse0 (19248 vertices), ``wolf`` is TOSCA wolf0 (4344 vertices).
-
-    """
-    if name not in SAMPLES:
-        raise ValueError(f"unknown sample {name!r}; choose one of {sorted(SAMPLES)}")
-    return Path(str(resources.files("albo") / "data" / SAMPLES[name]))
 
 
 def sample(name: str = "horse") -> Mesh:

@@ -104,10 +104,13 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in _subcommands():
         importlib.import_module(f"{__name__}.{name}").register(subparsers)
-    for command in subparsers.choices.values():
+    from albo.cli._examples import finish_help
+
+    for name, command in subparsers.choices.items():
         command.add_argument(
             "-q", "--quiet", action="store_true", help="no warnings, notes or progress bars"
         )
+        finish_help(name, command)
     return parser
 
 

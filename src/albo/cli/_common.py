@@ -49,9 +49,9 @@ def add_mesh_argument(parser: argparse.ArgumentParser) -> None:
 
 def mesh_path(spec: str) -> Path:
     """The file a MESH argument names: a path, or ``sample:NAME`` for a bundled shape."""
-    from albo.datasets import sample_path
+    from albo.io import mesh_file
 
-    return sample_path(spec.split(":", 1)[1]) if spec.startswith("sample:") else Path(spec)
+    return mesh_file(spec)
 
 
 def read_mesh(args: argparse.Namespace) -> Mesh:

@@ -87,7 +87,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="drop unreferenced vertices, zero-area and duplicate faces, fix orientation",
     )
     operator = parser.add_argument_group("operator (one parameter set per --alpha × --angle)")
-    operator.add_argument("--operator", choices=list(OPERATOR_KINDS), default="alb")
+    operator.add_argument(
+        "--operator",
+        choices=list(OPERATOR_KINDS),
+        default="alb",
+        help="anisotropic (alb), isotropic cotangent (lb) or Kim et al. (kim)",
+    )
     operator.add_argument(
         "--alpha",
         type=_alphas,

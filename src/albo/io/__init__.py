@@ -19,17 +19,21 @@ from albo.io.correspondence import (
 )
 from albo.io.meshes import (
     READ_FORMATS,
+    SAMPLES,
     WRITE_FORMATS,
     load_mesh,
     load_repaired,
+    mesh_file,
     off_vertex_count,
     parse_mesh,
+    sample_path,
     save_mesh,
 )
 
 __all__ = [
     "BARYCENTRIC_SUFFIX",
     "READ_FORMATS",
+    "SAMPLES",
     "WEIGHT_TOLERANCE",
     "WRITE_FORMATS",
     "Barycentric",
@@ -38,10 +42,12 @@ __all__ = [
     "load_mesh",
     "load_ref",
     "load_repaired",
+    "mesh_file",
     "off_vertex_count",
     "parse_mesh",
     "read_barycentric",
     "read_correspondence",
     "remap_labels",
+    "sample_path",
     "save_mesh",
 ]

@@ -19,6 +19,7 @@ and what to do, never a traceback from deep inside a parser.
 from __future__ import annotations
 
 import warnings
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,31 @@ from albo.validation import MeshWarning, check
 from albo.validation import repair as repair_mesh
 
 READ_FORMATS = (".off", ".obj", ".ply", ".stl")
+
+SAMPLES = {"horse": "horse0.off", "wolf": "wolf0.off"}
+"""Bundled TOSCA shapes (see ``albo/data/SOURCE.md`` for origin and citation)."""
+
+
+def sample_path(name: str = "horse") -> Path:
+    """Path of a bundled sample shape file.
+
+    Parameters
+    ----------
+    name : {"horse", "wolf"}
+        ``horse`` is TOSCA horse0 (19248 vertices), ``wolf`` is TOSCA wolf0 (4344 vertices).
+
+    """
+    if name not in SAMPLES:
+        raise ValueError(f"unknown sample {name!r}; choose one of {sorted(SAMPLES)}")
+    return Path(str(resources.files("albo") / "data" / SAMPLES[name]))
+
+
+def mesh_file(path: str | Path) -> Path:
+    """The file a mesh argument names: a path, or ``"sample:NAME"`` for a bundled shape."""
+    text = str(path)
+    return sample_path(text.split(":", 1)[1]) if text.startswith("sample:") else Path(path)
+
+
 WRITE_FORMATS = (".off", ".ply", ".obj", ".stl")
 
 
@@ -39,7 +65,8 @@ def load_mesh(path: str | Path, repair: bool | None = None) -> Mesh:
     Parameters
     ----------
     path : str or Path
-        An ``.off`` (standard or SHREC'10 variant), ``.obj``, ``.ply`` or ``.stl`` file.
+        An ``.off`` (standard or SHREC'10 variant), ``.obj``, ``.ply`` or ``.stl`` file, or
+        ``"sample:horse"`` / ``"sample:wolf"`` for a bundled shape.
     repair : bool, optional
         Deprecated: use :func:`load_repaired`. ``repair=True`` still returns its
         ``(mesh, index_map)`` result for one release, with a ``DeprecationWarning``.
@@ -74,7 +101,7 @@ def load_mesh(path: str | Path, repair: bool | None = None) -> Mesh:
         )
         if repair:
             return load_repaired(path)  # type: ignore[return-value]
-    path = Path(path)
+    path = mesh_file(path)
     mesh = parse_mesh(path)
     check(mesh, source=path.name)
     return mesh
@@ -109,7 +136,7 @@ def load_repaired(path: str | Path) -> ReindexedMesh:
     MeshWarning
         As for :func:`load_mesh`.
     """
-    path = Path(path)
+    path = mesh_file(path)
     repaired = repair_mesh(parse_mesh(path))
     check(repaired.mesh, source=path.name)
     return repaired
@@ -135,7 +162,7 @@ def parse_mesh(path: str | Path) -> Mesh:
     FileNotFoundError, MeshError
 
     """
-    path = Path(path)
+    path = mesh_file(path)
     if path.is_dir():
         raise IsADirectoryError(f"{path} is a folder, not a mesh file")
     if not path.is_file():
@@ -553,10 +580,13 @@ def _write_ply(
 
 __all__ = [
     "READ_FORMATS",
+    "SAMPLES",
     "WRITE_FORMATS",
     "load_mesh",
     "load_repaired",
+    "mesh_file",
     "off_vertex_count",
     "parse_mesh",
+    "sample_path",
     "save_mesh",
 ]

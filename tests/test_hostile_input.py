@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import subprocess
 import sys
 from pathlib import Path
@@ -21,16 +22,21 @@ from shapes import grid_plane
 REPO = Path(__file__).resolve().parents[1]
 
 
-def albo_run(*argv, cwd=None, env=None, timeout=300) -> subprocess.CompletedProcess:
-    """Run ``python -m albo ARGV`` (this tree's sources first) and capture its output."""
+def source_env(env: dict | None = None) -> dict:
+    """``env`` (default this process's) with this tree's sources first on PYTHONPATH."""
     environment = dict(os.environ if env is None else env)
     environment["PYTHONPATH"] = os.pathsep.join(
         [str(REPO / "src"), environment.get("PYTHONPATH", "")]
     )
+    return environment
+
+
+def albo_run(*argv, cwd=None, env=None, timeout=300) -> subprocess.CompletedProcess:
+    """Run ``python -m albo ARGV`` (this tree's sources first) and capture its output."""
     return subprocess.run(
         [sys.executable, "-m", "albo", *map(str, argv)],
         cwd=cwd,
-        env=environment,
+        env=source_env(env),
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -159,14 +165,9 @@ def test_item16_version_and_help_import_no_numpy_and_take_under_0_3_s(flag):
         "    assert exc.code == 0\n"
         "assert 'numpy' not in sys.modules, 'numpy was imported'\n"
     )
-    env = dict(
-        os.environ,
-        PYTHONPATH=os.pathsep.join([str(REPO / "src"), os.environ.get("PYTHONPATH", "")]),
-    )
+    env = source_env()
     subprocess.run([sys.executable, "-c", script], env=env, check=True, capture_output=True)
     # CPU time of the real command (wall time on this shared machine is the load's)
-    import resource
-
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     done = albo_run(flag)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -377,10 +378,7 @@ def in_a_terminal(*argv: str) -> str:
     if shutil.which("script") is None:
         pytest.skip("needs util-linux script for a pseudo-terminal")
     command = shlex.join([sys.executable, "-m", "albo", *map(str, argv)])
-    environment = dict(os.environ)
-    environment["PYTHONPATH"] = os.pathsep.join(
-        [str(REPO / "src"), os.environ.get("PYTHONPATH", "")]
-    )
+    environment = source_env()
     done = subprocess.run(
         ["script", "-qec", f"stty cols 120 rows 40; {command}", "/dev/null"],
         env=environment,
@@ -428,7 +426,7 @@ OWNED_HELP = (
 
 
 @pytest.mark.parametrize("command", OWNED_HELP)
-def test_item14_help_has_runnable_examples_and_every_default(command, capsys):
+def test_item14_help_has_runnable_examples_and_every_default(command):
     import argparse
     import shlex
 
@@ -464,10 +462,7 @@ def test_item14_the_readme_usage_block_runs_and_load_mesh_takes_samples(tmp_path
     script = block.replace("sample:horse", "sample:wolf")  # same code, the smaller shape
     done = subprocess.run(
         [sys.executable, "-c", script + "\nprint(u.shape, len(seg))\n"],
-        env=dict(
-            os.environ,
-            PYTHONPATH=os.pathsep.join([str(REPO / "src"), os.environ.get("PYTHONPATH", "")]),
-        ),
+        env=source_env(),
         capture_output=True,
         text=True,
         timeout=300,

@@ -144,9 +144,17 @@ def run_case(case: Case, folder: Path, *, real_command: bool = False) -> tuple[s
 
 
 def run_cases(
-    seed: int, indices: range | list[int], *, real_command: bool = False
+    seed: int,
+    indices: range | list[int],
+    *,
+    real_command: bool = False,
+    log: Path | None = None,
 ) -> tuple[Counter, list[dict]]:
-    """Run cases; return the outcome counts and one record per failure."""
+    """Run cases; return the outcome counts and one record per failure.
+
+    With ``log``, each case's index and outcome is appended to it as one JSON line as
+    soon as it is known (a long run interrupted still tells what it covered).
+    """
     import warnings
 
     counts: Counter = Counter()
@@ -161,6 +169,9 @@ def run_cases(
                 case = make_case(seed, index, scratch)
             outcome, stderr = run_case(case, folder, real_command=real_command)
             counts[outcome] += 1
+            if log is not None:
+                with log.open("a") as stream:
+                    stream.write(json.dumps({"index": index, "outcome": outcome}) + "\n")
             if outcome in FAILURES:
                 failures.append(
                     {
@@ -183,10 +194,11 @@ def main() -> int:
     parser.add_argument("--only", type=int, nargs="*", help="run these case indices")
     parser.add_argument("--subprocess", action="store_true", help="the real command per case")
     parser.add_argument("--report", type=Path, help="write counts and failures as JSON")
+    parser.add_argument("--log", type=Path, help="append each case's outcome (JSON lines)")
     args = parser.parse_args()
     indices = args.only if args.only else range(args.start, args.start + args.cases)
     started = time.perf_counter()
-    counts, failures = run_cases(args.seed, indices, real_command=args.subprocess)
+    counts, failures = run_cases(args.seed, indices, real_command=args.subprocess, log=args.log)
     seconds = time.perf_counter() - started
     for failure in failures:
         print(json.dumps(failure, ensure_ascii=False))

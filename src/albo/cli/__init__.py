@@ -97,12 +97,16 @@ def _top_level_help() -> str:
     return "\n".join(lines)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Build the top-level parser with every subcommand registered."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """Build the top-level parser with every subcommand registered (or just ``only``).
+
+    :func:`main` registers only the command it runs: the other modules (and what they
+    import) are not loaded, and the parse is the same.
+    """
     parser = argparse.ArgumentParser(prog="albo", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"albo {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in _subcommands():
+    for name in _subcommands() if only is None else [only]:
         importlib.import_module(f"{__name__}.{name}").register(subparsers)
     from albo.cli._examples import finish_help
 
@@ -156,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     from albo.io import CorrespondenceError
     from albo.mesh import MeshError
 
-    parser = build_parser()
+    parser = build_parser(words[0] if words[0] in _subcommands() else None)
     args = parser.parse_args(words)
     if not getattr(args, "func", None):
         print(_top_level_help())

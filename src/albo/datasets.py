@@ -6,13 +6,13 @@ import hashlib
 import os
 import re
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from albo.io import (
     BARYCENTRIC_SUFFIX,
+    SAMPLES,
     WEIGHT_TOLERANCE,
     Barycentric,
     load_mesh,
@@ -22,6 +22,7 @@ from albo.io import (
     read_barycentric,
     read_correspondence,
     remap_labels,
+    sample_path,
 )
 from albo.mesh import Mesh
 from albo.pairs import ShapePair
@@ -44,24 +45,8 @@ __all__ = [
     "sample_path",
 ]
 
-SAMPLES = {"horse": "horse0.off", "wolf": "wolf0.off"}
 DISPLAY_NAMES = {"tosca": "TOSCA", "shrec10": "SHREC'10", "kids": "KIDS", "shrec16": "SHREC'16"}
 """Display names of the layouts :func:`discover` finds (a pair's ``source``)."""
-"""Bundled TOSCA shapes (see ``albo/data/SOURCE.md`` for origin and citation)."""
-
-
-def sample_path(name: str = "horse") -> Path:
-    """Path of a bundled sample shape file.
-
-    Parameters
-    ----------
-    name : {"horse", "wolf"}
-        ``horse`` is TOSCA horse0 (19248 vertices), ``wolf`` is TOSCA wolf0 (4344 vertices).
-
-    """
-    if name not in SAMPLES:
-        raise ValueError(f"unknown sample {name!r}; choose one of {sorted(SAMPLES)}")
-    return Path(str(resources.files("albo") / "data" / SAMPLES[name]))
 
 
 def sample(name: str = "horse") -> Mesh:

@@ -14,7 +14,12 @@ from time import perf_counter
 from typing import cast
 
 from albo import __version__
-from albo.batch.executors import dask_results, progress_bar, serial_results
+from albo.batch.executors import (
+    dask_results,
+    progress_bar,
+    require_distributed,
+    serial_results,
+)
 from albo.batch.model import SUMMARY_FILE, Step, Summary, Task, TaskRecord, canonical_json
 from albo.batch.steps import normalize_pipeline, step_kind
 from albo.batch.store import (
@@ -48,7 +53,8 @@ def expand_inputs(inputs: str | os.PathLike | Iterable[str | os.PathLike]) -> li
     Raises
     ------
     FileNotFoundError
-        If a named file does not exist or a pattern matches no file.
+        If a named file does not exist, a folder holds no mesh file or a pattern
+        matches no file.
 
     """
     if isinstance(inputs, (str, os.PathLike)):
@@ -60,6 +66,10 @@ def expand_inputs(inputs: str | os.PathLike | Iterable[str | os.PathLike]) -> li
             matches = [path]
         elif path.is_dir():
             matches = sorted(p for p in path.rglob("*") if p.suffix.lower() in READ_FORMATS)
+            if not matches:
+                raise FileNotFoundError(
+                    f"no mesh file ({', '.join(READ_FORMATS)}) in the folder {str(item)!r}"
+                )
         else:
             matches = sorted(Path(p) for p in glob.glob(str(item), recursive=True))
             # A dangling symlink is kept: it becomes a failed task, never a silent gap.
@@ -111,6 +121,8 @@ def plan(
             kinds = tuple(step_kind(step.name) for step in normalized)
             params = [step.to_json() for step in normalized]
             source = {"input_sha256": digest} if digest else {"unreadable_path": str(path)}
+            # the suffix picks the parser: the same bytes as .off and .obj are two inputs
+            source["format"] = path.suffix.lower()
             key_source = {"albo": __version__, **source, "steps": params}
             key = hashlib.sha256(canonical_json(key_source).encode()).hexdigest()[:KEY_LENGTH]
             tasks.append(
@@ -165,8 +177,10 @@ def run(
 
     Raises
     ------
-    ValueError, FileNotFoundError
-        For invalid steps or inputs, before any task runs. Failures of single tasks
+    ValueError, FileNotFoundError, NotADirectoryError
+        For invalid steps, inputs or output folder, before any task runs.
+    ImportError
+        When Dask's ``distributed`` is missing and the run is not serial. Failures of single tasks
         never raise: they are recorded.
 
     """
@@ -209,6 +223,11 @@ def run_tasks(
         raise ValueError(f"workers must be a non-negative integer, got {workers!r}")
     started = perf_counter()
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"the output folder {str(out)!r} is a file; give a folder")
+    serial = scheduler == "serial" or workers == 0
+    if not serial:
+        require_distributed()
     tasks = list(tasks)
     out.mkdir(parents=True, exist_ok=True)
     remove_incomplete_files(out)
@@ -222,7 +241,6 @@ def run_tasks(
             records[task.key] = TaskRecord(task, "ok", True, float(done["seconds"]))
         else:
             to_run.setdefault(task.key, task)
-    serial = scheduler == "serial" or workers == 0
     executions = serial_results if serial or not to_run else dask_results
     failed = 0
     try:
@@ -235,18 +253,26 @@ def run_tasks(
                 records[task.key] = TaskRecord(
                     task, record["status"], False, record["seconds"], record["error"]
                 )
-                failed += record["status"] == "error"
+                failed += record["status"] != "ok"
                 bar.update()
                 bar.set_postfix(failed=failed)
     finally:
         ordered = [
             records.get(task.key) or TaskRecord(task, "interrupted", False, 0.0) for task in tasks
         ]
-        # tasks sharing a key (identical files) share one result
-        ordered = [replace(record, task=task) for record, task in zip(ordered, tasks, strict=True)]
+        # tasks sharing a key (identical files) share one result, each naming its own file
+        ordered = [_for_task(record, task) for record, task in zip(ordered, tasks, strict=True)]
         summary = Summary(ordered, len(to_run), out, perf_counter() - started)
         write_summary_csv(out / SUMMARY_FILE, summary.records)
     return summary
+
+
+def _for_task(record: TaskRecord, task: Task) -> TaskRecord:
+    """A record shared by identical files, as the record of ``task`` (its error names it)."""
+    error = record.error
+    if record.task.path != task.path:
+        error = error.replace(Path(record.task.path).name, Path(task.path).name)
+    return replace(record, task=task, error=error)
 
 
 def _display(path: Path) -> str:

@@ -12,14 +12,18 @@ from typing import Any
 from albo.curvature import CURVATURE_METHODS
 from albo.mesh import Mesh
 from albo.operators import MASS_TYPES
-from albo.tensor import PAIRINGS, PSI_FUNCTIONS
+from albo.tensor import MAX_ALPHA, PAIRINGS, PSI_FUNCTIONS
 
 __all__ = [
     "OPERATOR_OPTIONS",
     "add_mesh_argument",
     "add_operator_arguments",
+    "alpha_value",
+    "warn_ignored",
     "build_operator",
     "finite_float",
+    "non_negative_float",
+    "positive_int",
     "given_options",
     "library_default",
     "mesh_path",
@@ -43,9 +47,9 @@ def add_mesh_argument(parser: argparse.ArgumentParser) -> None:
 
 def mesh_path(spec: str) -> Path:
     """The file a MESH argument names: a path, or ``sample:NAME`` for a bundled shape."""
-    from albo.datasets import sample_path
+    from albo.io import mesh_file
 
-    return sample_path(spec.split(":", 1)[1]) if spec.startswith("sample:") else Path(spec)
+    return mesh_file(spec)
 
 
 def read_mesh(args: argparse.Namespace) -> Mesh:
@@ -100,7 +104,7 @@ def add_operator_arguments(parser: argparse.ArgumentParser) -> None:
     suppress = argparse.SUPPRESS
     group.add_argument(
         "--alpha",
-        type=finite_float,
+        type=alpha_value,
         default=suppress,
         help=f"anisotropy strength α, 0 = isotropic (default {default('alpha'):g})",
     )
@@ -161,11 +165,14 @@ def build_operator(mesh: Mesh, args: argparse.Namespace):
     from albo.operators import OPERATOR_KINDS, build
 
     accepted = inspect.signature(OPERATOR_KINDS[args.operator]).parameters
-    options = {
-        name: value
-        for name, value in given_options(args, OPERATOR_OPTIONS).items()
-        if name in accepted
-    }
+    given = given_options(args, OPERATOR_OPTIONS)
+    used_anyway = ("curvature_method", "normalize_area") if args.command == "operator" else ()
+    warn_ignored(
+        args,
+        [name for name in given if name not in accepted and name not in used_anyway],
+        f"--operator {args.operator}",
+    )
+    options = {name: value for name, value in given.items() if name in accepted}
     if "angle" in options:
         options["angle"] = math.radians(options["angle"])
     if "curvature_scale" in options:
@@ -181,6 +188,55 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def warn_ignored(args: argparse.Namespace, names: list[str], context: str) -> None:
+    """Warn once that options given on the command line do nothing in ``context``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``console`` (:class:`albo.console.Console`).
+    names : list of str
+        Option destinations (``"alpha"``, shown as ``--alpha``) or flags (``"--clusters"``).
+    context : str
+        What makes them void, e.g. ``"--operator lb"``.
+    """
+    if names and getattr(args, "console", None) is not None:
+        flags = ", ".join(
+            name if name.startswith("-") else "--" + name.replace("_", "-") for name in names
+        )
+        verb = "does" if len(names) == 1 else "do"
+        args.console.warning(f"{flags} {verb} nothing with {context} (ignored)")
+
+
+def alpha_value(text: str) -> float:
+    """An argparse type: the anisotropy strength α, a number in [0, MAX_ALPHA]."""
+    value = non_negative_float(text)
+    if value > MAX_ALPHA:
+        raise argparse.ArgumentTypeError(
+            f"must be at most {MAX_ALPHA:g} (ψ_α vanishes on every curved face above), got {text!r}"
+        )
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """An argparse type: a finite number ≥ 0 (α, times, widths)."""
+    value = finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be ≥ 0, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number ≥ 1 (``-k``, counts)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
     return value
 
 

@@ -7,7 +7,7 @@ import math
 from typing import Any
 
 from albo.cli import EXIT_FAILURE, EXIT_OK
-from albo.cli._common import given_options, library_default
+from albo.cli._common import given_options, library_default, positive_int
 from albo.operators import MASS_TYPES
 from albo.tensor import PAIRINGS, PSI_FUNCTIONS
 
@@ -28,15 +28,27 @@ new local Dask cluster (--workers processes, one thread each), on a running sche
 OUT/<key>.json, where the key hashes the file's content, the parameters and the albo
 version; a rerun skips finished tasks (--force recomputes). Failed tasks are recorded,
 never stop the others, and are listed with their cause in the summary and in
-OUT/summary.csv. The exit status is 1 when some task failed.
+OUT/summary.csv. A task whose eigenpairs fail their residual check (what albo
+spectrum refuses) is "unconverged", stores nothing and counts as failed. The exit
+status is 1 when some task failed or did not converge.
 """
 
 
 def _numbers(text: str) -> list[float]:
     try:
-        return [float(item) for item in text.split(",") if item.strip()]
+        values = [float(item) for item in text.split(",") if item.strip()]
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"expected numbers separated by commas: {text!r}") from exc
+    if not all(math.isfinite(value) for value in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers: {text!r}")
+    return values
+
+
+def _alphas(text: str) -> list[float]:
+    values = _numbers(text)
+    if any(value < 0 for value in values):
+        raise argparse.ArgumentTypeError(f"α must be ≥ 0, got {text!r}")
+    return values
 
 
 def _names(choices: tuple[str, ...]):
@@ -76,10 +88,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="drop unreferenced vertices, zero-area and duplicate faces, fix orientation",
     )
     operator = parser.add_argument_group("operator (one parameter set per --alpha × --angle)")
-    operator.add_argument("--operator", choices=list(OPERATOR_KINDS), default="alb")
+    operator.add_argument(
+        "--operator",
+        choices=list(OPERATOR_KINDS),
+        default="alb",
+        help="anisotropic (alb), isotropic cotangent (lb) or Kim et al. (kim)",
+    )
     operator.add_argument(
         "--alpha",
-        type=_numbers,
+        type=_alphas,
         action="extend",
         metavar="A[,A...]",
         help="anisotropy strength α, repeatable "
@@ -108,7 +125,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     outputs = parser.add_argument_group("outputs")
     outputs.add_argument(
         "-k",
-        type=int,
+        type=positive_int,
         default=argparse.SUPPRESS,
         help=f"number of eigenpairs (default {library_default(eigen, 'k')})",
     )
@@ -185,4 +202,4 @@ def run(args: argparse.Namespace) -> int:
         progress=not (args.no_progress or args.quiet) and args.console.is_terminal(),
     )
     print(summary)
-    return EXIT_FAILURE if summary.count("error") else EXIT_OK
+    return EXIT_FAILURE if summary.n_failed else EXIT_OK

@@ -53,13 +53,17 @@ def add_eigen_arguments(parser: argparse.ArgumentParser, default_k: int | None =
 
     Defaults are :func:`albo.eigen`'s, read from its signature (``default_k`` overrides k).
     """
-    from albo.cli._common import library_default
+    from albo.cli._common import library_default, positive_int
     from albo.spectrum import SOLVERS, eigen
 
     k = library_default(eigen, "k") if default_k is None else default_k
     group = parser.add_argument_group("eigenpairs")
     group.add_argument(
-        "-k", type=int, default=k, metavar="K", help=f"number of eigenpairs (default {k})"
+        "-k",
+        type=positive_int,
+        default=k,
+        metavar="K",
+        help=f"number of eigenpairs (default {k})",
     )
     group.add_argument(
         "--boundary",
@@ -124,19 +128,31 @@ def eigenpairs(mesh, op, args: argparse.Namespace):
     spectrum = eigen(op, k=args.k, boundary=args.boundary, mesh=mesh, solver=args.solver)
     failed = int(spectrum.params.get("n_unconverged", 0))
     if failed and not args.allow_unconverged:
+        operator = spectrum.params.get("operator", {})
+        if operator.get("psi") == "exp" and operator.get("alpha", 0) > 0:
+            cause = "strong damping that decouples vertices does this: lower --alpha"
+        elif operator.get("alpha", 0) > 0:
+            cause = "strong damping or near-degenerate faces do this: lower --alpha or remesh"
+        else:
+            cause = "near-degenerate (sliver or needle) faces do this: remesh them"
         raise ValueError(
             f"{failed} of {spectrum.k} eigenpairs did not converge (worst relative residual "
             f"{spectrum.residuals.max():.2e}, tol {spectrum.params['tol']:.0e}); nothing was "
-            "written (strong damping that decouples vertices does this: lower --alpha or use "
-            "--psi rational); --allow-unconverged keeps the pairs anyway"
+            f"written ({cause}); --allow-unconverged keeps the pairs anyway"
         )
     return spectrum
 
 
-def compute_spectrum(args: argparse.Namespace, stages: Stages):
-    """Load the mesh, build the operator and solve for the eigenpairs; return (mesh, op, spec)."""
+def compute_spectrum(args: argparse.Namespace, stages: Stages, *, check=None):
+    """Load the mesh, build the operator and solve for the eigenpairs; return (mesh, op, spec).
+
+    ``check(mesh, args)``, when given, runs once the mesh is read, before any other work
+    (options that depend on the mesh size).
+    """
     with stages.stage("loading mesh"):
         mesh = read_mesh(args)
+        if check is not None:
+            check(mesh, args)
     with stages.stage("building operator"):
         op = build_operator(mesh, args)
     with stages.stage(f"{args.k} eigenpairs"):

@@ -23,7 +23,7 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -35,6 +35,7 @@ from albo.curvature import (
     vertex_frames,
 )
 from albo.deprecation import keyword_only_after
+from albo.local_triangulation import local_triangulation
 from albo.mesh import (
     Immutable,
     Mesh,
@@ -45,6 +46,9 @@ from albo.mesh import (
     read_only,
     sort_with_order,
 )
+from albo.point_curvature import JET_METHOD, point_curvature
+from albo.point_validation import check_points
+from albo.points import PointCloud
 from albo.tensor import (
     FaceTensors,
     PsiLike,
@@ -388,10 +392,23 @@ def stiffness_matrix(
 
 
 def _stiffness(
-    mesh: Mesh, geometry: _FaceGeometry, tensors: FaceTensors | np.ndarray | None
+    mesh: Mesh,
+    geometry: _FaceGeometry,
+    tensors: FaceTensors | np.ndarray | None,
+    weights: np.ndarray | None = None,
 ) -> sp.csr_matrix:
     off = _fem_off_diagonal(geometry, _kept(geometry, tensors, mesh.n_faces))
-    return _pair_matrix(mesh, geometry, off)
+    return _pair_matrix(mesh, geometry, _weighted(geometry, off, weights))
+
+
+def _weighted(
+    geometry: _FaceGeometry, values: np.ndarray, weights: np.ndarray | None
+) -> np.ndarray:
+    """Per-face values (k, ...) of the kept faces times their face weights (all faces, (m,))."""
+    if weights is None:
+        return values
+    kept = weights[geometry.keep]
+    return values * kept.reshape(-1, *([1] * (values.ndim - 1)))
 
 
 def mass_matrix(mesh: MeshLike, kind: str = "voronoi") -> sp.csr_matrix:
@@ -422,30 +439,55 @@ def _check_mass(kind: str) -> None:
         raise ValueError(f"unknown mass type {kind!r}; choose one of {MASS_TYPES}")
 
 
-def _mass(mesh: Mesh, geometry: _FaceGeometry, kind: str) -> sp.csr_matrix:
+def _mass(
+    mesh: Mesh, geometry: _FaceGeometry, kind: str, weights: np.ndarray | None = None
+) -> sp.csr_matrix:
+    """Mass matrix of the given type; ``weights`` (m,) scale each face's contribution."""
     n = mesh.n_vertices
+    areas = _weighted(geometry, geometry.areas, weights)
     if kind == "fem":
         diagonal = np.bincount(
-            geometry.faces.ravel(), weights=np.repeat(geometry.areas / 6.0, 3), minlength=n
+            geometry.faces.ravel(), weights=np.repeat(areas / 6.0, 3), minlength=n
         )
-        off = np.repeat(geometry.areas[:, None] / 12.0, 3, axis=1)
+        off = np.repeat(areas[:, None] / 12.0, 3, axis=1)
         return _pair_matrix(mesh, geometry, off, diagonal)
-    if kind == "barycentric":  # A/3 per corner: the mesh's vertex areas
+    if kind == "barycentric" and weights is None:  # A/3 per corner: the mesh's vertex areas
         lumped = mesh.vertex_areas
     else:
-        corners = geometry.voronoi_corner_areas
+        corners = (
+            np.repeat(areas[:, None] / 3.0, 3, axis=1)
+            if kind == "barycentric"
+            else _weighted(geometry, geometry.voronoi_corner_areas, weights)
+        )
         lumped = np.bincount(geometry.faces.ravel(), weights=corners.ravel(), minlength=n)
     return sp.diags(lumped, format="csr", dtype=np.float64)  # bincount of nothing is int64
 
 
-def _prepare(mesh: MeshLike, normalize_area: bool) -> tuple[Mesh, float]:
-    """The mesh to build on and the factor its lengths were multiplied by."""
-    mesh = as_mesh(mesh)
+class _Surface(NamedTuple):
+    """What an operator is built on: a mesh, or a cloud's local triangulation (weighted)."""
+
+    mesh: Mesh
+    factor: float  # lengths were multiplied by it (normalize_area)
+    weights: np.ndarray | None  # face weights of a cloud's local triangulation, (m,)
+    cloud: PointCloud | None
+
+
+def _prepare(shape: MeshLike | PointCloud, normalize_area: bool) -> _Surface:
+    """The surface to build on: a point cloud is checked and triangulated locally."""
+    cloud, weights = None, None
+    if isinstance(shape, PointCloud):
+        cloud = shape
+        check_points(cloud, cloud.name, warn=False)
+        triangulation = local_triangulation(cloud)
+        mesh, weights = triangulation.mesh, triangulation.weights
+    else:
+        mesh = as_mesh(shape)
     if not normalize_area:
-        return mesh, 1.0
+        return _Surface(mesh, 1.0, weights, cloud)
     _require_surface(mesh)
-    factor = 1.0 / np.sqrt(mesh.area)
-    return mesh.with_vertices(mesh.vertices * factor), float(factor)
+    area = mesh.area if weights is None else float(weights @ mesh.face_areas)
+    factor = 1.0 / np.sqrt(area)
+    return _Surface(mesh.with_vertices(mesh.vertices * factor), float(factor), weights, cloud)
 
 
 def _require_surface(mesh: Mesh) -> None:
@@ -495,9 +537,17 @@ def _prefetch(mesh: Mesh, *, kind: str, mass: str, estimate: tuple[str, int, int
 
 
 def _curvature_for(
-    mesh: Mesh, curvature: Curvature | None, method: str, rings: int, smoothing: int, factor: float
+    surface: _Surface, curvature: Curvature | None, method: str, rings: int, smoothing: int
 ) -> Curvature:
-    if curvature is None:
+    mesh, factor = surface.mesh, surface.factor
+    if curvature is None and surface.cloud is not None:
+        if method not in ("normal_cycle", JET_METHOD):  # normal_cycle: the default
+            raise ValueError(
+                f"curvature_method {method!r} needs a mesh; a point cloud's curvature is "
+                f"the jet fit ({JET_METHOD!r}, albo.point_curvature)"
+            )
+        curvature = point_curvature(surface.cloud)
+    elif curvature is None:
         return principal_curvature(mesh, method=method, rings=rings, smoothing=smoothing)
     if curvature.n != mesh.n_vertices:
         raise ValueError(f"curvature has {curvature.n} vertices but the mesh has {mesh.n_vertices}")
@@ -509,33 +559,62 @@ def _psi_name(psi: PsiLike) -> str:
     return psi if isinstance(psi, str) else f"callable:{getattr(psi, '__name__', 'psi')}"
 
 
-def _mesh_params(mesh: Mesh) -> dict[str, Any]:
-    return {
+def _mesh_params(surface: _Surface) -> dict[str, Any]:
+    mesh = surface.mesh
+    params: dict[str, Any] = {
         "n_vertices": mesh.n_vertices,
         "n_faces": mesh.n_faces,
         "skipped_faces": int(np.count_nonzero(mesh.face_areas <= 0)),
     }
+    if surface.cloud is not None:
+        params.update(input="points", neighbors=surface.cloud.neighbors)
+    return params
 
 
 @keyword_only_after(2)
-def laplacian(mesh: MeshLike, mass: str = "voronoi", *, normalize_area: bool = False) -> Operator:
-    """The isotropic cotangent Laplace-Beltrami operator (α = 0).
+def laplacian(
+    mesh: MeshLike | PointCloud,
+    mass: str = "voronoi",
+    *,
+    normalize_area: bool = False,
+    tufted: bool | None = None,
+    mollify_factor: float = 1e-5,
+) -> Operator:
+    """The isotropic Laplace-Beltrami operator (α = 0).
 
     Parameters
     ----------
-    mesh : Mesh, (V, F) tuple or trimesh.Trimesh
-        Mesh with n vertices.
+    mesh : Mesh, (V, F) tuple, trimesh.Trimesh or PointCloud
+        Mesh with n vertices (any triangle soup: non-manifold edges and vertices are
+        fine), or a cloud of n points.
     mass : {"voronoi", "barycentric", "fem"}, default "voronoi"
+        Ignored by the tufted operator, whose mass is robust-laplacian's (lumped areas
+        of the intrinsic triangulation); "fem" is refused there.
     normalize_area : bool, default False
-        Scale the mesh to unit total area first.
+        Scale the shape to unit total area first.
+    tufted : bool, optional
+        True: the intrinsic Delaunay Laplacian of the tufted cover (Sharp & Crane 2020),
+        built by robust-laplacian (``mesh_laplacian`` / ``point_cloud_laplacian`` with
+        the cloud's ``neighbors``). False: the extrinsic cotangent operator of the mesh
+        or of the cloud's local triangulation (equal to ``anisotropic_laplacian`` at
+        α = 0). Default: True for a point cloud, False for a mesh. See docs/operator.md.
+    mollify_factor : float, default 1e-5
+        robust-laplacian's intrinsic mollification (tufted operator only).
 
     Returns
     -------
     Operator
-        ``stiffness`` = −cotmatrix (n, n), ``mass`` (n, n), ``params["kind"] == "lb"``.
+        ``stiffness`` (n, n) symmetric PSD with S·1 = 0 (= −cotmatrix for a mesh by
+        default), ``mass`` (n, n), ``params["kind"] == "lb"``.
     """
     _check_mass(mass)
-    mesh, _ = _prepare(mesh, normalize_area)
+    cloud = mesh if isinstance(mesh, PointCloud) else None
+    if tufted is None:
+        tufted = cloud is not None
+    if tufted:
+        return _tufted_laplacian(mesh, cloud, mass, normalize_area, mollify_factor)
+    surface = _prepare(mesh, normalize_area)
+    mesh = surface.mesh
     _prefetch(mesh, kind="lb", mass=mass, estimate=None)
     _require_surface(mesh)
     geometry = _FaceGeometry.of(mesh)
@@ -544,9 +623,55 @@ def laplacian(mesh: MeshLike, mass: str = "voronoi", *, normalize_area: bool = F
         "alpha": 0.0,
         "mass": mass,
         "normalize_area": bool(normalize_area),
-        **_mesh_params(mesh),
+        **_mesh_params(surface),
     }
-    return Operator(_stiffness(mesh, geometry, None), _mass(mesh, geometry, mass), params)
+    stiffness = _stiffness(mesh, geometry, None, surface.weights)
+    return Operator(stiffness, _mass(mesh, geometry, mass, surface.weights), params)
+
+
+def _tufted_laplacian(
+    shape: MeshLike | PointCloud,
+    cloud: PointCloud | None,
+    mass: str,
+    normalize_area: bool,
+    mollify_factor: float,
+) -> Operator:
+    """robust-laplacian's operator: its L is albo's S, its lumped M is the mass."""
+    import robust_laplacian
+
+    if mass == "fem":
+        raise ValueError(
+            "the tufted Laplacian has robust-laplacian's lumped mass only; use mass="
+            "'voronoi' or 'barycentric' (both mean that mass), or tufted=False"
+        )
+    mollify = float(mollify_factor)
+    if not np.isfinite(mollify) or mollify < 0:
+        raise ValueError(f"mollify_factor must be a finite number ≥ 0, got {mollify_factor!r}")
+    if cloud is not None:
+        check_points(cloud, cloud.name, warn=False)
+        stiffness, lumped = robust_laplacian.point_cloud_laplacian(
+            np.ascontiguousarray(cloud.points), mollify, cloud.neighbors
+        )
+        surface = _Surface(Mesh(cloud.points, np.zeros((0, 3), np.int64)), 1.0, None, cloud)
+    else:
+        mesh = as_mesh(shape)
+        _require_surface(mesh)
+        stiffness, lumped = robust_laplacian.mesh_laplacian(
+            np.ascontiguousarray(mesh.vertices), np.ascontiguousarray(mesh.faces), mollify
+        )
+        surface = _Surface(mesh, 1.0, None, None)
+    if normalize_area:  # the intrinsic cotangent weights do not change with scale
+        lumped = lumped / lumped.sum()
+    params = {
+        "kind": "lb",
+        "alpha": 0.0,
+        "mass": "tufted",
+        "tufted": True,
+        "mollify_factor": mollify,
+        "normalize_area": bool(normalize_area),
+        **_mesh_params(surface),
+    }
+    return Operator(stiffness, lumped, params)
 
 
 def _kim_off_diagonal(geometry: _FaceGeometry, tensors: FaceTensors) -> np.ndarray:
@@ -585,13 +710,18 @@ def _curvature_operator(
 ) -> Operator:
     """Shared body of :func:`anisotropic_laplacian` ("alb") and :func:`kim_laplacian` ("kim")."""
     _check_mass(mass)
-    mesh, factor = _prepare(mesh, normalize_area)
-    estimate = None if curvature is not None else (curvature_method, int(rings), int(smoothing))
+    surface = _prepare(mesh, normalize_area)
+    mesh = surface.mesh
+    estimate = (
+        None
+        if curvature is not None or surface.cloud is not None
+        else (curvature_method, int(rings), int(smoothing))
+    )
     _prefetch(mesh, kind=kind, mass=mass, estimate=estimate)
     _require_surface(mesh)
     geometry = _FaceGeometry.of(mesh)
-    mass_matrix = _mass(mesh, geometry, mass)
-    curvature = _curvature_for(mesh, curvature, curvature_method, rings, smoothing, factor)
+    mass_matrix = _mass(mesh, geometry, mass, surface.weights)
+    curvature = _curvature_for(surface, curvature, curvature_method, rings, smoothing)
     tensors = face_tensors(
         mesh,
         curvature,
@@ -603,10 +733,10 @@ def _curvature_operator(
         curvature_scale=curvature_scale,
     )
     if kind == "alb":
-        stiffness = _stiffness(mesh, geometry, tensors)
+        stiffness = _stiffness(mesh, geometry, tensors, surface.weights)
     else:
         off = _kim_off_diagonal(geometry, _kept(geometry, tensors, mesh.n_faces))
-        stiffness = _pair_matrix(mesh, geometry, off)
+        stiffness = _pair_matrix(mesh, geometry, _weighted(geometry, off, surface.weights))
     resolved_scale = resolve_curvature_scale(curvature, curvature_scale)
     params = {
         "kind": kind,
@@ -623,7 +753,7 @@ def _curvature_operator(
         "smoothing": int(smoothing),
         "normalize_area": bool(normalize_area),
         "normalize_tensor": bool(normalize_tensor),
-        **_mesh_params(mesh),
+        **_mesh_params(surface),
     }
     return Operator(stiffness, mass_matrix, params, curvature)
 

@@ -199,7 +199,8 @@ def resolve_curvature_scale(curvature: Curvature, curvature_scale: str | float) 
     str or float
     """
     if isinstance(curvature_scale, str) and curvature_scale == "auto":
-        return "mean_edge" if curvature.method == "normal_cycle" else "none"
+        # normal-cycle and point-cloud jet (albo.point_curvature) values are in 1/length
+        return "mean_edge" if curvature.method in ("normal_cycle", "jet") else "none"
     return curvature_scale
 
 

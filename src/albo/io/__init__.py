@@ -2,6 +2,8 @@
 
 - :mod:`albo.io.meshes`: OFF (standard and the SHREC'10 variant), OBJ, PLY, STL.
 - :mod:`albo.io.correspondence`: ``.labels``, ``_ref.txt``, ``.baryc_gt``.
+- :mod:`albo.io.points`: point clouds (vertex-only ``.ply``, ``.xyz``/``.pts``/``.txt``,
+  ``.npy``, or a mesh file's vertices).
 
 :mod:`albo.datasets` discovers collections and builds their pairs from these readers.
 """
@@ -26,16 +28,20 @@ from albo.io.meshes import (
     parse_mesh,
     save_mesh,
 )
+from albo.io.points import POINT_FORMATS, is_point_file, load_points
 
 __all__ = [
     "BARYCENTRIC_SUFFIX",
     "READ_FORMATS",
     "WEIGHT_TOLERANCE",
     "WRITE_FORMATS",
+    "POINT_FORMATS",
     "Barycentric",
     "CorrespondenceError",
     "load_labels",
+    "is_point_file",
     "load_mesh",
+    "load_points",
     "load_ref",
     "load_repaired",
     "off_vertex_count",

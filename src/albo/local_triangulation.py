@@ -1,0 +1,142 @@
+"""Local Delaunay triangulations of a point cloud (Sharp & Crane 2020, §5; docs/operator.md).
+
+For every point c: its k nearest neighbours are projected onto the tangent plane of c, and
+the triangles of the planar Delaunay triangulation of that neighbourhood that touch c are
+kept. Those are found without building the triangulation: by inversion about c
+(q = p/|p|²), a circle through c becomes a line and its inside the half-plane away from c,
+so (c, pᵢ, pⱼ) has an empty circumcircle exactly when qᵢqⱼ is an edge of the convex hull
+of {qₗ} ∪ {c} not incident to c. The hull is found for all points at once: the qₗ sorted by
+angle about c form a polygon star-shaped from c (closed, or open at an angular gap ≥ π
+when c is on the boundary of its neighbourhood); every vertex with a non-convex turn lies
+in the triangle of c and its two polygon neighbours, so all of them are dropped together,
+and the passes repeat until the polygon is convex (a handful of vectorized passes over the
+(n, k) table; no Python loop over points).
+
+Every triangle appears in the triangulations of up to three of its corners. The union is
+kept once per distinct triangle with weight (number of local triangulations holding it)/3:
+the FEM matrices built on it are those of the soup of all local triangles (each copy a
+sheet of the tufted cover) divided by 3, as in Sharp & Crane's construction. Unlike
+robust-laplacian, the triangles stay extrinsic (no intrinsic Delaunay flips, no
+mollification), so that the anisotropy tensor of each triangle lives in its own plane.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from albo.mesh import Mesh, cached
+from albo.point_normals import tangent_frames
+from albo.points import PointCloud
+
+__all__ = ["LocalTriangulation", "local_triangulation"]
+
+
+class LocalTriangulation(NamedTuple):
+    """The union of the local triangulations of a cloud.
+
+    Attributes
+    ----------
+    mesh : Mesh
+        The cloud's points as vertices (same order) and each distinct local triangle once,
+        oriented counter-clockwise about the oriented normal of the point that produced it
+        first (a non-manifold triangle soup).
+    weights : ndarray, shape (m,)
+        (number of local triangulations holding the triangle)/3, in {1/3, 2/3, 1}.
+    open_fans : int
+        Points whose neighbourhood lies on one side of them (an angular gap ≥ π): cloud
+        boundary, or too few neighbours on one side.
+    """
+
+    mesh: Mesh
+    weights: np.ndarray
+    open_fans: int
+
+
+def _next_alive(alive: np.ndarray) -> np.ndarray:
+    """Column of the next alive entry after each column, cyclically, (n, k)."""
+    k = alive.shape[1]
+    columns = np.where(alive, np.arange(k), np.iinfo(np.int64).max // 4)
+    doubled = np.concatenate([columns, columns + k], axis=1)
+    following = np.minimum.accumulate(doubled[:, ::-1], axis=1)[:, ::-1]
+    return following[:, 1 : k + 1] % k
+
+
+def _previous_alive(alive: np.ndarray) -> np.ndarray:
+    """Column of the previous alive entry before each column, cyclically, (n, k)."""
+    k = alive.shape[1]
+    columns = np.where(alive, np.arange(k), -(np.iinfo(np.int64).max // 4))
+    doubled = np.concatenate([columns - k, columns], axis=1)
+    return np.maximum.accumulate(doubled, axis=1)[:, k - 1 : 2 * k - 1] % k
+
+
+def _fans(cloud: PointCloud) -> tuple[np.ndarray, int]:
+    """The triangles (centre, a, b) of every local Delaunay fan, (t, 3), and the open fans."""
+    frames = tangent_frames(cloud)
+    neighbours = cloud.neighbourhoods.indices
+    n, k = neighbours.shape
+    offsets = cloud.points[neighbours] - cloud.points[:, None, :]
+    x = np.einsum("nki,ni->nk", offsets, frames.t1)
+    y = np.einsum("nki,ni->nk", offsets, frames.t2)
+    rows = np.arange(n)[:, None]
+    angle = np.arctan2(y, x)
+    order = np.argsort(angle, axis=1)
+    angle = angle[rows, order]
+    gaps = np.diff(np.concatenate([angle, angle[:, :1] + 2 * np.pi], axis=1), axis=1)
+    widest = np.argmax(gaps, axis=1)
+    is_open = gaps[np.arange(n), widest] >= np.pi
+    # an open polygon starts after its gap, so that its two ends are its first and last column
+    start = np.where(is_open, widest + 1, 0)
+    order = order[rows, (np.arange(k) + start[:, None]) % k]
+    squared = x * x + y * y
+    qx, qy = (x / squared)[rows, order], (y / squared)[rows, order]
+    ordered = neighbours[rows, order]
+    alive = np.ones((n, k), dtype=bool)
+    for _ in range(k):  # each pass drops at least one vertex of every non-convex polygon
+        before, after = _previous_alive(alive), _next_alive(alive)
+        ux, uy = qx[rows, before], qy[rows, before]
+        wx, wy = qx[rows, after], qy[rows, after]
+        turn = (qx - ux) * (wy - qy) - (qy - uy) * (wx - qx)
+        dropped = alive & (turn <= 0)
+        dropped[is_open, 0] = False
+        dropped[is_open, k - 1] = False
+        if not dropped.any():
+            break
+        alive &= ~dropped
+    after = _next_alive(alive)
+    first = alive.copy()
+    first[is_open, k - 1] = False  # the gap of an open fan is no triangle
+    centre, column = np.nonzero(first)
+    triangles = np.stack(
+        [centre, ordered[centre, column], ordered[centre, after[centre, column]]], axis=1
+    )
+    return triangles, int(np.count_nonzero(is_open))
+
+
+def _triangulation(cloud: PointCloud) -> LocalTriangulation:
+    triangles, open_fans = _fans(cloud)
+    n = cloud.n_points
+    corners = np.sort(triangles, axis=1)
+    keys = (corners[:, 0] * n + corners[:, 1]) * n + corners[:, 2]
+    _, first, counts = np.unique(keys, return_index=True, return_counts=True)
+    order = np.sort(first)  # distinct triangles in the order they were produced
+    counts = counts[np.argsort(first)]
+    mesh = Mesh(cloud.points, triangles[order], name=cloud.name)
+    return LocalTriangulation(mesh, counts / 3.0, open_fans)
+
+
+def local_triangulation(cloud: PointCloud) -> LocalTriangulation:
+    """The union of the cloud's local Delaunay triangulations (module notes), cached on it.
+
+    Parameters
+    ----------
+    cloud : PointCloud
+        Checked cloud (distinct points, more than ``cloud.neighbors`` of them).
+
+    Returns
+    -------
+    LocalTriangulation
+        ``mesh`` (n vertices, m distinct triangles), ``weights`` (m,), ``open_fans``.
+    """
+    return cached(cloud, _triangulation)

@@ -544,9 +544,11 @@ def as_mesh(obj: MeshLike) -> Mesh:
 
     Parameters
     ----------
-    obj : Mesh, tuple of (array_like (n, 3), array_like (m, 3)), or trimesh.Trimesh
+    obj : Mesh, tuple of (array_like (n, 3), array_like (m, 3)), trimesh.Trimesh or PointCloud
         The input. A ``trimesh.Trimesh`` is read through its raw ``vertices`` and
-        ``faces`` arrays.
+        ``faces`` arrays; an :class:`albo.PointCloud` gives the mesh of its local
+        triangulations (its ``surface_mesh``: the points, in order, and the triangles of
+        :func:`albo.local_triangulation.local_triangulation`).
 
     Returns
     -------
@@ -555,6 +557,9 @@ def as_mesh(obj: MeshLike) -> Mesh:
     """
     if isinstance(obj, Mesh):
         return obj
+    surface = getattr(type(obj), "surface_mesh", None)
+    if isinstance(surface, property):  # a point cloud: its local triangulation
+        return obj.surface_mesh
     if isinstance(obj, tuple | list) and len(obj) == 2:
         return Mesh(obj[0], obj[1])
     if hasattr(obj, "vertices") and hasattr(obj, "faces"):

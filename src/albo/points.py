@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from albo.mesh import Immutable, MeshError, derived, read_only
+from albo.mesh import Immutable, Mesh, MeshError, derived, read_only
 
 __all__ = ["DEFAULT_NEIGHBORS", "Neighbourhoods", "PointCloud"]
 
@@ -108,6 +108,17 @@ class PointCloud(Immutable):
     def with_neighbors(self, neighbors: int) -> PointCloud:
         """The same points (and normals) with another k (the caches are not shared)."""
         return PointCloud(self.points, self.normals, neighbors, self.name)
+
+    @property
+    def surface_mesh(self) -> Mesh:
+        """The points (in order) with the triangles of their local triangulations; cached.
+
+        What :func:`albo.as_mesh` returns for a cloud, so that mesh-reading code downstream
+        (regions, matching) works on it: see :mod:`albo.local_triangulation`.
+        """
+        from albo.local_triangulation import local_triangulation  # the layer above
+
+        return local_triangulation(self).mesh
 
     @derived
     def neighbourhoods(self) -> Neighbourhoods:

@@ -52,6 +52,7 @@ from albo.mesh import (
     read_only,
     row_norms,
 )
+from albo.points import PointCloud
 
 __all__ = [
     "CURVATURE_METHODS",
@@ -422,12 +423,14 @@ def principal_curvature(
 
     Parameters
     ----------
-    mesh : Mesh, (V, F) tuple or trimesh.Trimesh
-        Triangle mesh with n vertices.
+    mesh : Mesh, (V, F) tuple, trimesh.Trimesh or PointCloud
+        Triangle mesh with n vertices, or a cloud of n points.
     method : {"normal_cycle", "reference"}
         ``normal_cycle`` (Cohen-Steiner & Morvan 2003, values in 1/length) or the
         ``reference`` toolbox estimator of the ALB paper (dimensionless,
-        resolution dependent). See the module docstring.
+        resolution dependent). See the module docstring. A point cloud's curvature is
+        always the jet fit of :func:`albo.point_curvature.point_curvature` (method
+        ``"jet"``; the default is read as it).
     rings : int, default 1
         ``normal_cycle`` only: size of the k-ring neighbourhood the edge tensors
         are integrated over (larger = smoother).
@@ -450,6 +453,15 @@ def principal_curvature(
     The result is cached on the mesh (per method, rings and smoothing), so that the
     operators built on one mesh estimate its curvature once.
     """
+    if isinstance(mesh, PointCloud):
+        from albo.point_curvature import point_curvature  # the module built on this one
+
+        if method not in ("normal_cycle", "jet"):  # normal_cycle: the default
+            raise ValueError(
+                f"curvature method {method!r} needs a mesh; a point cloud's curvature is "
+                "the jet fit ('jet', albo.point_curvature)"
+            )
+        return point_curvature(mesh)
     mesh = as_mesh(mesh)
     if method not in CURVATURE_METHODS:
         raise ValueError(f"unknown curvature method {method!r}; choose one of {CURVATURE_METHODS}")

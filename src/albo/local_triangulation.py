@@ -18,6 +18,12 @@ the FEM matrices built on it are those of the soup of all local triangles (each 
 sheet of the tufted cover) divided by 3, as in Sharp & Crane's construction. Unlike
 robust-laplacian, the triangles stay extrinsic (no intrinsic Delaunay flips, no
 mollification), so that the anisotropy tensor of each triangle lives in its own plane.
+Instead of mollifying, slivers are dropped: triangles that are well shaped in the tangent
+plane but nearly collinear in space (area below :data:`SLIVER_RATIO` × their longest edge²;
+three points across a thin part, or a noisy neighbourhood) would carry cotangent weights
+of 10⁴ and more and ruin the conditioning of S (on the bundled horse0's 19,248 vertices
+read as points, 37 of 46,547 triangles, with cotangents up to 10¹⁴ and an eigensolver that
+no longer converged).
 """
 
 from __future__ import annotations
@@ -30,7 +36,10 @@ from albo.mesh import Mesh, cached
 from albo.point_normals import tangent_frames
 from albo.points import PointCloud
 
-__all__ = ["LocalTriangulation", "local_triangulation"]
+__all__ = ["SLIVER_RATIO", "LocalTriangulation", "local_triangulation"]
+
+SLIVER_RATIO = 1e-4
+"""A local triangle is dropped when its area is below this fraction of its longest edge²."""
 
 
 class LocalTriangulation(NamedTuple):
@@ -47,11 +56,14 @@ class LocalTriangulation(NamedTuple):
     open_fans : int
         Points whose neighbourhood lies on one side of them (an angular gap ≥ π): cloud
         boundary, or too few neighbours on one side.
+    slivers : int
+        Distinct triangles dropped as slivers (module notes).
     """
 
     mesh: Mesh
     weights: np.ndarray
     open_fans: int
+    slivers: int
 
 
 def _next_alive(alive: np.ndarray) -> np.ndarray:
@@ -122,8 +134,15 @@ def _triangulation(cloud: PointCloud) -> LocalTriangulation:
     _, first, counts = np.unique(keys, return_index=True, return_counts=True)
     order = np.sort(first)  # distinct triangles in the order they were produced
     counts = counts[np.argsort(first)]
-    mesh = Mesh(cloud.points, triangles[order], name=cloud.name)
-    return LocalTriangulation(mesh, counts / 3.0, open_fans)
+    triangles = triangles[order]
+    corners = cloud.points[triangles]
+    edges = corners[:, [1, 2, 0]] - corners[:, [2, 0, 1]]
+    longest = np.einsum("fei,fei->fe", edges, edges).max(axis=1)
+    doubled_area = np.linalg.norm(np.cross(edges[:, 0], edges[:, 1]), axis=1)
+    kept = doubled_area > 2 * SLIVER_RATIO * longest
+    mesh = Mesh(cloud.points, triangles[kept], name=cloud.name)
+    slivers = int(np.count_nonzero(~kept))
+    return LocalTriangulation(mesh, counts[kept] / 3.0, open_fans, slivers)
 
 
 def local_triangulation(cloud: PointCloud) -> LocalTriangulation:

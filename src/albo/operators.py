@@ -46,7 +46,6 @@ from albo.mesh import (
     read_only,
     sort_with_order,
 )
-from albo.point_curvature import JET_METHOD, point_curvature
 from albo.point_validation import check_points
 from albo.points import PointCloud
 from albo.tensor import (
@@ -540,13 +539,8 @@ def _curvature_for(
     surface: _Surface, curvature: Curvature | None, method: str, rings: int, smoothing: int
 ) -> Curvature:
     mesh, factor = surface.mesh, surface.factor
-    if curvature is None and surface.cloud is not None:
-        if method not in ("normal_cycle", JET_METHOD):  # normal_cycle: the default
-            raise ValueError(
-                f"curvature_method {method!r} needs a mesh; a point cloud's curvature is "
-                f"the jet fit ({JET_METHOD!r}, albo.point_curvature)"
-            )
-        curvature = point_curvature(surface.cloud)
+    if curvature is None and surface.cloud is not None:  # estimated before any rescaling
+        curvature = principal_curvature(surface.cloud, method=method)
     elif curvature is None:
         return principal_curvature(mesh, method=method, rings=rings, smoothing=smoothing)
     if curvature.n != mesh.n_vertices:
@@ -568,6 +562,8 @@ def _mesh_params(surface: _Surface) -> dict[str, Any]:
     }
     if surface.cloud is not None:
         params.update(input="points", neighbors=surface.cloud.neighbors)
+        if surface.weights is not None:  # built on the local triangulation
+            params["slivers"] = local_triangulation(surface.cloud).slivers
     return params
 
 

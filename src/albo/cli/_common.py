@@ -11,35 +11,62 @@ from pathlib import Path
 from typing import Any
 
 from albo.curvature import CURVATURE_METHODS
-from albo.mesh import Mesh
+from albo.mesh import Mesh, MeshError
 from albo.operators import MASS_TYPES
+from albo.points import PointCloud
 from albo.tensor import PAIRINGS, PSI_FUNCTIONS
 
 __all__ = [
     "OPERATOR_OPTIONS",
     "add_mesh_argument",
     "add_operator_arguments",
+    "add_points_arguments",
     "build_operator",
     "finite_float",
     "given_options",
     "library_default",
     "mesh_path",
     "read_mesh",
+    "read_shape",
     "write_figures_report",
 ]
 
 
 def add_mesh_argument(parser: argparse.ArgumentParser) -> None:
-    """Add the positional MESH argument (a file, or ``sample:NAME`` for a bundled shape)."""
+    """Add the positional MESH argument (a file, or ``sample:NAME`` for a bundled shape).
+
+    Also ``--repair``, and for point clouds ``--as-points`` and ``--neighbors K``.
+    """
     parser.add_argument(
         "mesh",
         metavar="MESH",
-        help="mesh file (OFF incl. SHREC'10 variant, OBJ, PLY, STL) or sample:horse / sample:wolf",
+        help="mesh file (OFF incl. SHREC'10 variant, OBJ, PLY, STL), point cloud (PLY without "
+        "faces, XYZ/PTS/TXT columns, NPY) or sample:horse / sample:wolf",
     )
     parser.add_argument(
         "--repair",
         action="store_true",
         help="drop unreferenced vertices, zero-area and duplicate faces, fix face orientation",
+    )
+    add_points_arguments(parser)
+
+
+def add_points_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--as-points`` and ``--neighbors K`` (point clouds, docs/operator.md)."""
+    from albo.points import DEFAULT_NEIGHBORS
+
+    parser.add_argument(
+        "--as-points",
+        action="store_true",
+        help="read a mesh file's vertices as a point cloud (faces ignored)",
+    )
+    parser.add_argument(
+        "--neighbors",
+        type=int,
+        default=DEFAULT_NEIGHBORS,
+        metavar="K",
+        help="nearest neighbours of a point cloud's local triangulations and curvature fits "
+        f"(default {DEFAULT_NEIGHBORS})",
     )
 
 
@@ -50,12 +77,25 @@ def mesh_path(spec: str) -> Path:
     return sample_path(spec.split(":", 1)[1]) if spec.startswith("sample:") else Path(spec)
 
 
-def read_mesh(args: argparse.Namespace) -> Mesh:
-    """Load the mesh named by ``args.mesh`` (raises :class:`albo.MeshError` if unusable)."""
-    from albo.io import load_mesh, load_repaired
+def read_mesh(args: argparse.Namespace) -> Mesh | PointCloud:
+    """Load the shape named by ``args.mesh`` (raises :class:`albo.MeshError` if unusable).
 
-    path = mesh_path(args.mesh)
-    return load_repaired(path).mesh if args.repair else load_mesh(path)
+    A point-cloud file, or any file with ``--as-points``, gives a :class:`albo.PointCloud`
+    with ``--neighbors`` neighbours; every command reads it where it reads a mesh.
+    """
+    return read_shape(args.mesh, args)
+
+
+def read_shape(spec: str, args: argparse.Namespace) -> Mesh | PointCloud:
+    """The mesh or point cloud a MESH argument names, with the options of ``args``."""
+    from albo.io import is_point_file, load_mesh, load_points, load_repaired
+
+    path = mesh_path(spec)
+    if getattr(args, "as_points", False) or is_point_file(path):
+        if getattr(args, "repair", False):
+            raise MeshError(f"{path.name}: --repair applies to meshes, not to point clouds")
+        return load_points(path, neighbors=args.neighbors, as_points=args.as_points)
+    return load_repaired(path).mesh if getattr(args, "repair", False) else load_mesh(path)
 
 
 def write_figures_report(command: str, make_report: Callable[[], Path]) -> int:

@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
             vertex_data={"kmin": np.asarray(curvature.kmin), "kmax": np.asarray(curvature.kmax)},
         )
     print(
-        f"{mesh.n_vertices} vertices, {args.method}: κ_min in "
+        f"{mesh.n_vertices} vertices, {curvature.method}: κ_min in "
         f"[{curvature.kmin.min():.4g}, {curvature.kmin.max():.4g}], κ_max in "
         f"[{curvature.kmax.min():.4g}, {curvature.kmax.max():.4g}] ({elapsed:.2f} s) -> {output}"
     )

@@ -101,6 +101,11 @@ class PointCloud(Immutable):
         """Number of points n, under the name downstream code reads on a mesh."""
         return len(self.points)
 
+    @property
+    def vertices(self) -> np.ndarray:
+        """The points (n, 3), under the name downstream code reads on a mesh."""
+        return self.points
+
     def __repr__(self) -> str:
         label = f"{self.name!r}, " if self.name else ""
         return f"PointCloud({label}n_points={self.n_points}, neighbors={self.neighbors})"

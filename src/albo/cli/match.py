@@ -9,7 +9,14 @@ from pathlib import Path
 import numpy as np
 
 from albo.atomic import atomic_open
-from albo.cli._common import add_operator_arguments, build_operator, given_options, mesh_path
+from albo.cli._common import (
+    add_operator_arguments,
+    add_points_arguments,
+    build_operator,
+    given_options,
+    mesh_path,
+    read_shape,
+)
 from albo.cli.spectrum import Stages, add_eigen_arguments, eigenpairs
 
 __all__ = ["read_truth", "register", "run", "zoomout_samples_option"]
@@ -49,6 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="repair both meshes (see albo info --help); the outputs then index the "
         "repaired vertices, and --truth (which indexes the files' vertices) is carried over",
     )
+    add_points_arguments(parser)
     parser.add_argument(
         "--method", choices=["nearest", "fmap"], default="nearest", help="(default nearest)"
     )
@@ -214,7 +222,7 @@ def _sibling(path: str, suffix: str) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Compute both spectra, match, write the outputs, report."""
-    from albo.io import load_mesh, load_repaired, remap_labels
+    from albo.io import load_repaired, remap_labels
 
     _check_options(args)
     stages = Stages(
@@ -225,9 +233,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with stages.stage("loading meshes"):
             (source, source_map), (target, target_map) = (
-                load_repaired(mesh_path(spec))
-                if args.repair
-                else (load_mesh(mesh_path(spec)), None)
+                load_repaired(mesh_path(spec)) if args.repair else (read_shape(spec, args), None)
                 for spec in (args.source, args.target)
             )
             truth = None

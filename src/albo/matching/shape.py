@@ -21,7 +21,8 @@ class SpectralShape:
     Attributes
     ----------
     mesh : Mesh
-        The shape (n vertices); its faces give the gradients of the orientation term.
+        The shape (n vertices); its faces give the gradients of the orientation term. A
+        point cloud given here is replaced by its local triangulation (:func:`albo.as_mesh`).
     spectrum : Spectrum
         Eigenpairs S φ = λ M φ, ascending; ``spectrum.vectors`` (n, k) is M-orthonormal.
     mass : scipy.sparse.csr_matrix, shape (n, n)
@@ -33,6 +34,7 @@ class SpectralShape:
     mass: sp.csr_matrix
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "mesh", as_mesh(self.mesh))  # a point cloud: its triangulation
         n = self.mesh.n_vertices
         if self.spectrum.n != n or self.mass.shape != (n, n):
             raise ValueError(

@@ -1,0 +1,181 @@
+"""Point clouds (issue 20, must-hold 4): build time against robust-laplacian, FAUST_r matching.
+
+Timing: a 10,000-point cloud (a Fibonacci spiral on the ellipsoid of the tests, and the
+vertices of the FAUST_r shape tr_reg_080, 5,000 points, as a second case), median of
+``--repeats`` fresh builds each (a new ``PointCloud`` every time, so the k-NN, normals, local
+triangulation and jet curvature are paid for): ``robust_laplacian.point_cloud_laplacian``
+(the isotropic build, 30 neighbours), ``albo.laplacian(cloud)`` (the same call through
+albo), ``albo.anisotropic_laplacian(cloud, 10)`` and ``albo.laplacian(cloud, tufted=False)``.
+
+Matching: FAUST_r pairs (``../shared/data/faust_r``, ground truth through the template
+indices of the ``.vts`` files: A.vts[t] ↔ B.vts[t]) matched by ``albo.match_fmap`` (its
+defaults: WKS, 35 eigenfunctions, ZoomOut 15 steps) on the ALB basis (α = 10, 60 eigenpairs)
+of each shape given (1) as the mesh, (2) as its vertices without faces, (3) as its vertices
+jittered by 0.2 mean edge lengths (each point moved that far in a random direction) and
+subsampled to 70 % (a random subset of each shape). Mean geodesic error over √area on 1000
+farthest-point samples, always on the *source mesh* the truth refers to (for (3) the matched
+points are mapped back to their mesh vertices).
+
+Run: ``flock /work/bench.lock python benchmarks/bench_points.py`` (the machine is shared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import albo
+from albo.evaluation.geodesic import geodesic_errors
+from albo.matching import match_fmap, spectral_shape
+
+PAIRS = ("080-081", "082-085", "083-088", "000-010", "020-050")
+EIGENPAIRS = 60
+JITTER = 0.2  # mean edge lengths
+KEEP = 0.7
+
+
+def _parse() -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--data", default=os.path.join(os.path.dirname(__file__), "../../shared/data")
+    )
+    parser.add_argument("--pairs", default=",".join(PAIRS))
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--skip-timing", action="store_true")
+    parser.add_argument("--skip-matching", action="store_true")
+    parser.add_argument("--output", default="bench_points.json", help="results (JSON lines)")
+    return parser.parse_args()
+
+
+def _ellipsoid(n: int) -> np.ndarray:
+    i = np.arange(n) + 0.5
+    polar = np.arccos(1 - 2 * i / n)
+    azimuth = np.pi * (1 + 5**0.5) * i
+    sphere = np.stack(
+        [np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)], 1
+    )
+    return sphere * [1.5, 1.0, 0.7]
+
+
+def _median_time(build, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        build()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def timing(points: np.ndarray, label: str, repeats: int) -> dict:
+    import robust_laplacian
+
+    columns = {
+        "robust_laplacian.point_cloud_laplacian": lambda: robust_laplacian.point_cloud_laplacian(
+            points, 1e-5, 30
+        ),
+        "albo.laplacian (tufted)": lambda: albo.laplacian(albo.PointCloud(points)),
+        "albo.anisotropic_laplacian α=10": lambda: albo.anisotropic_laplacian(
+            albo.PointCloud(points), 10.0
+        ),
+        "albo.laplacian tufted=False": lambda: albo.laplacian(
+            albo.PointCloud(points), tufted=False
+        ),
+    }
+    result = {"case": label, "n": len(points)}
+    for name, build in columns.items():
+        result[name] = _median_time(build, repeats)
+    result["ratio alb / robust"] = (
+        result["albo.anisotropic_laplacian α=10"] / result["robust_laplacian.point_cloud_laplacian"]
+    )
+    return result
+
+
+def _read_vts(path: Path) -> np.ndarray:
+    # one 1-based vertex index per line; albo.io.correspondence gets a .vts reader from
+    # another branch (issue 19): the integrator may replace these lines by it
+    return np.loadtxt(path, dtype=np.int64).ravel() - 1
+
+
+def _labels(vts_source: np.ndarray, vts_target: np.ndarray, n_target: int) -> np.ndarray:
+    """Ground truth target → source vertex (−1 where the template has no point)."""
+    labels = np.full(n_target, -1, dtype=np.int64)
+    labels[vts_target] = vts_source
+    return labels
+
+
+def _match(source, target) -> np.ndarray:
+    shapes = [
+        spectral_shape(s, albo.anisotropic_laplacian(s, 10.0), EIGENPAIRS) for s in (source, target)
+    ]
+    return match_fmap(*shapes).p2p
+
+
+def _perturbed(mesh: albo.Mesh, rng: np.random.Generator) -> tuple[albo.PointCloud, np.ndarray]:
+    """The mesh's vertices jittered and subsampled, and the vertex each point comes from."""
+    kept = np.sort(rng.choice(mesh.n_vertices, int(KEEP * mesh.n_vertices), replace=False))
+    directions = rng.normal(size=(len(kept), 3))
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    points = mesh.vertices[kept] + JITTER * mesh.edge_lengths.mean() * directions
+    return albo.PointCloud(points, name=mesh.name), kept
+
+
+def matching(data: Path, pair: str) -> dict:
+    names = [f"tr_reg_{number}" for number in pair.split("-")]
+    source, target = (albo.load_mesh(data / "off" / f"{name}.off") for name in names)
+    vts = [_read_vts(data / "corres" / f"{name}.vts") for name in names]
+    labels = _labels(vts[0], vts[1], target.n_vertices)
+    result = {"pair": pair}
+
+    def error(p2p: np.ndarray, target_vertices: np.ndarray) -> float:
+        errors, _ = geodesic_errors(source, labels[target_vertices], p2p, samples=1000)
+        return float(errors.mean())
+
+    every = np.arange(target.n_vertices)
+    start = time.perf_counter()
+    result["mesh"] = error(_match(source, target), every)
+    result["mesh seconds"] = time.perf_counter() - start
+    start = time.perf_counter()
+    clouds = [albo.PointCloud(m.vertices, name=m.name) for m in (source, target)]
+    result["points"] = error(_match(*clouds), every)
+    result["points seconds"] = time.perf_counter() - start
+    rng = np.random.default_rng(0)
+    (source_cloud, source_kept), (target_cloud, target_kept) = (
+        _perturbed(m, rng) for m in (source, target)
+    )
+    start = time.perf_counter()
+    p2p = source_kept[_match(source_cloud, target_cloud)]
+    result["jittered 70 %"] = error(p2p, target_kept)
+    result["jittered seconds"] = time.perf_counter() - start
+    return result
+
+
+def main() -> int:
+    args = _parse()
+    data = Path(args.data)
+    rows = []
+    if not args.skip_timing:
+        rows.append(timing(_ellipsoid(10_000), "ellipsoid 10,000", args.repeats))
+        faust = data / "faust_r" / "off" / "tr_reg_080.off"
+        if faust.exists():
+            rows.append(timing(albo.load_mesh(faust).vertices, "FAUST_r tr_reg_080", args.repeats))
+    if not args.skip_matching and (data / "faust_r").exists():
+        for pair in args.pairs.split(","):
+            rows.append(matching(data / "faust_r", pair))
+            print(json.dumps(rows[-1]), flush=True)
+    with open(args.output, "w") as handle:
+        for row in rows:
+            handle.write(json.dumps(row) + "\n")
+    for row in rows:
+        print(json.dumps(row))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

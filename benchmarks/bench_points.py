@@ -10,7 +10,8 @@ albo), ``albo.anisotropic_laplacian(cloud, 10)`` and ``albo.laplacian(cloud, tuf
 Matching: FAUST_r pairs (``../shared/data/faust_r``, ground truth through the template
 indices of the ``.vts`` files: A.vts[t] ↔ B.vts[t]) matched by ``albo.match_fmap`` (its
 defaults: WKS, 35 eigenfunctions, ZoomOut 15 steps) on the ALB basis (α = 10, 60 eigenpairs)
-of each shape given (1) as the mesh, (2) as its vertices without faces, (3) as its vertices
+of each shape given (1) as the mesh, (2) as its vertices without faces (a vertex repeating an
+earlier one's position dropped: tr_reg_081 has one), (3) as its vertices
 jittered by 0.2 mean edge lengths (each point moved that far in a random direction) and
 subsampled to 70 % (a random subset of each shape). Mean geodesic error over √area on 1000
 farthest-point samples, always on the *source mesh* the truth refers to (for (3) the matched
@@ -117,9 +118,21 @@ def _match(source, target) -> np.ndarray:
     return match_fmap(*shapes).p2p
 
 
+def _distinct(mesh: albo.Mesh) -> np.ndarray:
+    """The vertices whose position no earlier vertex has (a cloud refuses repeated points)."""
+    return np.sort(np.unique(mesh.vertices, axis=0, return_index=True)[1])
+
+
+def _as_points(mesh: albo.Mesh) -> tuple[albo.PointCloud, np.ndarray]:
+    """The mesh's distinct vertices as a cloud, and the vertex each point is."""
+    kept = _distinct(mesh)
+    return albo.PointCloud(mesh.vertices[kept], name=mesh.name), kept
+
+
 def _perturbed(mesh: albo.Mesh, rng: np.random.Generator) -> tuple[albo.PointCloud, np.ndarray]:
     """The mesh's vertices jittered and subsampled, and the vertex each point comes from."""
-    kept = np.sort(rng.choice(mesh.n_vertices, int(KEEP * mesh.n_vertices), replace=False))
+    distinct = _distinct(mesh)
+    kept = np.sort(rng.choice(distinct, int(KEEP * mesh.n_vertices), replace=False))
     directions = rng.normal(size=(len(kept), 3))
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     points = mesh.vertices[kept] + JITTER * mesh.edge_lengths.mean() * directions
@@ -142,8 +155,10 @@ def matching(data: Path, pair: str) -> dict:
     result["mesh"] = error(_match(source, target), every)
     result["mesh seconds"] = time.perf_counter() - start
     start = time.perf_counter()
-    clouds = [albo.PointCloud(m.vertices, name=m.name) for m in (source, target)]
-    result["points"] = error(_match(*clouds), every)
+    (source_cloud, source_kept), (target_cloud, target_kept) = (
+        _as_points(m) for m in (source, target)
+    )
+    result["points"] = error(source_kept[_match(source_cloud, target_cloud)], target_kept)
     result["points seconds"] = time.perf_counter() - start
     rng = np.random.default_rng(0)
     (source_cloud, source_kept), (target_cloud, target_kept) = (

@@ -297,3 +297,22 @@ def test_a_cloud_is_a_mesh_for_everything_downstream(ellipsoid):
     spectrum = albo.eigen(albo.anisotropic_laplacian(ellipsoid), 10)
     regions = albo.regions.mser(ellipsoid, albo.hks(spectrum)[:, 3])
     assert all(len(region) for region in regions.regions)
+
+
+def test_cli_reads_point_clouds(tmp_path, capsys):
+    from albo.cli import main
+
+    scan = tmp_path / "scan.xyz"
+    np.savetxt(scan, ellipsoid_points(800))
+    assert (
+        main(["spectrum", str(scan), "-k", "6", "--neighbors", "20", "-o", str(tmp_path / "s.npz")])
+        == 0
+    )
+    spectrum = albo.Spectrum.load(tmp_path / "s.npz")
+    assert spectrum.k == 6 and spectrum.values[0] < 1e-8 < spectrum.values[1]
+    assert spectrum.params["operator"]["neighbors"] == 20
+    mesh_file = tmp_path / "ico.off"
+    albo.save_mesh(mesh_file, albo.Mesh(*_ico()))
+    assert main(["curvature", str(mesh_file), "--as-points", "-o", str(tmp_path / "c.npz")]) == 0
+    assert albo.load_curvature(tmp_path / "c.npz").method == "jet"
+    assert "jet" in capsys.readouterr().out

@@ -105,17 +105,24 @@ def _fans(cloud: PointCloud) -> tuple[np.ndarray, int]:
     qx, qy = (x / squared)[rows, order], (y / squared)[rows, order]
     ordered = neighbours[rows, order]
     alive = np.ones((n, k), dtype=bool)
+    active = np.arange(n)  # rows whose polygon may still have a non-convex vertex
     for _ in range(k):  # each pass drops at least one vertex of every non-convex polygon
-        before, after = _previous_alive(alive), _next_alive(alive)
-        ux, uy = qx[rows, before], qy[rows, before]
-        wx, wy = qx[rows, after], qy[rows, after]
-        turn = (qx - ux) * (wy - qy) - (qy - uy) * (wx - qx)
-        dropped = alive & (turn <= 0)
-        dropped[is_open, 0] = False
-        dropped[is_open, k - 1] = False
-        if not dropped.any():
+        rows_alive = alive[active]
+        local = np.arange(len(active))[:, None]
+        x, y = qx[active], qy[active]
+        before, after = _previous_alive(rows_alive), _next_alive(rows_alive)
+        ux, uy = x[local, before], y[local, before]
+        wx, wy = x[local, after], y[local, after]
+        turn = (x - ux) * (wy - y) - (y - uy) * (wx - x)
+        dropped = rows_alive & (turn <= 0)
+        ends = is_open[active]
+        dropped[ends, 0] = False
+        dropped[ends, k - 1] = False
+        changed = dropped.any(axis=1)
+        active = active[changed]
+        if not len(active):
             break
-        alive &= ~dropped
+        alive[active] &= ~dropped[changed]
     after = _next_alive(alive)
     first = alive.copy()
     first[is_open, k - 1] = False  # the gap of an open fan is no triangle

@@ -23,7 +23,13 @@ from albo.curvature import tangent_frame
 from albo.mesh import cached, row_norms
 from albo.points import PointCloud
 
-__all__ = ["TangentFrames", "knn_components", "oriented_normals", "tangent_frames"]
+__all__ = [
+    "TangentFrames",
+    "knn_components",
+    "neighbourhood_variances",
+    "oriented_normals",
+    "tangent_frames",
+]
 
 # edge weight floor: exactly parallel normals still give an edge of the tree
 _PARALLEL_WEIGHT = 1e-12
@@ -37,14 +43,31 @@ class TangentFrames(NamedTuple):
     normals: np.ndarray
 
 
-def _pca_normals(cloud: PointCloud) -> np.ndarray:
-    """Unit direction of least variance of each point's neighbourhood (itself included)."""
+class _Spread(NamedTuple):
+    variances: np.ndarray  # (n, 3) ascending: of each neighbourhood (itself included)
+    least: np.ndarray  # (n, 3) unit direction of the smallest variance
+
+
+def _principal_axes(cloud: PointCloud) -> _Spread:
     neighbours = cloud.neighbourhoods.indices
     patch = cloud.points[np.concatenate([np.arange(cloud.n_points)[:, None], neighbours], 1)]
     patch = patch - patch.mean(axis=1, keepdims=True)
     covariance = np.einsum("nki,nkj->nij", patch, patch)
-    _, vectors = np.linalg.eigh(covariance)
-    return vectors[:, :, 0]
+    variances, vectors = np.linalg.eigh(covariance)
+    return _Spread(np.maximum(variances, 0.0), vectors[:, :, 0])
+
+
+def neighbourhood_variances(cloud: PointCloud) -> np.ndarray:
+    """Variances of every neighbourhood (itself included) along its principal axes, (n, 3).
+
+    Ascending per row, in length²·(k + 1); cached (the normals are the axes of the first).
+    """
+    return cached(cloud, _principal_axes).variances
+
+
+def _pca_normals(cloud: PointCloud) -> np.ndarray:
+    """Unit direction of least variance of each point's neighbourhood (itself included)."""
+    return cached(cloud, _principal_axes).least
 
 
 def _knn_graph(cloud: PointCloud, weights: np.ndarray) -> sp.csr_matrix:

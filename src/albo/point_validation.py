@@ -15,8 +15,8 @@ import warnings
 
 import numpy as np
 
-from albo.mesh import MeshError
-from albo.point_normals import knn_components
+from albo.mesh import MeshError, cached
+from albo.point_normals import knn_components, neighbourhood_variances
 from albo.points import PointCloud
 from albo.validation import MAX_COORDINATE, Finding, MeshWarning, ValidationReport
 
@@ -27,10 +27,9 @@ COLLINEAR_RTOL = 1e-9
 first (scale-free)."""
 
 
-def _spread(offsets: np.ndarray) -> np.ndarray:
-    """Singular values of centred point sets (..., k, 3), descending, shape (..., 3)."""
-    centred = offsets - offsets.mean(axis=-2, keepdims=True)
-    return np.linalg.svd(centred, compute_uv=False)
+def _spread(points: np.ndarray) -> np.ndarray:
+    """Singular values of a centred point set (k, 3), descending, shape (3,)."""
+    return np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
 
 
 def _duplicates(points: np.ndarray) -> int:
@@ -39,7 +38,7 @@ def _duplicates(points: np.ndarray) -> int:
 
 
 def validate_points(cloud: PointCloud) -> ValidationReport:
-    """List every problem of a point cloud with its count.
+    """List every problem of a point cloud with its count (cached on the cloud).
 
     Parameters
     ----------
@@ -51,6 +50,10 @@ def validate_points(cloud: PointCloud) -> ValidationReport:
         Findings (fatal first, in the order checked); ``n_components`` is the number of
         components of the k-NN graph (0 when a fatal finding stopped the checks).
     """
+    return cached(cloud, _validate)
+
+
+def _validate(cloud: PointCloud) -> ValidationReport:
     findings: list[Finding] = []
 
     def add(code: str, count: int, fatal: bool, message: str) -> None:
@@ -104,9 +107,8 @@ def validate_points(cloud: PointCloud) -> ValidationReport:
         )
     if any(f.fatal for f in findings):
         return ValidationReport(findings)
-    patches = cloud.points[cloud.neighbourhoods.indices]
-    spread = _spread(np.concatenate([cloud.points[:, None, :], patches], axis=1))
-    thin = int(np.count_nonzero(spread[:, 1] <= 1e3 * COLLINEAR_RTOL * spread[:, 0]))
+    variances = neighbourhood_variances(cloud)  # ascending: squared singular values
+    thin = int(np.count_nonzero(variances[:, 1] <= (1e3 * COLLINEAR_RTOL) ** 2 * variances[:, 2]))
     add(
         "collinear_neighbourhoods",
         thin,

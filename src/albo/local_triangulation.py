@@ -49,8 +49,8 @@ class LocalTriangulation(NamedTuple):
     ----------
     mesh : Mesh
         The cloud's points as vertices (same order) and each distinct local triangle once,
-        oriented counter-clockwise about the oriented normal of the point that produced it
-        first (a non-manifold triangle soup).
+        oriented counter-clockwise about the sum of its corners' oriented normals (a
+        non-manifold triangle soup).
     weights : ndarray, shape (m,)
         (number of local triangulations holding the triangle)/3, in {1/3, 2/3, 1}.
     open_fans : int
@@ -147,6 +147,10 @@ def _triangulation(cloud: PointCloud) -> LocalTriangulation:
     longest = np.einsum("fei,fei->fe", edges, edges).max(axis=1)
     doubled_area = np.linalg.norm(np.cross(edges[:, 0], edges[:, 1]), axis=1)
     kept = doubled_area > 2 * SLIVER_RATIO * longest
+    # wound about the sum of the corners' oriented normals (a majority of the three)
+    corner_normals = tangent_frames(cloud).normals[triangles].sum(axis=1)
+    facing = np.einsum("fi,fi->f", np.cross(edges[:, 2], -edges[:, 1]), corner_normals)
+    triangles[facing < 0] = triangles[facing < 0][:, [0, 2, 1]]
     mesh = Mesh(cloud.points, triangles[kept], name=cloud.name)
     slivers = int(np.count_nonzero(~kept))
     return LocalTriangulation(mesh, counts[kept] / 3.0, open_fans, slivers)

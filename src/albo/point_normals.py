@@ -2,9 +2,17 @@
 
 The normal of a point is the direction of least variance of its k nearest neighbours
 (principal component analysis). Its sign is made consistent over the cloud as in Hoppe
-et al. (1992): a minimum spanning tree of the k-NN graph weighted by 1 − |nᵢ·nⱼ|, so that
-signs are carried across nearly parallel normals first, and each point takes the sign that
-agrees with its parent in the tree. The products of the flips along the tree paths are
+et al. (1992): a minimum spanning tree of the graph of each point's
+:data:`ORIENTATION_NEIGHBORS` nearest neighbours weighted by 1 − |nᵢ·nⱼ|, so that signs are
+carried across nearly parallel normals first, and each point takes the sign that agrees with
+its parent in the tree. Two changes to Hoppe's weights keep a wrong normal from flipping a
+whole region: the few nearest neighbours only (the k-th neighbour may sit across a thin part,
+where antiparallel normals look parallel to 1 − |nᵢ·nⱼ|), and each weight raised by the
+normals' unreliability cᵢ + cⱼ, c = (smallest / middle variance of the neighbourhood), 0 on a
+plane, 1 where the neighbourhood has no plane, so that the tree runs through well-defined
+normals and reaches the doubtful ones last; each tree starts at its most planar point. (On
+FAUST_r tr_reg_080, 082, 085 read as points this cut the normals flipped against the mesh's
+from 755, 1313, 777 to 552, 520, 514 of 5,000.) The products of the flips along the tree paths are
 computed by pointer doubling (log₂ n vectorized passes). Each tree then points outward:
 its normals are flipped when most of them point towards the tree's centroid (a closed
 surface, star-shaped enough). Normals stored with the cloud decide the sign instead, point
@@ -24,6 +32,7 @@ from albo.mesh import cached, row_norms
 from albo.points import PointCloud
 
 __all__ = [
+    "ORIENTATION_NEIGHBORS",
     "TangentFrames",
     "knn_components",
     "neighbourhood_variances",
@@ -33,6 +42,8 @@ __all__ = [
 
 # edge weight floor: exactly parallel normals still give an edge of the tree
 _PARALLEL_WEIGHT = 1e-12
+ORIENTATION_NEIGHBORS = 8
+"""Nearest neighbours per point in the graph the normal orientation propagates over."""
 
 
 class TangentFrames(NamedTuple):
@@ -71,10 +82,11 @@ def _pca_normals(cloud: PointCloud) -> np.ndarray:
 
 
 def _knn_graph(cloud: PointCloud, weights: np.ndarray) -> sp.csr_matrix:
-    """The symmetric k-NN graph with one weight per (point, neighbour) pair, (n, n)."""
-    n, k = cloud.neighbourhoods.indices.shape
+    """The symmetric graph of the first ``weights.shape[1]`` neighbours, one weight per pair."""
+    n, k = weights.shape
     rows = np.repeat(np.arange(n), k)
-    graph = sp.csr_matrix((weights.ravel(), (rows, cloud.neighbourhoods.indices.ravel())), (n, n))
+    columns = cloud.neighbourhoods.indices[:, :k].ravel()
+    graph = sp.csr_matrix((weights.ravel(), (rows, columns)), (n, n))
     return graph.maximum(graph.T).tocsr()
 
 
@@ -102,12 +114,16 @@ def _oriented(cloud: PointCloud) -> np.ndarray:
     if cloud.normals is not None:
         agree = np.einsum("ij,ij->i", normals, cloud.normals)
         return normals * np.where(agree < 0, -1.0, 1.0)[:, None]
-    neighbours = cloud.neighbourhoods.indices
+    neighbours = cloud.neighbourhoods.indices[:, :ORIENTATION_NEIGHBORS]
     alignment = np.abs(np.einsum("ni,nki->nk", normals, normals[neighbours]))
-    tree = minimum_spanning_tree(_knn_graph(cloud, 1.0 - alignment + _PARALLEL_WEIGHT))
+    variances = neighbourhood_variances(cloud)
+    doubt = variances[:, 0] / np.maximum(variances[:, 1], np.finfo(float).tiny)
+    weights = 1.0 - alignment + _PARALLEL_WEIGHT + doubt[:, None] + doubt[neighbours]
+    tree = minimum_spanning_tree(_knn_graph(cloud, weights))
     tree = tree.maximum(tree.T).tocsr()
     count, labels = connected_components(tree, directed=False)
-    roots = np.unique(labels, return_index=True)[1]
+    by_doubt = np.lexsort((doubt, labels))  # per component, most planar first
+    roots = by_doubt[np.searchsorted(labels[by_doubt], np.arange(count))]
     parent = np.full(cloud.n_points, -1, dtype=np.int64)
     for root in roots:  # one breadth-first search per component (a handful at most)
         order, predecessors = breadth_first_order(tree, int(root), directed=False)

@@ -51,6 +51,7 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--skip-timing", action="store_true")
     parser.add_argument("--skip-matching", action="store_true")
+    parser.add_argument("--skip-mesh", action="store_true", help="point-cloud columns only")
     parser.add_argument("--output", default="bench_points.json", help="results (JSON lines)")
     return parser.parse_args()
 
@@ -139,7 +140,7 @@ def _perturbed(mesh: albo.Mesh, rng: np.random.Generator) -> tuple[albo.PointClo
     return albo.PointCloud(points, name=mesh.name), kept
 
 
-def matching(data: Path, pair: str) -> dict:
+def matching(data: Path, pair: str, with_mesh: bool = True) -> dict:
     names = [f"tr_reg_{number}" for number in pair.split("-")]
     source, target = (albo.load_mesh(data / "off" / f"{name}.off") for name in names)
     vts = [_read_vts(data / "corres" / f"{name}.vts") for name in names]
@@ -150,10 +151,10 @@ def matching(data: Path, pair: str) -> dict:
         errors, _ = geodesic_errors(source, labels[target_vertices], p2p, samples=1000)
         return float(errors.mean())
 
-    every = np.arange(target.n_vertices)
-    start = time.perf_counter()
-    result["mesh"] = error(_match(source, target), every)
-    result["mesh seconds"] = time.perf_counter() - start
+    if with_mesh:
+        start = time.perf_counter()
+        result["mesh"] = error(_match(source, target), np.arange(target.n_vertices))
+        result["mesh seconds"] = time.perf_counter() - start
     start = time.perf_counter()
     (source_cloud, source_kept), (target_cloud, target_kept) = (
         _as_points(m) for m in (source, target)
@@ -182,7 +183,7 @@ def main() -> int:
             rows.append(timing(albo.load_mesh(faust).vertices, "FAUST_r tr_reg_080", args.repeats))
     if not args.skip_matching and (data / "faust_r").exists():
         for pair in args.pairs.split(","):
-            rows.append(matching(data / "faust_r", pair))
+            rows.append(matching(data / "faust_r", pair, not args.skip_mesh))
             print(json.dumps(rows[-1]), flush=True)
     with open(args.output, "w") as handle:
         for row in rows:

@@ -775,8 +775,10 @@ def anisotropic_laplacian(
 
     Parameters
     ----------
-    mesh : Mesh, (V, F) tuple or trimesh.Trimesh
-        Mesh with n vertices and m faces.
+    mesh : Mesh, (V, F) tuple, trimesh.Trimesh or PointCloud
+        Mesh with n vertices and m faces (any triangle soup), or a cloud of n points: the
+        operator is then built on its weighted local triangulations with its jet curvature
+        (:mod:`albo.local_triangulation`, docs/operator.md, "Point clouds").
     alpha : float >= 0, default 10.0
         Anisotropy strength (0 = cotangent Laplacian).
     psi : {"rational", "exp"} or callable, default "rational"
@@ -789,6 +791,8 @@ def anisotropic_laplacian(
         Precomputed curvature of ``mesh`` (saves the estimation when building
         several operators); computed with ``curvature_method`` otherwise.
     curvature_method : {"normal_cycle", "reference"}, default "normal_cycle"
+        Meshes only; a point cloud's curvature is the jet fit ("jet", which the default
+        stands for there).
     mass : {"voronoi", "barycentric", "fem"}, default "voronoi"
     normalize_area : bool, default False
         Scale the mesh to unit total area first (a supplied curvature is

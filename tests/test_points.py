@@ -316,3 +316,27 @@ def test_cli_reads_point_clouds(tmp_path, capsys):
     assert main(["curvature", str(mesh_file), "--as-points", "-o", str(tmp_path / "c.npz")]) == 0
     assert albo.load_curvature(tmp_path / "c.npz").method == "jet"
     assert "jet" in capsys.readouterr().out
+
+
+def test_every_cloud_array_is_read_only():
+    from test_read_only import _assert_every_array_refuses_writes
+
+    points = ellipsoid_points(300)
+    cloud = PointCloud(points, normals=points)
+    _assert_every_array_refuses_writes(
+        cloud,
+        "cloud",
+        {
+            "cloud.points",
+            "cloud.normals",
+            "cloud.vertices",
+            "cloud.neighbourhoods[0]",
+            "cloud.neighbourhoods[1]",
+            "cloud.surface_mesh.faces",
+        },
+    )
+    triangulation = local_triangulation(cloud)
+    assert not triangulation.weights.flags.writeable
+    assert not point_curvature(cloud).kmax.flags.writeable
+    assert not oriented_normals(cloud).flags.writeable
+    assert points.flags.writeable  # the caller's array is copied, not frozen

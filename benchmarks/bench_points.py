@@ -15,7 +15,8 @@ earlier one's position dropped: tr_reg_081 has one), (3) as its vertices
 jittered by 0.2 mean edge lengths (each point moved that far in a random direction) and
 subsampled to 70 % (a random subset of each shape). Mean geodesic error over √area on 1000
 farthest-point samples, always on the *source mesh* the truth refers to (for (3) the matched
-points are mapped back to their mesh vertices).
+points are mapped back to their mesh vertices); "up to symmetry" is the smaller of that and
+the error against the left-right mirrored truth (``.sym.vts``), per variant.
 
 Run: ``flock /work/bench.lock python benchmarks/bench_points.py`` (the machine is shared).
 """
@@ -145,10 +146,16 @@ def matching(data: Path, pair: str, with_mesh: bool = True) -> dict:
     source, target = (albo.load_mesh(data / "off" / f"{name}.off") for name in names)
     vts = [_read_vts(data / "corres" / f"{name}.vts") for name in names]
     labels = _labels(vts[0], vts[1], target.n_vertices)
+    # the left-right mirrored truth: how much of an error is a symmetric flip
+    mirrored = _labels(
+        _read_vts(data / "corres" / f"{names[0]}.sym.vts"), vts[1], target.n_vertices
+    )
     result = {"pair": pair}
 
     def error(p2p: np.ndarray, target_vertices: np.ndarray) -> float:
         errors, _ = geodesic_errors(source, labels[target_vertices], p2p, samples=1000)
+        flipped, _ = geodesic_errors(source, mirrored[target_vertices], p2p, samples=1000)
+        result.setdefault("up to symmetry", []).append(min(errors.mean(), flipped.mean()))
         return float(errors.mean())
 
     if with_mesh:

@@ -196,13 +196,27 @@ def test_discovery_on_shared_data(shared_data: Path):
     np.testing.assert_array_equal(cross_kid.labels(), np.arange(59727))
     assert [p.name for p in pairs if p.dataset == "kids"] == ["0001.isometry.1", "0002.null.0"]
     partial = [p for p in pairs if p.correspondence == "barycentric"]
+    classes = ("cat", "centaur", "david", "horse", "wolf")
+    holes = {c: range(1, 10 if c == "wolf" else 11) for c in classes}  # no wolf holes 10
     assert sorted((p.kind, p.name) for p in partial) == sorted(
-        [("holes", f"holes_horse_shape_{k}") for k in range(1, 11)]
-        + [("cuts", f"cuts_horse_shape_{k}") for k in range(1, 16)]
+        [("holes", f"holes_{c}_shape_{k}") for c in classes for k in holes[c]]
+        + [("cuts", f"cuts_{c}_shape_{k}") for c in classes for k in range(1, 16)]
     )
     assert {(p.dataset, p.shape_class, p.null_path.name) for p in partial} == {
-        ("shrec16", "horse", "horse.off")
+        ("shrec16", c, f"{c}.off") for c in classes
     }
+    # the .vts collections (SOURCE.md): FAUST_r person 8's poses and people's pose 0
+    faust = [p for p in pairs if p.dataset == "faust_r"]
+    assert sorted((p.kind, p.null_path.stem, p.name) for p in faust) == sorted(
+        [("pose", "tr_reg_080", f"tr_reg_08{k}") for k in range(1, 10)]
+        + [("nonisometric", "tr_reg_000", f"tr_reg_0{k}0") for k in range(1, 9)]
+    )
+    truth = faust[0].truth()
+    assert truth.n_rows == 5000 and truth.symmetric is not None
+    tosca = [p for p in pairs if p.dataset == "tosca_noniso"]
+    assert len(tosca) == 30 and {p.kind for p in tosca} == {"nonisometric"}
+    assert all(p.null_path.stem.startswith("8_gorilla") for p in tosca)
+    assert tosca[0].truth().n_rows == 900
     for name, n_vertices in (("kid01", 8608), ("kid02", 10227), ("kid03", 9204)):
         pair = by_name[name]
         assert pair.dataset == "shrec16" and pair.null_path.name == "kid00.off"

@@ -13,11 +13,14 @@ import numpy as np
 
 from albo.io import (
     BARYCENTRIC_SUFFIX,
+    VTS_SUFFIX,
     WEIGHT_TOLERANCE,
     Barycentric,
+    GroundTruth,
     off_vertex_count,
     read_barycentric,
     read_correspondence,
+    read_truth,
     remap_labels,
 )
 from albo.mesh import Mesh
@@ -26,6 +29,7 @@ __all__ = [
     "BARYCENTRIC_SUFFIX",
     "DATA_ENV",
     "SAMPLES",
+    "TEST_PAIRS",
     "WEIGHT_TOLERANCE",
     "Barycentric",
     "ShapePair",
@@ -84,6 +88,9 @@ DATA_ENV = "ALBO_DATA"
 _SHREC_NAME = re.compile(r"^(?P<cls>\d+)\.(?P<kind>[a-z]+)\.(?P<strength>\d+)\.off$")
 _POSE_NAME = re.compile(r"^(?P<cls>[A-Za-z]+)(?P<pose>\d+)\.off$")
 _PARTIAL_NAME = re.compile(r"^(?P<kind>[a-z]+)_(?P<cls>[a-z]+)_shape_(?P<number>\d+)\.off$")
+_FAUST_NAME = re.compile(r"^tr_reg_(?P<person>\d\d)(?P<pose>\d)\.off$")
+TEST_PAIRS = "test_pairs.txt"
+"""The list of tested pairs (tab-separated stems) of a ``.vts`` collection (BCICP layout)."""
 
 
 @dataclass(frozen=True)
@@ -93,8 +100,9 @@ class ShapePair:
     Attributes
     ----------
     dataset : str
-        Layout it was found in: ``"tosca"``, ``"shrec10"``, ``"kids"`` or ``"shrec16"``
-        (SHREC'16 topology and SHREC'16 partial matching).
+        Layout it was found in: ``"tosca"``, ``"shrec10"``, ``"kids"``, ``"shrec16"``
+        (SHREC'16 topology and SHREC'16 partial matching), ``"faust_r"`` or
+        ``"tosca_noniso"`` (the ``.vts`` collections of Ren et al. 2018).
     shape_class : str
         Class within the dataset (``"michael"``, ``"0003"``, ``"kid"``, ``"horse"``;
         ``"0001-0002"`` for a KIDS cross-kid pair).
@@ -106,18 +114,21 @@ class ShapePair:
     kind : str
         Deformation type: ``"pose"`` (TOSCA), ``"topology"`` (SHREC'16 topology),
         ``"holes"`` or ``"cuts"`` (SHREC'16 partial), ``"nonisometric"`` (KIDS: one kid's
-        null shape to another's), or the SHREC'10 / KIDS file type (``"isometry"``,
-        ``"holes"``, ``"microholes"``, ``"scale"``, ``"localscale"``, ``"sampling"``,
+        null shape to another's; FAUST_r: two people; TOSCA non-isometric: gorilla →
+        human), ``"pose"`` also for FAUST_r within one person, or the SHREC'10 / KIDS
+        file type (``"isometry"``, ``"holes"``, ``"microholes"``, ``"scale"``, ``"localscale"``, ``"sampling"``,
         ``"noise"``, ``"shotnoise"``, ``"topology"``).
     strength : int
         SHREC'10 / KIDS strength level from the file name; 0 where the dataset has none
         (TOSCA poses, SHREC'16, KIDS cross-kid pairs).
     correspondence_path : Path or None
-        ``.labels`` (SHREC'10), ``_ref.txt`` (SHREC'16 topology) or ``.baryc_gt``
-        (SHREC'16 partial) file; None for the identity correspondence (TOSCA, KIDS: same
-        vertex order).
+        ``.labels`` (SHREC'10), ``_ref.txt`` (SHREC'16 topology), ``.baryc_gt``
+        (SHREC'16 partial) or the null's ``.vts`` file; None for the identity
+        correspondence (TOSCA, KIDS: same vertex order).
     synthetic : bool
         Always False: these are real shapes read from disk.
+    deformed_truth_path : Path or None
+        The deformed shape's ``.vts`` file (row r ↔ row r of ``correspondence_path``).
 
     """
 
@@ -130,15 +141,48 @@ class ShapePair:
     strength: int
     correspondence_path: Path | None
     synthetic: bool = False
+    deformed_truth_path: Path | None = None
 
     @property
     def correspondence(self) -> str:
-        """How the ground truth is given: identity, labels, ref or barycentric."""
+        """How the ground truth is given: identity, labels, ref, barycentric or vts."""
         if self.correspondence_path is None:
             return "identity"
         if self.correspondence_path.suffix == BARYCENTRIC_SUFFIX:
             return "barycentric"
+        if self.correspondence_path.suffix == VTS_SUFFIX:
+            return "vts"
         return "labels" if self.correspondence_path.suffix == ".labels" else "ref"
+
+    def truth(self) -> GroundTruth:
+        """The ground truth deformed → null as rows (file vertex indices, no repair).
+
+        Dense truths give one row per deformed vertex with a correspondent; a ``.vts``
+        pair gives its rows (sparse: 900 landmarks for TOSCA non-isometric), with the
+        symmetric rows when the null's ``.sym.vts`` exists. Read by
+        :func:`albo.io.read_truth`, the reader ``albo match --truth`` uses.
+        """
+        from albo.io import parse_mesh
+
+        spec: str | Path | None = self.correspondence_path
+        if self.correspondence == "vts":
+            spec = f"{self.correspondence_path}:{self.deformed_truth_path}"
+        faces = parse_mesh(self.null_path).faces if self.correspondence == "barycentric" else None
+        return read_truth(
+            spec, off_vertex_count(self.null_path), off_vertex_count(self.deformed_path),
+            source_faces=faces, target_name=self.deformed_path.name,
+        )  # fmt: skip
+
+    def load_truth(self, repair: bool = True) -> tuple[Mesh, Mesh, GroundTruth]:
+        """Both meshes and :meth:`truth`, consistent with each other (see :meth:`load`)."""
+        from albo.io import load_mesh, load_repaired
+
+        truth = self.truth()
+        if not repair:
+            return load_mesh(self.null_path), load_mesh(self.deformed_path), truth
+        null, null_map = load_repaired(self.null_path)
+        deformed, deformed_map = load_repaired(self.deformed_path)
+        return null, deformed, truth.remap(null_map, deformed_map)
 
     def labels(self) -> np.ndarray:
         """Ground-truth correspondence deformed → null.
@@ -148,11 +192,14 @@ class ShapePair:
         ndarray of int64, shape (n_Y,)
             ``labels[i]`` is the 0-based null vertex of deformed vertex i (−1 where a
             ``_ref.txt`` file gives no match); for a ``.baryc_gt`` file the corner of
-            largest weight of the null triangle the vertex lies in.
+            largest weight of the null triangle the vertex lies in; for a ``.vts`` pair
+            the null vertex of the first row naming vertex i (−1 where no row does).
 
         """
         from albo.io import parse_mesh
 
+        if self.correspondence == "vts":
+            return self.truth().labels(off_vertex_count(self.deformed_path))
         barycentric = self.correspondence == "barycentric"
         return read_correspondence(
             self.correspondence_path,
@@ -299,7 +346,12 @@ def discover(root: str | Path | None = None) -> list[ShapePair]:
     - SHREC'16 partial: ``<kind>_<class>_shape_<K>.off`` with ``<kind>_<class>_shape_<K>``
       ``.baryc_gt`` in a folder next to ``null/<class>.off`` (kinds ``holes``, ``cuts``);
     - TOSCA: ``<class><pose>.off``; the null is pose 0 (or the lowest pose present), identity
-      correspondence within a class whose vertex counts agree.
+      correspondence within a class whose vertex counts agree;
+    - ``.vts`` collections (Ren et al. 2018): ``off/<stem>.off`` with ``corres/<stem>.vts``.
+      With a ``test_pairs.txt`` beside ``off/`` (TOSCA non-isometric), its pairs
+      (kind ``"nonisometric"``); FAUST_r (``tr_reg_<person><pose>.off``): pose 0 → each
+      other pose of a person (kind ``"pose"``) and person 0's pose 0 → each other
+      person's pose 0 (kind ``"nonisometric"``).
 
     Parameters
     ----------
@@ -321,13 +373,16 @@ def discover(root: str | Path | None = None) -> list[ShapePair]:
     pairs: list[ShapePair] = []
     for directory in sorted({p.parent for p in folder.rglob("*.off")}):
         files = sorted(p for p in directory.glob("*.off") if p.is_file())
+        if directory.name == "off" and (directory.parent / "corres").is_dir():
+            pairs += _vts_pairs(files)
+            continue
         pairs += _shrec_pairs(files) + _pose_pairs(files) + _partial_pairs(files)
     if not pairs:
         raise FileNotFoundError(
             f"no shape pairs found under {folder}: expected TOSCA (<class><pose>.off), "
             "SHREC'10 / KIDS (NNNN.<type>.<strength>.off), SHREC'16 (kidNN.off + "
-            "kidNN_ref.txt) or SHREC'16 partial (<kind>_<class>_shape_<K>.off + .baryc_gt, "
-            "null/<class>.off) files"
+            "kidNN_ref.txt), SHREC'16 partial (<kind>_<class>_shape_<K>.off + .baryc_gt, "
+            "null/<class>.off) or .vts (off/<stem>.off + corres/<stem>.vts) files"
         )
     return sorted(pairs, key=lambda p: (p.dataset, p.shape_class, p.kind, p.strength, p.name))
 
@@ -467,4 +522,64 @@ def _partial_pairs(files: list[Path]) -> list[ShapePair]:
             pairs.append(
                 ShapePair("shrec16", match["cls"], path.stem, null, path, match["kind"], 0, truth)
             )
+    return pairs
+
+
+def _vts_pairs(files: list[Path]) -> list[ShapePair]:
+    """Pairs of a ``.vts`` collection: ``off/<stem>.off`` with ``corres/<stem>.vts``."""
+    corres = files[0].parent.parent / "corres" if files else None
+    shapes = {p.stem: p for p in files if (corres / f"{p.stem}{VTS_SUFFIX}").is_file()}
+    listed = files[0].parent.parent / TEST_PAIRS if files else None
+    if listed is not None and listed.is_file():
+        dataset = files[0].parent.parent.name
+        wanted = [
+            (line.split()[0], line.split()[1], "nonisometric")
+            for line in listed.read_text().splitlines()
+            if len(line.split()) == 2
+        ]
+    else:
+        dataset, wanted = "faust_r", _faust_pairs(sorted(shapes))
+    return [
+        ShapePair(
+            dataset=dataset,
+            shape_class=_vts_class(dataset, null, deformed, kind),
+            name=deformed,
+            null_path=shapes[null],
+            deformed_path=shapes[deformed],
+            kind=kind,
+            strength=0,
+            correspondence_path=corres / f"{null}{VTS_SUFFIX}",
+            deformed_truth_path=corres / f"{deformed}{VTS_SUFFIX}",
+        )
+        for null, deformed, kind in wanted
+        if null in shapes and deformed in shapes
+    ]
+
+
+def _vts_class(dataset: str, null: str, deformed: str, kind: str) -> str:
+    """``"08"`` (FAUST_r person 8's poses), ``"people"``, or ``"gorilla-man"`` (TOSCA)."""
+    if dataset == "faust_r":
+        return null[-3:-1] if kind == "pose" else "people"
+    return f"{null.split('_')[1]}-{deformed.split('_')[1]}"
+
+
+def _faust_pairs(stems: list[str]) -> list[tuple[str, str, str]]:
+    """FAUST_r pairs (null, deformed, kind) among ``tr_reg_<person><pose>`` stems.
+
+    Within a person: pose 0 → every other pose (``"pose"``); between people: the lowest
+    person's pose 0 → every other person's pose 0 (``"nonisometric"``).
+    """
+    by_person: dict[str, list[str]] = {}
+    for stem in stems:
+        match = _FAUST_NAME.match(stem + ".off")
+        if match is not None:
+            by_person.setdefault(match["person"], []).append(stem)
+    pairs = []
+    firsts = []
+    for person in sorted(by_person):
+        members = sorted(by_person[person])
+        if members[0].endswith("0"):
+            firsts.append(members[0])
+            pairs += [(members[0], other, "pose") for other in members[1:]]
+    pairs += [(firsts[0], other, "nonisometric") for other in firsts[1:]]
     return pairs

@@ -19,11 +19,13 @@ components is refused (evaluate each component on its own).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from albo.evaluation.experiments import HIT_FRACTIONS_REPORTED
 from albo.evaluation.protocols import hit_ratio
+from albo.io import GroundTruth
 from albo.matching import Correspondence, check_labels, farthest_point_sampling
 from albo.mesh import Mesh, MeshLike, as_mesh
 
@@ -33,7 +35,9 @@ __all__ = [
     "correspondence_summary",
     "error_curve",
     "geodesic_distances",
+    "evaluated_rows",
     "geodesic_errors",
+    "truth_rows",
 ]
 
 DEFAULT_SAMPLES = 1000
@@ -101,13 +105,81 @@ def geodesic_distances(mesh: MeshLike, sources: np.ndarray, targets: np.ndarray)
     return np.maximum(distances, 0.0)
 
 
+def truth_rows(labels: np.ndarray | GroundTruth, n_y: int, n_x: int) -> GroundTruth:
+    """A checked :class:`~albo.io.GroundTruth` from dense labels (n_y,) or a GroundTruth."""
+    if isinstance(labels, GroundTruth):
+        truth = labels
+    else:
+        truth = GroundTruth.from_labels(check_labels(labels, n_y, n_x))
+    if not truth.n_rows:
+        raise ValueError("the ground truth gives no vertex a correspondent")
+    return truth.check(n_y, n_x)
+
+
+def evaluated_rows(
+    mesh_x: Mesh,
+    truth: GroundTruth,
+    samples: int | np.ndarray | None,
+    seed: int = 0,
+    *,
+    vertices: bool = False,
+) -> np.ndarray:
+    """The rows of ``truth`` an evaluation measures (``samples`` of :func:`geodesic_errors`).
+
+    Parameters
+    ----------
+    mesh_x : Mesh
+    truth : GroundTruth
+    samples : int, array of int or None
+        A number of farthest-point samples of X, explicit indices, or None for every row.
+    seed : int, default 0
+    vertices : bool, default False
+        Explicit ``samples`` are vertices of Y (each must have a row) instead of rows.
+
+    Returns
+    -------
+    ndarray of int64, shape (s,)
+        Row indices.
+    """
+    rows = np.arange(truth.n_rows)
+    if samples is None:
+        return rows
+    if np.ndim(samples) > 0:
+        chosen = np.asarray(samples, dtype=np.int64).ravel()
+        if not vertices:
+            if chosen.size and (chosen.min() < 0 or chosen.max() >= truth.n_rows):
+                raise ValueError(f"samples must be truth rows in [0, {truth.n_rows})")
+            return chosen
+        n_y = int(truth.target.max()) + 1
+        if chosen.size and chosen.min() < 0:
+            raise ValueError("samples must be vertices of Y (≥ 0)")
+        position = np.full(max(n_y, int(chosen.max(initial=0)) + 1), -1)
+        position[truth.target[::-1]] = rows[::-1]
+        found = position[chosen]
+        if np.any(found < 0):
+            raise ValueError("some sampled vertices of Y have no ground-truth correspondent")
+        return found
+    count = int(samples)
+    if count < 1:
+        raise ValueError(f"samples must be ≥ 1, got {samples}")
+    if count >= truth.n_rows:
+        return rows
+    # spread over X, where the errors are measured: the first row whose true vertex is
+    # each farthest-point sample of X (samples that are nobody's truth are skipped)
+    picked = farthest_point_sampling(mesh_x, min(count, mesh_x.n_vertices), seed)
+    first = np.full(mesh_x.n_vertices, -1)
+    first[truth.source[::-1]] = rows[::-1]
+    return np.sort(first[picked][first[picked] >= 0])
+
+
 def geodesic_errors(
     mesh_x: MeshLike,
-    labels: np.ndarray,
+    labels: np.ndarray | GroundTruth,
     maps: np.ndarray | Sequence[np.ndarray],
     *,
     samples: int | np.ndarray | None = DEFAULT_SAMPLES,
     seed: int = 0,
+    symmetric: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Normalized geodesic errors of one or several point maps Y → X.
 
@@ -115,24 +187,28 @@ def geodesic_errors(
     ----------
     mesh_x : Mesh-like
         The source X, where matched and true points live (connected).
-    labels : array_like of int, shape (n_y,)
-        Ground truth: true vertex of X for every vertex of Y, −1 for none.
+    labels : array_like of int, shape (n_y,), or GroundTruth
+        Ground truth: true vertex of X for every vertex of Y (−1 for none), or the rows
+        of a :class:`~albo.io.GroundTruth` (a sparse ``.vts`` truth: errors over its rows).
     maps : array_like of int, shape (n_y,) or (m, n_y)
         Matched vertex of X for every vertex of Y, for one or m maps.
     samples : int, array of int or None, default 1000
-        Vertices of Y evaluated: a number of farthest-point samples of X (Euclidean), each
-        giving the first vertex of Y whose truth it is (samples that are nobody's truth are
-        skipped; every vertex with a truth when there are fewer), explicit vertices of Y,
-        or None for every vertex with a truth.
+        What is evaluated: a number of farthest-point samples of X (Euclidean), each giving
+        the first truth row whose true vertex it is (samples that are nobody's truth are
+        skipped; every row when there are fewer), explicit vertices of Y (dense labels)
+        or rows (GroundTruth), or None for every row.
     seed : int, default 0
         Seeds the farthest point sampling.
+    symmetric : bool, default False
+        Measure each error as the smaller of the distances to the true and to the
+        symmetric true vertex (the GroundTruth's ``symmetric``, which must be known).
 
     Returns
     -------
     errors : ndarray, shape (s,) or (m, s)
-        d_X(p(i), t(i)) / √area(X) for each evaluated vertex i (dimensionless).
+        d_X(p(i), t(i)) / √area(X) for each evaluated pair (dimensionless).
     evaluated : ndarray of int64, shape (s,)
-        The vertices of Y evaluated.
+        The vertices of Y evaluated (dense labels), or the rows (GroundTruth).
     """
     mesh_x = as_mesh(mesh_x)
     matched = np.asarray(maps)
@@ -140,32 +216,22 @@ def geodesic_errors(
     matched = np.atleast_2d(matched)
     if not np.issubdtype(matched.dtype, np.integer):
         raise ValueError(f"point maps must hold integer vertex indices, got {matched.dtype}")
-    labels = check_labels(labels, matched.shape[1], mesh_x.n_vertices)
-    known = np.flatnonzero(labels >= 0)
-    if not len(known):
-        raise ValueError("the ground truth gives no vertex a correspondent")
-    if samples is None:
-        evaluated = known
-    elif np.ndim(samples) == 0:
-        count = int(samples)
-        if count < 1:
-            raise ValueError(f"samples must be ≥ 1, got {samples}")
-        evaluated = known
-        if count < len(known):
-            # spread over X, where the errors are measured: the first vertex of Y whose
-            # truth is each farthest-point sample of X (samples without one are skipped)
-            picked = farthest_point_sampling(mesh_x, min(count, mesh_x.n_vertices), seed)
-            first = np.full(mesh_x.n_vertices, -1)
-            first[labels[known[::-1]]] = known[::-1]
-            evaluated = np.sort(first[picked][first[picked] >= 0])
-    else:
-        evaluated = np.asarray(samples, dtype=np.int64).ravel()
-        if evaluated.size and (evaluated.min() < 0 or evaluated.max() >= len(labels)):
-            raise ValueError(f"samples must be vertices of Y in [0, {len(labels)})")
-        if np.any(labels[evaluated] < 0):
-            raise ValueError("some sampled vertices of Y have no ground-truth correspondent")
-    distances = geodesic_distances(mesh_x, labels[evaluated], matched[:, evaluated])
+    dense = not isinstance(labels, GroundTruth)
+    truth = truth_rows(labels, matched.shape[1], mesh_x.n_vertices)
+    if dense and np.ndim(samples) > 0:
+        vertices = np.asarray(samples, dtype=np.int64).ravel()
+        if vertices.size and vertices.max() >= matched.shape[1]:
+            raise ValueError(f"samples must be vertices of Y in [0, {matched.shape[1]})")
+    rows = evaluated_rows(mesh_x, truth, samples, seed, vertices=dense)
+    if symmetric and truth.symmetric is None:
+        raise ValueError("symmetric errors need a ground truth with symmetric rows (.sym.vts)")
+    found = matched[:, truth.target[rows]]
+    distances = geodesic_distances(mesh_x, truth.source[rows], found)
+    if symmetric:
+        mirrored = geodesic_distances(mesh_x, truth.symmetric[rows], found)
+        distances = np.minimum(distances, mirrored)
     errors = distances / np.sqrt(mesh_x.area)
+    evaluated = truth.target[rows] if dense else rows
     return (errors[0] if single else errors), evaluated
 
 
@@ -196,12 +262,15 @@ def error_curve(errors: np.ndarray, thresholds: np.ndarray = ERROR_THRESHOLDS) -
 def correspondence_summary(
     mesh_x: MeshLike,
     correspondence: Correspondence,
-    labels: np.ndarray,
+    labels: np.ndarray | GroundTruth,
     *,
     samples: int | np.ndarray | None = DEFAULT_SAMPLES,
     thresholds: np.ndarray = ERROR_THRESHOLDS,
-) -> tuple[dict[str, float], np.ndarray]:
+) -> tuple[dict[str, Any], np.ndarray]:
     """What ``albo match --truth`` reports for a correspondence Y → X.
+
+    Every figure is measured on the same truth pairs: the rows chosen by ``samples``
+    (:func:`geodesic_errors`), whose count the summary states.
 
     Parameters
     ----------
@@ -209,43 +278,54 @@ def correspondence_summary(
         The source X (connected, for the geodesic error).
     correspondence : Correspondence
         From :func:`albo.matching.match_nearest` or :func:`albo.matching.match_fmap`.
-    labels : array_like of int, shape (n_y,)
-        Ground truth Y → X, −1 for none.
+    labels : array_like of int, shape (n_y,), or GroundTruth
+        Ground truth Y → X (dense labels with −1 for none, or truth rows).
     samples : int, array or None, default 1000
-        Vertices of Y for the geodesic error (:func:`geodesic_errors`).
+        Truth pairs evaluated (:func:`geodesic_errors`).
     thresholds : ndarray, shape (t,)
-        Abscissae of the returned error curve (units √area).
+        Abscissae of the returned error curve (units √area(X)).
 
     Returns
     -------
     summary : dict
-        ``exact_share`` (share of vertices with a truth matched exactly),
-        ``mean_euclidean_error`` (over all of them, / √area(X)), ``mean_geodesic_error``
-        (on the samples, / √area(X)) and, for descriptor matching, the hit ratios at
+        ``evaluated_points`` (truth pairs measured) of ``truth_points``; on them:
+        ``exact_share`` (matched exactly), ``mean_euclidean_error`` and
+        ``mean_geodesic_error`` (/ √area(X)); ``mean_geodesic_error_symmetric`` (the
+        smaller of the distances to the true and the symmetric point) when the truth has
+        symmetric rows; for descriptor matching the hit ratios at
         :data:`albo.evaluation.experiments.HIT_FRACTIONS_REPORTED` of the ranks (paper
         Fig. 7, 1000 farthest-point samples of X), keys ``hit_ratio_<p>%``.
     curve : ndarray, shape (t,)
-        Cumulative geodesic error curve (:func:`error_curve`).
+        Cumulative geodesic error curve (:func:`error_curve`) over the same pairs.
     """
     mesh_x = as_mesh(mesh_x)
     matches = correspondence.p2p
-    labels = check_labels(labels, len(matches), mesh_x.n_vertices)
-    known = labels >= 0
-    if not np.any(known):
-        raise ValueError("the ground truth gives no vertex a correspondent")
-    summary: dict[str, float] = {}
+    truth = truth_rows(labels, len(matches), mesh_x.n_vertices)
+    summary: dict[str, Any] = {}
     if correspondence.metric is not None:
         hit_samples = farthest_point_sampling(mesh_x, min(1000, mesh_x.n_vertices))
         hits = hit_ratio(
-            correspondence.desc_x, correspondence.desc_y, hit_samples, labels,
-            np.array(HIT_FRACTIONS_REPORTED), correspondence.metric,
+            correspondence.desc_x, correspondence.desc_y, hit_samples,
+            truth.labels(len(matches)), np.array(HIT_FRACTIONS_REPORTED), correspondence.metric,
         )  # fmt: skip
         for fraction, hit in zip(HIT_FRACTIONS_REPORTED, hits, strict=True):
             summary[f"hit_ratio_{100 * fraction:g}%"] = float(hit)
+    dense = not isinstance(labels, GroundTruth)
+    rows = evaluated_rows(mesh_x, truth, samples, vertices=dense)
+    chosen = GroundTruth(
+        truth.target[rows], truth.source[rows],
+        None if truth.symmetric is None else truth.symmetric[rows], truth.origin,
+    )  # fmt: skip
+    found, true = matches[chosen.target], chosen.source
     positions = mesh_x.vertices
-    euclidean = np.linalg.norm(positions[matches[known]] - positions[labels[known]], axis=1)
-    summary["exact_share"] = float(np.mean(matches[known] == labels[known]))
+    euclidean = np.linalg.norm(positions[found] - positions[true], axis=1)
+    summary["truth_points"] = truth.n_rows
+    summary["evaluated_points"] = chosen.n_rows
+    summary["exact_share"] = float(np.mean(found == true))
     summary["mean_euclidean_error"] = float(euclidean.mean() / np.sqrt(mesh_x.area))
-    errors, _ = geodesic_errors(mesh_x, labels, matches, samples=samples)
+    errors, _ = geodesic_errors(mesh_x, chosen, matches, samples=None)
     summary["mean_geodesic_error"] = float(errors.mean())
+    if chosen.symmetric is not None:
+        mirrored, _ = geodesic_errors(mesh_x, chosen, matches, samples=None, symmetric=True)
+        summary["mean_geodesic_error_symmetric"] = float(mirrored.mean())
     return summary, error_curve(errors, thresholds)

@@ -6,6 +6,8 @@
 - :mod:`albo.matching.terms`, :mod:`albo.matching.fmap`: functional maps by least squares
   (``docs/matching.md``);
 - :mod:`albo.matching.pointwise`: point maps ↔ functional maps, ZoomOut;
+- :mod:`albo.matching.landmarks`: landmark pairs and the wave kernels centred at them;
+- :mod:`albo.matching.quality`: truth-free quality of a point map (stretch, coverage);
 - :mod:`albo.matching.pipeline`: the whole nearest-descriptor and functional-map pipelines.
 
 Correspondences follow the SHREC'10 convention used everywhere in albo: one entry per
@@ -20,6 +22,7 @@ from albo.matching.fmap import (
     functional_map,
     map_energy,
 )
+from albo.matching.landmarks import check_landmarks, landmark_wks, wks_energies
 from albo.matching.nearest import (
     DEFAULT_CHUNK,
     METRICS,
@@ -32,6 +35,7 @@ from albo.matching.pipeline import (
     FULL_ZOOMOUT_UP_TO,
     ZOOMOUT_SAMPLES,
     Correspondence,
+    choose_map,
     descriptor_pair,
     fmap_wks,
     match_fmap,
@@ -44,13 +48,16 @@ from albo.matching.pointwise import (
     zoomout,
     zoomout_samples,
 )
-from albo.matching.shape import SpectralShape, spectral_shape
+from albo.matching.quality import DOUBTFUL_STRETCH, map_coverage, map_stretch
+from albo.matching.shape import NORMALIZATIONS, SpectralShape, normalize_pair, spectral_shape
 
 __all__ = [
     "DEFAULT_CHUNK",
     "DEFAULT_WEIGHTS",
+    "DOUBTFUL_STRETCH",
     "FULL_ZOOMOUT_UP_TO",
     "METRICS",
+    "NORMALIZATIONS",
     "ZOOMOUT_SAMPLES",
     "ZOOMOUT_STEPS",
     "Correspondence",
@@ -58,18 +65,25 @@ __all__ = [
     "MapEnergy",
     "SpectralShape",
     "check_labels",
+    "check_landmarks",
+    "choose_map",
     "correspondence_ranks",
     "descriptor_pair",
     "farthest_point_sampling",
     "fmap_from_pointwise",
     "fmap_wks",
     "functional_map",
+    "landmark_wks",
+    "map_coverage",
     "map_energy",
+    "map_stretch",
     "match_descriptors",
     "match_fmap",
     "match_nearest",
+    "normalize_pair",
     "pointwise_map",
     "spectral_shape",
+    "wks_energies",
     "zoomout",
     "zoomout_samples",
 ]

@@ -13,9 +13,11 @@ import numpy as np
 
 from albo import descriptors as signatures
 from albo.matching.fmap import FunctionalMap, functional_map
+from albo.matching.landmarks import check_landmarks, landmark_wks, wks_energies
 from albo.matching.nearest import match_descriptors
 from albo.matching.pointwise import ZOOMOUT_STEPS, pointwise_map, zoomout
-from albo.matching.shape import SpectralShape
+from albo.matching.quality import DOUBTFUL_STRETCH, map_coverage, map_stretch
+from albo.matching.shape import SpectralShape, normalize_pair
 from albo.spectrum import Spectrum
 
 __all__ = [
@@ -25,6 +27,7 @@ __all__ = [
     "WKS_EVERY",
     "ZOOMOUT_SAMPLES",
     "Correspondence",
+    "choose_map",
     "descriptor_pair",
     "fmap_wks",
     "match_fmap",
@@ -154,12 +157,7 @@ def fmap_wks(spectrum: Spectrum, n_energies: int = 100, every: int = WKS_EVERY) 
     """
     if n_energies < 2 or every < 1:
         raise ValueError(f"need n_energies ≥ 2 and every ≥ 1, got {n_energies} and {every}")
-    values = spectrum.values[~spectrum.zero_mask]
-    if len(values) < 2:
-        raise ValueError("the WKS needs at least two non-zero eigenvalues")
-    low, high = np.log(values[0]), np.log(values[-1])
-    sigma = 7 * (high - low) / n_energies
-    energies = np.linspace(low + 2 * sigma, high - 2 * sigma, n_energies)
+    energies, sigma = wks_energies(spectrum, n_energies)
     return signatures.wks(spectrum, energies, sigma=sigma)[:, ::every]
 
 
@@ -169,6 +167,8 @@ def match_fmap(
     *,
     desc_x: np.ndarray | None = None,
     desc_y: np.ndarray | None = None,
+    landmarks: np.ndarray | list | None = None,
+    normalize: str = "each",
     refine: str = "zoomout",
     steps: int = ZOOMOUT_STEPS,
     samples: int | str | None = "auto",
@@ -183,6 +183,16 @@ def match_fmap(
         refining).
     desc_x, desc_y : ndarray, optional
         Descriptors (n_x, p), (n_y, p); default :func:`fmap_wks` of each spectrum.
+    landmarks : array_like of int, shape (L, 2), optional
+        Known pairs (i_x, i_y), 0-based: their wave kernels
+        (:func:`~albo.matching.landmarks.landmark_wks`) are appended to the descriptors and
+        their rows of every point map are fixed (ZoomOut and the final map).
+    normalize : {"each", "source", "none"}, default "each"
+        Scale before matching (:func:`~albo.matching.shape.normalize_pair`): each shape to
+        unit area (two complete shapes, as pyFM), both by the source's area (a part Y of
+        a whole X), or not at all. The point map does not depend on the units when both
+        shapes have the same area; it does when they differ (the first column of C is
+        √(area_Y / area_X) e₁).
     refine : {"zoomout", "none"}, default "zoomout"
     steps : int, default 15
         ZoomOut iterations.
@@ -196,7 +206,9 @@ def match_fmap(
     Returns
     -------
     Correspondence
-        The point map of the refined functional map, which is kept in ``fmap``.
+        The point map of the refined functional map, which is kept in ``fmap``;
+        ``params["quality"]`` holds the truth-free criteria of the map
+        (:func:`~albo.matching.quality.map_stretch`, ``coverage``, ``doubtful``).
     """
     if refine not in REFINEMENTS:
         raise ValueError(f"unknown refinement {refine!r}; choose one of {REFINEMENTS}")
@@ -207,11 +219,50 @@ def match_fmap(
         samples = ZOOMOUT_SAMPLES if size > FULL_ZOOMOUT_UP_TO else None
     elif samples is not None and (isinstance(samples, str) or samples < 1):
         raise ValueError(f"samples must be a positive int, 'auto' or None, got {samples!r}")
+    fixed = None
+    if landmarks is not None:
+        fixed = check_landmarks(landmarks, x.mesh.n_vertices, y.mesh.n_vertices)
+    x, y = normalize_pair(x, y, normalize)
     if desc_x is None:
         desc_x, desc_y = fmap_wks(x.spectrum), fmap_wks(y.spectrum)
+    if fixed is not None and len(fixed):
+        desc_x = np.hstack([desc_x, landmark_wks(x.spectrum, fixed[:, 0])])
+        desc_y = np.hstack([desc_y, landmark_wks(y.spectrum, fixed[:, 1])])
+    else:
+        fixed = None
     fmap = functional_map(x, y, desc_x, desc_y, **fmap_options)
     if refine == "zoomout":
-        fmap = zoomout(fmap, x, y, steps=steps, samples=samples)
-    p2p = pointwise_map(fmap, x, y)
-    params = {"method": "fmap", "refine": refine, **fmap.params}
+        fmap = zoomout(fmap, x, y, steps=steps, samples=samples, fixed=fixed)
+    p2p = pointwise_map(fmap, x, y, fixed=fixed)
+    stretch = map_stretch(p2p, x.mesh, y.mesh)
+    quality = {
+        "stretch": stretch,
+        "coverage": map_coverage(p2p, x.mesh),
+        "doubtful": bool(stretch > DOUBTFUL_STRETCH),
+    }
+    params = {
+        "method": "fmap",
+        "refine": refine,
+        **fmap.params,
+        "normalize": normalize,
+        "landmarks": 0 if fixed is None else len(fixed),
+        "quality": quality,
+    }
     return Correspondence(p2p, fmap, desc_x, desc_y, None, params)
+
+
+def choose_map(candidates: dict[str, Correspondence]) -> str:
+    """The name of the candidate map with the lowest stretch (truth-free; docs/matching.md).
+
+    Parameters
+    ----------
+    candidates : dict of str to Correspondence
+        Maps of one pair (e.g. ``{"lb": ..., "alb": ...}``) from :func:`match_fmap`.
+
+    Returns
+    -------
+    str
+    """
+    if not candidates:
+        raise ValueError("choose_map needs at least one candidate")
+    return min(candidates, key=lambda name: candidates[name].params["quality"]["stretch"])

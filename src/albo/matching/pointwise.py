@@ -41,7 +41,11 @@ def _nearest_rows(reference: np.ndarray, query: np.ndarray) -> np.ndarray:
 
 
 def pointwise_map(
-    fmap: FunctionalMap | np.ndarray, x: SpectralShape, y: SpectralShape
+    fmap: FunctionalMap | np.ndarray,
+    x: SpectralShape,
+    y: SpectralShape,
+    *,
+    fixed: np.ndarray | None = None,
 ) -> np.ndarray:
     """Nearest neighbours in the aligned spectral embedding: vertex of X for each vertex of Y.
 
@@ -57,6 +61,8 @@ def pointwise_map(
     fmap : FunctionalMap or ndarray, shape (k_y, k_x)
     x, y : SpectralShape
         Source and target, with at least k_x and k_y eigenpairs.
+    fixed : ndarray of int, shape (L, 2), optional
+        Landmarks (i_x, i_y): vertex i_y is matched to i_x whatever the embedding says.
 
     Returns
     -------
@@ -64,7 +70,10 @@ def pointwise_map(
     """
     matrix = _matrix(fmap)
     k_y, k_x = matrix.shape
-    return _nearest_rows(x.basis(k_x) @ matrix.T, y.basis(k_y)).astype(np.int64)
+    p2p = _nearest_rows(x.basis(k_x) @ matrix.T, y.basis(k_y)).astype(np.int64)
+    if fixed is not None and len(fixed):
+        p2p[fixed[:, 1]] = fixed[:, 0]
+    return p2p
 
 
 def fmap_from_pointwise(
@@ -141,6 +150,7 @@ def zoomout(
     steps: int = ZOOMOUT_STEPS,
     step: int = 1,
     samples: int | None = None,
+    fixed: np.ndarray | None = None,
 ) -> FunctionalMap:
     """ZoomOut: alternate point map and functional map while the bases grow by ``step``.
 
@@ -167,6 +177,9 @@ def zoomout(
         Basis growth per iteration.
     samples : int, optional
         Iterate on this many farthest-point samples per shape; default all vertices.
+    fixed : ndarray of int, shape (L, 2), optional
+        Landmarks (i_x, i_y) whose rows of every point map are fixed (and which join the
+        samples of a subsampled ZoomOut).
 
     Returns
     -------
@@ -180,12 +193,15 @@ def zoomout(
     basis_x, basis_y = x.basis(k_x + steps * step), y.basis(k_y + steps * step)  # or raise
     if samples is None:
         for iteration in range(1, steps + 1):
-            p2p = pointwise_map(matrix, x, y)
+            p2p = pointwise_map(matrix, x, y, fixed=fixed)
             matrix = fmap_from_pointwise(
                 p2p, x, y, k_x=k_x + iteration * step, k_y=k_y + iteration * step
             ).matrix
     elif steps:
         sub_x, sub_y = zoomout_samples(x.mesh, y.mesh, samples)
+        n_fixed = 0 if fixed is None else len(fixed)
+        if n_fixed:  # the landmarks are the last samples, matched to each other
+            sub_x, sub_y = np.r_[sub_x, fixed[:, 0]], np.r_[sub_y, fixed[:, 1]]
         basis_x, basis_y = basis_x[sub_x], basis_y[sub_y]
         # problems this small run slower on several threads, much slower on a busy machine
         with threadpool_limits(limits=1):
@@ -193,6 +209,8 @@ def zoomout(
                 matches = _nearest_rows(
                     basis_x[:, : matrix.shape[1]] @ matrix.T, basis_y[:, : matrix.shape[0]]
                 )
+                if n_fixed:
+                    matches[-n_fixed:] = np.arange(len(sub_x) - n_fixed, len(sub_x))
                 new_x, new_y = k_x + iteration * step, k_y + iteration * step
                 solution = np.linalg.lstsq(basis_y[:, :new_y], basis_x[matches, :new_x], rcond=None)
                 matrix = solution[0]
@@ -201,5 +219,6 @@ def zoomout(
         k_x=matrix.shape[1],
         k_y=matrix.shape[0],
         zoomout={"steps": steps, "step": step, "samples": samples},
+        **({"landmarks_fixed": len(fixed)} if fixed is not None and len(fixed) else {}),
     )
     return FunctionalMap(matrix, params)

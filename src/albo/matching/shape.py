@@ -11,7 +11,10 @@ import scipy.sparse as sp
 from albo.mesh import Mesh, MeshLike, as_mesh
 from albo.spectrum import Spectrum, eigen
 
-__all__ = ["SpectralShape", "spectral_shape"]
+__all__ = ["NORMALIZATIONS", "SpectralShape", "normalize_pair", "spectral_shape"]
+
+NORMALIZATIONS = ("each", "source", "none")
+"""Scale normalizations of a pair (:func:`normalize_pair`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,10 +57,40 @@ class SpectralShape:
         """The first ``k`` eigenvectors, shape (n, k); raises if fewer were computed."""
         if not 1 <= k <= self.spectrum.k:
             raise ValueError(
-                f"a basis of {k} functions needs k ≤ {self.spectrum.k} computed eigenpairs "
-                f"on {self.mesh.name or 'the shape'}: compute more eigenpairs"
+                f"a basis of {k} functions needs at least {k} computed eigenpairs, but "
+                f"{self.mesh.name or 'the shape'} has {self.spectrum.k}: compute more eigenpairs"
             )
         return self.spectrum.vectors[:, :k]
+
+    def scaled(self, factor: float) -> SpectralShape:
+        """The same shape with every length multiplied by ``factor``, centred at its centroid.
+
+        The vertices are moved to the area-weighted centroid and scaled; the eigenpairs and
+        the mass follow exactly (λ / factor², φ / factor, M · factor²), as they do for an
+        operator whose stiffness matrix does not change with scale (the cotangent LB, the
+        ALB with a dimensionless curvature scale).
+
+        Parameters
+        ----------
+        factor : float
+            Positive length factor.
+
+        Returns
+        -------
+        SpectralShape
+        """
+        if not (np.isfinite(factor) and factor > 0):
+            raise ValueError(f"a scale factor must be positive and finite, got {factor}")
+        weights = self.vertex_areas
+        centroid = weights @ self.mesh.vertices / weights.sum()
+        mesh = Mesh((self.mesh.vertices - centroid) * factor, self.mesh.faces, name=self.mesh.name)
+        spectrum = Spectrum(
+            self.spectrum.values / factor**2,
+            self.spectrum.vectors / factor,
+            self.spectrum.residuals,
+            dict(self.spectrum.params, length_scale=factor),
+        )
+        return SpectralShape(mesh, spectrum, sp.csr_matrix(self.mass * factor**2))
 
     def project(self, functions: np.ndarray, k: int) -> np.ndarray:
         """Coefficients Φₖᵀ M f of functions (n, p) on the first k eigenvectors, shape (k, p)."""
@@ -83,3 +116,31 @@ def spectral_shape(mesh: MeshLike, op: Any, k: int, **eigen_options: Any) -> Spe
     SpectralShape
     """
     return SpectralShape(as_mesh(mesh), eigen(op, k, **eigen_options), sp.csr_matrix(op.mass))
+
+
+def normalize_pair(
+    x: SpectralShape, y: SpectralShape, how: str = "each"
+) -> tuple[SpectralShape, SpectralShape]:
+    """Scale two shapes for matching (centred; see :meth:`SpectralShape.scaled`).
+
+    Parameters
+    ----------
+    x, y : SpectralShape
+        Source and target.
+    how : {"each", "source", "none"}, default "each"
+        ``"each"``: both to unit area (two complete shapes, as pyFM does); ``"source"``:
+        both by the source's area, so that X has unit area and a part Y keeps its share
+        (a part and its whole: normalizing the part on its own would inflate it);
+        ``"none"``: unchanged (the files' units).
+
+    Returns
+    -------
+    x, y : SpectralShape
+    """
+    if how not in NORMALIZATIONS:
+        raise ValueError(f"unknown normalization {how!r}; choose one of {NORMALIZATIONS}")
+    if how == "none":
+        return x, y
+    factor_x = 1 / np.sqrt(x.area)
+    factor_y = factor_x if how == "source" else 1 / np.sqrt(y.area)
+    return x.scaled(factor_x), y.scaled(factor_y)

@@ -116,8 +116,8 @@ class ShapePair:
         ``"holes"`` or ``"cuts"`` (SHREC'16 partial), ``"nonisometric"`` (KIDS: one kid's
         null shape to another's; FAUST_r: two people; TOSCA non-isometric: gorilla →
         human), ``"pose"`` also for FAUST_r within one person, or the SHREC'10 / KIDS
-        file type (``"isometry"``, ``"holes"``, ``"microholes"``, ``"scale"``, ``"localscale"``, ``"sampling"``,
-        ``"noise"``, ``"shotnoise"``, ``"topology"``).
+        file type (``"isometry"``, ``"holes"``, ``"microholes"``, ``"scale"``,
+        ``"localscale"``, ``"sampling"``, ``"noise"``, ``"shotnoise"``, ``"topology"``).
     strength : int
         SHREC'10 / KIDS strength level from the file name; 0 where the dataset has none
         (TOSCA poses, SHREC'16, KIDS cross-kid pairs).

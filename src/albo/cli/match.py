@@ -12,7 +12,10 @@ from albo.atomic import atomic_open
 from albo.cli._common import add_operator_arguments, build_operator, given_options, mesh_path
 from albo.cli.spectrum import Stages, add_eigen_arguments, eigenpairs
 
-__all__ = ["read_truth", "register", "run", "zoomout_samples_option"]
+__all__ = ["AREA_RATIO", "register", "run", "zoomout_samples_option"]
+
+AREA_RATIO = 1.3
+"""Area ratio above which ``albo match`` says that the pair looks partial (issue 19)."""
 
 DESCRIPTION = """\
 Match every vertex of TARGET to a vertex of SOURCE, from the eigenpairs of the chosen
@@ -25,11 +28,35 @@ Laplacian commutativity, descriptor commutativity and orientation terms, refined
 ZoomOut (Melzi et al. 2019), then nearest neighbours in the aligned spectral embedding
 (docs/matching.md); the map is also written as an .npz file.
 
+Without --operator, --method fmap computes the map on both the LB and the ALB basis and
+keeps the one whose point map tears fewer of TARGET's edges apart (the stretch, a
+truth-free criterion, printed with every map; above 3 the map is flagged as doubtful;
+docs/matching.md). Both shapes are scaled to unit area and centred first (--no-normalize
+keeps their units). --partial matches a part TARGET to its whole SOURCE (partial
+functional maps; both scaled by SOURCE's area). --landmarks adds known pairs: their wave
+kernels as descriptors, their rows fixed in ZoomOut.
+
 Writes a CSV with one row per TARGET vertex (target_vertex, source_vertex, 0-based).
-With --truth, prints the share of exactly matched vertices, the mean Euclidean and
-geodesic errors over √area(SOURCE) (heat-method geodesics on --error-samples farthest-point
-samples of SOURCE, Kim et al. 2011) and for --method nearest the hit ratios at 0.25 %, 0.5 % and
-1 % of the ranks (paper Fig. 7), and writes the cumulative geodesic error curve (CSV).
+With --truth, measures on the same ground-truth points (the truth rows at --error-samples
+farthest-point samples of SOURCE, the count is printed): the share matched exactly, the
+mean Euclidean and geodesic errors over √area(SOURCE) (heat-method geodesics, Kim et al.
+2011), with a .sym.vts beside SOURCE's .vts also the symmetric-aware error, and for
+--method nearest the hit ratios at 0.25 %, 0.5 % and 1 % of the ranks (paper Fig. 7);
+writes the cumulative geodesic error curve (CSV). A bad truth or landmark file is refused
+with its line before any eigenpairs are computed.
+"""
+
+EXAMPLES = """\
+examples:
+  albo match sample:wolf wolf2.off --method fmap --truth identity --png map.png
+      LB and ALB maps, the better kept; writes matches.csv, matches.npz,
+      matches_errors.csv, map.png and map_errors.png (existing files are overwritten)
+  albo match tr_reg_000.off tr_reg_010.off --method fmap \\
+      --truth tr_reg_000.vts:tr_reg_010.vts --landmarks landmarks.txt -o map.csv
+      FAUST_r pair with its .vts ground truth and five clicked landmarks
+  albo match horse.off cuts_horse_shape_1.off --method fmap --partial \\
+      --truth cuts_horse_shape_1.baryc_gt -o map.csv --curve c.csv --png m.png
+      a part (TARGET) matched to its whole (SOURCE), SHREC'16 partial ground truth
 """
 
 
@@ -39,6 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "match",
         help="correspondence TARGET → SOURCE by nearest descriptors or a functional map",
         description=DESCRIPTION,
+        epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("source", metavar="SOURCE", help="shape matched to (the null shape X)")
@@ -56,7 +84,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--truth",
         metavar="FILE",
         help="ground truth TARGET → SOURCE: a SHREC'10 .labels file, a SHREC'16 _ref.txt "
-        "file, or 'identity' for shapes with one vertex order (TOSCA poses, KIDS)",
+        "file, a SHREC'16 partial .baryc_gt file (indexes SOURCE's faces), a pair "
+        "SOURCE.vts:TARGET.vts (FAUST_r, TOSCA non-isometric; a SOURCE.sym.vts beside it adds "
+        "the symmetric-aware error), or 'identity' for shapes with one vertex order",
     )
     nearest = parser.add_argument_group("--method nearest")
     unset = argparse.SUPPRESS  # only the options given are passed on: the library's defaults
@@ -89,7 +119,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--orientation-weight", type=float, metavar="W", default=unset,
         help="weight of the orientation term (1; 0 lets symmetric shapes flip)",
     )  # fmt: skip
+    fmap.add_argument(
+        "--landmarks", metavar="FILE", default=None,
+        help="known pairs: two columns of 0-based vertex indices 'source target' per line, "
+        "or SOURCE.vts:TARGET.vts",
+    )  # fmt: skip
+    fmap.add_argument(
+        "--partial", action="store_true",
+        help="TARGET is a part of SOURCE (a scan with holes, a cut): partial functional maps",
+    )  # fmt: skip
+    fmap.add_argument(
+        "--no-normalize", dest="normalize", action="store_false",
+        help="keep the files' units (default: both shapes to unit area and centred; with "
+        "--partial both scaled by SOURCE's area)",
+    )  # fmt: skip
     add_operator_arguments(parser)
+    for action in parser._actions:  # fmap's default is the better of LB and ALB
+        if action.dest == "operator":
+            action.default = None
+            action.help = (
+                "alb, lb or kim (default: alb for --method nearest; for --method fmap both "
+                "lb and alb, the map with the lower stretch kept)"
+            )
     add_eigen_arguments(parser)
     parser.add_argument(
         "--error-samples",
@@ -150,29 +201,6 @@ def zoomout_samples_option(text: str) -> int | str | None:
     return value
 
 
-def read_truth(spec: str, n_target: int, n_source: int) -> np.ndarray:
-    """Ground-truth labels TARGET → SOURCE, shape (n_target,), −1 = no correspondent.
-
-    ``n_target`` and ``n_source`` are the vertex counts of the files, as the truth
-    file refers to them.
-    """
-    from albo.io import read_correspondence
-    from albo.matching import check_labels
-
-    if spec == "identity" and n_target != n_source:
-        raise ValueError(
-            f"--truth identity needs one vertex order, but TARGET has {n_target} "
-            f"vertices and SOURCE {n_source}"
-        )
-    path = None if spec == "identity" else Path(spec)
-    labels = check_labels(
-        read_correspondence(path, n_target, n_source), n_deformed=n_target, n_null=n_source
-    )
-    if not np.any(labels >= 0):
-        raise ValueError(f"{spec} gives no TARGET vertex a SOURCE correspondent")
-    return labels
-
-
 NEAREST_OPTIONS = {"kind": "--kind", "n_samples": "--samples"}
 FMAP_OPTIONS = {
     "k_x": "--size",
@@ -184,16 +212,60 @@ FMAP_OPTIONS = {
 
 
 def _check_options(args: argparse.Namespace) -> None:
+    """Refuse option combinations and values before any work, in the options' own terms."""
+    from albo.matching.fmap import DEFAULT_SIZE
+    from albo.matching.pointwise import ZOOMOUT_STEPS
+
     other = FMAP_OPTIONS if args.method == "nearest" else NEAREST_OPTIONS
     given = [flag for name, flag in other.items() if hasattr(args, name)]
+    if args.method == "nearest":
+        given += [
+            flag
+            for flag, value in (
+                ("--landmarks", args.landmarks),
+                ("--partial", args.partial),
+                ("--no-normalize", not args.normalize),
+            )
+            if value
+        ]
     if given:
         raise ValueError(f"{', '.join(given)} do(es) not apply to --method {args.method}")
-    if args.method == "nearest" and args.fmap is not None:
-        raise ValueError("--fmap needs --method fmap")
+    if args.method == "nearest":
+        if args.fmap is not None:
+            raise ValueError("--fmap needs --method fmap")
+        return
+    size = getattr(args, "k_x", DEFAULT_SIZE)
+    steps = getattr(args, "steps", ZOOMOUT_STEPS)
+    if size < 2:
+        raise ValueError(
+            f"--size must be ≥ 2 (the constant function and at least one more), got {size}"
+        )
+    if steps < 0:
+        raise ValueError(f"--steps must be ≥ 0 ZoomOut iterations, got {steps}")
+    refine = getattr(args, "refine", "zoomout")
+    needed = size + steps if refine == "zoomout" else size
+    if args.k < needed:
+        grown = f"--size {size} + --steps {steps}" if refine == "zoomout" else f"--size {size}"
+        raise ValueError(
+            f"--method fmap needs at least {grown} = {needed} eigenpairs (ZoomOut grows the "
+            f"basis from --size by one function per step), got -k {args.k}: raise -k to "
+            f"{needed} or lower --size / --steps"
+        )
 
 
-def _correspondence(args: argparse.Namespace, meshes: list, spectra: list, operators: list):
-    from albo.matching import SpectralShape, match_fmap, match_nearest
+def _operator_kinds(args: argparse.Namespace) -> list[str]:
+    """The operators to run: the one asked for, else ALB (nearest) or LB and ALB (fmap)."""
+    if args.operator is not None:
+        return [args.operator]
+    return ["lb", "alb"] if args.method == "fmap" else ["alb"]
+
+
+def _correspondence(
+    args: argparse.Namespace, meshes: list, spectra: list, operators: list, landmarks
+):
+    """One map from the spectra of one operator; fmap maps carry ``params["quality"]``."""
+    from albo.matching import SpectralShape, match_fmap, match_nearest, normalize_pair
+    from albo.matching.quality import DOUBTFUL_STRETCH, map_coverage, map_stretch
 
     if args.method == "nearest":
         return match_nearest(*spectra, **given_options(args, tuple(NEAREST_OPTIONS)))
@@ -204,7 +276,65 @@ def _correspondence(args: argparse.Namespace, meshes: list, spectra: list, opera
     options = given_options(args, tuple(FMAP_OPTIONS))
     if "samples_zoomout" in options:
         options["samples"] = options.pop("samples_zoomout")
-    return match_fmap(*shapes, **options)
+    if not args.partial:
+        normalize = "each" if args.normalize else "none"
+        return match_fmap(*shapes, landmarks=landmarks, normalize=normalize, **options)
+    from albo.matching.partial import match_partial
+
+    full, part = normalize_pair(*shapes, "source" if args.normalize else "none")
+    result = match_partial(full, part, landmarks=landmarks, **options)
+    if "quality" not in result.params:
+        stretch = map_stretch(result.p2p, full.mesh, part.mesh)
+        result.params["quality"] = {
+            "stretch": stretch,
+            "coverage": map_coverage(result.p2p, full.mesh),
+            "doubtful": bool(stretch > DOUBTFUL_STRETCH),
+        }
+    return result
+
+
+def _read_inputs(args: argparse.Namespace):
+    """Meshes, ground truth and landmarks, all checked before any eigenpair is computed."""
+    from albo.io import load_mesh, load_repaired, parse_mesh, read_landmarks, read_truth
+
+    (source, source_map), (target, target_map) = (
+        load_repaired(mesh_path(spec)) if args.repair else (load_mesh(mesh_path(spec)), None)
+        for spec in (args.source, args.target)
+    )
+    # the files' vertex counts: truth and landmarks index the files' vertices
+    n_source = source.n_vertices if source_map is None else len(source_map)
+    n_target = target.n_vertices if target_map is None else len(target_map)
+    truth = landmarks = None
+    if args.truth is not None:
+        faces = None
+        if str(args.truth).endswith(".baryc_gt"):
+            faces = parse_mesh(mesh_path(args.source)).faces  # the file's faces, no repair
+        truth = read_truth(args.truth, n_source, n_target, source_faces=faces)
+        if args.repair:
+            truth = truth.remap(source_map, target_map).check(target.n_vertices, source.n_vertices)
+    if args.landmarks is not None:
+        landmarks = read_landmarks(args.landmarks, n_source, n_target)
+        if args.repair:
+            pairs = np.column_stack([source_map[landmarks[:, 0]], target_map[landmarks[:, 1]]])
+            if np.any(pairs < 0):
+                raise ValueError(f"{args.landmarks}: a landmark vertex was removed by --repair")
+            landmarks = pairs
+    return source, target, truth, landmarks
+
+
+def _area_notice(args: argparse.Namespace, source, target) -> None:
+    """Say when the areas differ enough for the pair to look partial (not with --partial)."""
+    if args.method != "fmap" or args.partial:
+        return
+    ratio = max(source.area, target.area) / min(source.area, target.area)
+    if ratio > AREA_RATIO:
+        smaller = "TARGET" if target.area < source.area else "SOURCE"
+        args.console.note(
+            f"the areas differ by {ratio:.3g}× ({smaller} is smaller): if {smaller} is a part "
+            "of the other shape, match WHOLE PART with --partial (WHOLE as SOURCE; both are "
+            "then scaled by the whole's area); if they differ only in units, this map is fine "
+            "(both were scaled to unit area)"
+        )
 
 
 def _sibling(path: str, suffix: str) -> Path:
@@ -213,37 +343,43 @@ def _sibling(path: str, suffix: str) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Compute both spectra, match, write the outputs, report."""
-    from albo.io import load_mesh, load_repaired, remap_labels
+    """Compute the spectra, match (choosing the basis for fmap), write the outputs, report."""
+    from albo.matching import choose_map
 
     _check_options(args)
-    stages = Stages(
-        ["loading meshes", "source spectrum", "target spectrum", "matching", "saving"],
-        "albo match",
-        console=args.console,
-    )
+    if args.partial:
+        try:
+            import albo.matching.partial  # noqa: F401
+        except ImportError as exc:
+            raise ValueError(
+                "--partial needs albo.matching.partial, which this albo does not have"
+            ) from exc
+    kinds = _operator_kinds(args)
+    names = ["loading meshes and truth"]
+    for kind in kinds:
+        names += [f"source spectrum ({kind})", f"target spectrum ({kind})", f"matching ({kind})"]
+    names += ["evaluating", "saving"]
+    stages = Stages(names, "albo match", console=args.console)
     try:
-        with stages.stage("loading meshes"):
-            (source, source_map), (target, target_map) = (
-                load_repaired(mesh_path(spec))
-                if args.repair
-                else (load_mesh(mesh_path(spec)), None)
-                for spec in (args.source, args.target)
-            )
-            truth = None
-            if args.truth is not None:
-                if args.repair:  # the truth refers to the files' vertices
-                    file_truth = read_truth(args.truth, len(target_map), len(source_map))
-                    truth = remap_labels(file_truth, source_map, target_map)
-                else:
-                    truth = read_truth(args.truth, target.n_vertices, source.n_vertices)
-        spectra, operators = [], []
-        for name, mesh in (("source", source), ("target", target)):
-            with stages.stage(f"{name} spectrum"):
-                operators.append(build_operator(mesh, args))
-                spectra.append(eigenpairs(mesh, operators[-1], args))
-        with stages.stage("matching"):
-            correspondence = _correspondence(args, [source, target], spectra, operators)
+        with stages.stage("loading meshes and truth"):
+            source, target, truth, landmarks = _read_inputs(args)
+        _area_notice(args, source, target)
+        candidates, spectra_of = {}, {}
+        for kind in kinds:
+            spectra, operators = [], []
+            options = argparse.Namespace(**{**vars(args), "operator": kind})
+            for name, mesh in (("source", source), ("target", target)):
+                with stages.stage(f"{name} spectrum ({kind})"):
+                    operators.append(build_operator(mesh, options))
+                    spectra.append(eigenpairs(mesh, operators[-1], args))
+            with stages.stage(f"matching ({kind})"):
+                candidates[kind] = _correspondence(
+                    args, [source, target], spectra, operators, landmarks
+                )
+            spectra_of[kind] = spectra
+        chosen = choose_map(candidates) if len(candidates) > 1 else kinds[0]
+        correspondence = candidates[chosen]
+        with stages.stage("evaluating"):
             summary = curve = None
             if truth is not None:
                 from albo.evaluation.geodesic import correspondence_summary
@@ -254,16 +390,45 @@ def run(args: argparse.Namespace) -> int:
             written = _save(args, source, target, correspondence, curve)
     finally:
         stages.close()
-    operator = spectra[0].params["operator"].get("kind", "?")
+    method = "partial functional map" if args.partial else args.method
     print(
         f"{target.name or args.target} → {source.name or args.source}: "
-        f"{target.n_vertices} vertices matched by {args.method} "
-        f"({args.k} eigenpairs, {operator})"
+        f"{target.n_vertices} vertices matched by {method} "
+        f"({args.k} eigenpairs, {chosen})"
     )
+    _print_quality(candidates, chosen, correspondence)
     if summary is not None:
+        print(
+            f"errors over {summary['evaluated_points']} of {summary['truth_points']} ground-truth "
+            "points (those at farthest-point samples of SOURCE), the same points for every "
+            "figure; lengths over √area(SOURCE):"
+        )
         print(json.dumps(summary, indent=2))
     print("wrote " + ", ".join(str(path) for path in written))
     return 0
+
+
+def _print_quality(candidates: dict, chosen: str, correspondence) -> None:
+    """The truth-free criterion of every map computed, and which was kept."""
+    quality = {kind: c.params.get("quality") for kind, c in candidates.items()}
+    if not any(quality.values()):
+        return
+    parts = [f"{kind} {q['stretch']:.3g}" for kind, q in quality.items() if q]
+    kept = f", {chosen} kept" if len(candidates) > 1 else ""
+    print(f"stretch (truth-free; ≈1 for a continuous map): {', '.join(parts)}{kept}")
+    if quality[chosen] and quality[chosen]["doubtful"]:
+        from albo.matching.quality import DOUBTFUL_STRETCH
+
+        print(
+            f"warning: the map looks doubtful (stretch above {DOUBTFUL_STRETCH:g}: it tears "
+            "the surface apart somewhere); try --landmarks, another --operator, or --partial"
+        )
+    indicator = getattr(correspondence, "indicator", None)
+    if indicator is not None:
+        print(
+            f"estimated matched part of SOURCE: {float(np.mean(indicator > 0.5)):.1%} of "
+            "its vertices"
+        )
 
 
 def _save(args: argparse.Namespace, source, target, correspondence, curve) -> list:
@@ -279,7 +444,7 @@ def _save(args: argparse.Namespace, source, target, correspondence, curve) -> li
             header="target_vertex,source_vertex", comments="",
         )  # fmt: skip
     written = [args.output]
-    if correspondence.fmap is not None:
+    if getattr(correspondence.fmap, "save", None) is not None:
         path = args.fmap or _sibling(args.output, ".npz")
         correspondence.fmap.save(path)
         written.append(path)
@@ -294,7 +459,8 @@ def _save(args: argparse.Namespace, source, target, correspondence, curve) -> li
         with atomic_open(path, "w") as handle:
             np.savetxt(
                 handle, np.column_stack([ERROR_THRESHOLDS, curve]), delimiter=",",
-                header="geodesic_error_over_sqrt_area,share_of_vertices", comments="",
+                header="geodesic_error_over_sqrt_area_of_source,share_of_evaluated_points",
+                comments="",
             )  # fmt: skip
         written.append(path)
     if args.png:
@@ -307,7 +473,8 @@ def _save(args: argparse.Namespace, source, target, correspondence, curve) -> li
             path = _sibling(args.png, "_errors.png")
             viz.plot_curves(
                 ERROR_THRESHOLDS, {args.method: curve}, path,
-                "geodesic error / √area", "share of vertices",
+                "geodesic error / √area(SOURCE)", "share of evaluated ground-truth points",
+                title=f"{target.name or 'TARGET'} → {source.name or 'SOURCE'}",
             )  # fmt: skip
             written.append(path)
     return written

@@ -42,6 +42,7 @@ __all__ = [
     "load_vts",
     "read_barycentric",
     "read_correspondence",
+    "read_landmarks",
     "read_truth",
     "read_vts_pair",
     "remap_labels",
@@ -643,3 +644,49 @@ def read_truth(
         )
         truth = GroundTruth.from_labels(labels, Path(spec).name)
     return truth.check(n_target, n_source)
+
+
+def read_landmarks(spec: str | Path, n_source: int, n_target: int) -> np.ndarray:
+    """Landmark pairs (i_source, i_target), 0-based, from a file or a ``.vts`` pair.
+
+    Parameters
+    ----------
+    spec : str or Path
+        A text file of two columns of **0-based** vertex indices (source, target), one
+        landmark per line (``#`` comments allowed), or ``A.vts:B.vts`` (every row of the
+        two files, 1-based as ``.vts`` files are).
+    n_source, n_target : int
+        Vertex counts of the source and target files.
+
+    Returns
+    -------
+    ndarray of int64, shape (L, 2)
+
+    Raises
+    ------
+    CorrespondenceError
+        Naming the file, the line and the problem.
+    """
+    pair = vts_pair_spec(str(spec))
+    if pair is not None:
+        truth = read_vts_pair(*pair, n_source, n_target, symmetric=False)
+        return np.column_stack([truth.source, truth.target])
+    path = Path(spec)
+    table, lines = _read_table(
+        path, 2, "a landmark file holds two 0-based vertex indices 'source target' per line"
+    )
+    for column, owner, n in ((0, "SOURCE", n_source), (1, "TARGET", n_target)):
+        bad = np.flatnonzero((table[:, column] < 0) | (table[:, column] >= n))
+        if bad.size:
+            raise CorrespondenceError(
+                f"{path}: line {lines[bad[0]]}: {owner} vertex {table[bad[0], column]} is not "
+                f"in 0..{n - 1} (landmark files are 0-based; {owner} has {n} vertices)"
+            )
+    _, first = np.unique(table[:, 1], return_index=True)
+    if len(first) != len(table):
+        repeated = np.setdiff1d(np.arange(len(table)), first)[0]
+        raise CorrespondenceError(
+            f"{path}: line {lines[repeated]}: TARGET vertex {table[repeated, 1]} already has a "
+            "landmark on an earlier line"
+        )
+    return table

@@ -97,7 +97,12 @@ def test_options_of_the_other_method_are_refused(tmp_path, capsys):
 def test_too_few_eigenpairs_for_zoomout_is_a_clear_error(tmp_path, capsys):
     argv = ["match", "sample:wolf", "sample:wolf", "--method", "fmap", "-k", "40"]
     assert main(argv + ["-o", str(tmp_path / "m.csv")]) == 1
-    assert "compute more eigenpairs" in capsys.readouterr().err
+    error = capsys.readouterr().err  # issue 21 item 7: in the options' terms, before any work
+    assert "needs at least --size 35 + --steps 15 = 50 eigenpairs" in error
+    assert "got -k 40" in error and "raise -k to 50" in error
+    argv += ["--size", "0"]
+    assert main(argv + ["-o", str(tmp_path / "m.csv")]) == 1
+    assert "--size must be ≥ 2" in capsys.readouterr().err
 
 
 def test_help_states_the_library_defaults(capsys):

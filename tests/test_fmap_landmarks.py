@@ -1,0 +1,72 @@
+"""Scale normalization, landmarks and the truth-free map quality of ``albo.matching``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import albo
+from albo.matching import (
+    choose_map,
+    landmark_wks,
+    map_coverage,
+    map_stretch,
+    match_fmap,
+    normalize_pair,
+    spectral_shape,
+)
+from test_match_cli_truth import lumpy_shape
+
+
+@pytest.fixture(scope="module")
+def lumpy():
+    mesh = lumpy_shape()
+    return mesh, spectral_shape(mesh, albo.laplacian(mesh), 40)
+
+
+def test_scaled_shape_equals_the_eigenpairs_of_the_scaled_mesh(lumpy):
+    mesh, shape = lumpy
+    big = albo.Mesh(2.5 * mesh.vertices + 7.0, mesh.faces)
+    direct = spectral_shape(big, albo.laplacian(big), 40)
+    scaled = shape.scaled(2.5)
+    np.testing.assert_allclose(
+        scaled.spectrum.values, direct.spectrum.values, rtol=1e-8, atol=1e-12
+    )
+    np.testing.assert_allclose(scaled.area, direct.area, rtol=1e-12)
+    # the same eigenvectors up to sign (the spectrum's sign rule may differ)
+    overlap = np.abs(np.sum(scaled.spectrum.vectors * (direct.mass @ direct.spectrum.vectors), 0))
+    assert np.all(overlap[:10] > 1 - 1e-6)
+    np.testing.assert_allclose(scaled.vertex_areas @ scaled.mesh.vertices, 0, atol=1e-12)
+    unit_x, unit_y = normalize_pair(shape, direct, "each")
+    assert unit_x.area == pytest.approx(1) and unit_y.area == pytest.approx(1)
+    together_x, together_y = normalize_pair(shape, direct, "source")
+    assert together_x.area == pytest.approx(1) and together_y.area == pytest.approx(2.5**2)
+
+
+def test_landmark_wks_follows_a_vertex_permutation(lumpy):
+    mesh, shape = lumpy
+    permutation = np.random.default_rng(0).permutation(mesh.n_vertices)
+    copy = albo.Mesh(mesh.vertices[permutation], np.argsort(permutation)[mesh.faces])
+    other = spectral_shape(copy, albo.laplacian(copy), 40)
+    landmarks = np.array([3, 200, 500])
+    ours = landmark_wks(shape.spectrum, landmarks)
+    theirs = landmark_wks(other.spectrum, np.argsort(permutation)[landmarks])
+    assert ours.shape == (mesh.n_vertices, 3 * 20)
+    np.testing.assert_allclose(theirs, ours[permutation], rtol=1e-6, atol=1e-9)
+
+
+def test_landmark_rows_are_fixed_and_the_quality_is_reported(lumpy):
+    mesh, shape = lumpy
+    exact = match_fmap(shape, shape, k_x=20, steps=10)
+    assert np.array_equal(exact.p2p, np.arange(mesh.n_vertices))
+    assert exact.params["quality"]["stretch"] == pytest.approx(1.0)
+    assert exact.params["quality"]["coverage"] == pytest.approx(1.0)
+    assert not exact.params["quality"]["doubtful"] and exact.params["landmarks"] == 0
+    wrong = match_fmap(shape, shape, k_x=20, steps=10, landmarks=[(0, 100), (7, 7)])
+    assert wrong.p2p[100] == 0 and wrong.p2p[7] == 7  # the rows given are kept
+    assert wrong.params["landmarks"] == 2
+    noisy = np.random.default_rng(1).integers(0, mesh.n_vertices, mesh.n_vertices)
+    assert map_stretch(noisy, mesh, mesh) > 5 and map_coverage(noisy, mesh) < 0.8
+    assert choose_map({"exact": exact, "wrong": wrong}) == "exact"
+    with pytest.raises(ValueError, match="landmark 0: target vertex 9999 is not in"):
+        match_fmap(shape, shape, landmarks=[(0, 9999)])

@@ -6,6 +6,7 @@ small asymmetric shape (642 vertices) against a vertex-permuted, rescaled copy o
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import re
 import subprocess
@@ -102,20 +103,29 @@ def test_bad_truth_landmarks_and_sizes_are_refused_before_any_work(pair, argv, m
     assert not (folder / "m.csv").exists()
 
 
-def test_partial_matches_a_cut_back_to_its_whole(pair):
+def test_partial_matches_a_cut_back_to_its_whole_from_a_baryc_gt(tmp_path, wolf):
+    """Must-hold 6: ``albo match FULL PART --partial --truth PART.baryc_gt -o --curve --png``."""
     pytest.importorskip("albo.matching.partial")
     pytest.importorskip("potpourri3d")
-    folder, _ = pair
-    whole = albo.load_mesh(folder / "a.off")
-    part = whole.submesh(np.all(whole.vertices[whole.faces, 0] < 0.4, axis=1))  # cut an end
-    albo.save_mesh(folder / "part.off", part.mesh)
-    kept = np.flatnonzero(part.index_map >= 0)
-    labels = np.empty(part.mesh.n_vertices, dtype=np.int64)
-    labels[part.index_map[kept]] = kept
-    np.savetxt(folder / "part.labels", labels + 1, fmt="%d")
-    done = albo_match(
-        "a.off", "part.off", "--method", "fmap", "--partial", "--truth", "part.labels",
-        "-k", "60", "-o", "map.csv", "--curve", "c.csv", cwd=folder,
-    )  # fmt: skip
+    along = wolf.vertices[:, 1]  # wolf0 without its 30 % extreme along the body axis
+    part = wolf.submesh(np.all(wolf.vertices[wolf.faces][:, :, 1] < np.quantile(along, 0.7), 1))
+    albo.save_mesh(tmp_path / "part.off", part.mesh)
+    kept = np.flatnonzero(part.index_map >= 0)  # part vertex i is wolf vertex kept[i]
+    # SHREC'16 partial truth: a wolf face holding each vertex, weight 1 on that corner
+    faces = wolf.faces
+    first_face = np.empty(wolf.n_vertices, dtype=np.int64)
+    first_face[faces[::-1].ravel()] = np.repeat(np.arange(len(faces))[::-1], 3)
+    corner = np.argmax(faces[first_face[kept]] == kept[:, None], axis=1)
+    weights = np.eye(3)[corner]
+    table = np.column_stack([first_face[kept] + 1, weights])
+    np.savetxt(tmp_path / "part.baryc_gt", table, fmt=["%d", "%g", "%g", "%g"])
+    albo.save_mesh(tmp_path / "wolf.off", wolf)
+    argv = ["wolf.off", "part.off", "--method", "fmap", "--partial", "--operator", "lb"]
+    argv += ["--truth", "part.baryc_gt", "-k", "130", "-o", "map.csv", "--curve", "c.csv"]
+    rendering = importlib.util.find_spec("pyvista") is not None
+    done = albo_match(*argv, *(["--png", "m.png"] if rendering else []), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
+    assert "partial functional map" in done.stdout and "estimated matched part" in done.stdout
     assert summary(done.stdout)["mean_geodesic_error"] <= 0.01
+    assert (tmp_path / "map.csv").is_file() and (tmp_path / "c.csv").is_file()
+    assert not rendering or (tmp_path / "m_errors.png").is_file()

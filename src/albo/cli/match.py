@@ -234,6 +234,11 @@ def _check_options(args: argparse.Namespace) -> None:
         if args.fmap is not None:
             raise ValueError("--fmap needs --method fmap")
         return
+    if args.partial:  # the partial method sets its own basis sizes and refinement
+        given = [f for n, f in FMAP_OPTIONS.items() if hasattr(args, n) and n != "samples_zoomout"]
+        if given:
+            raise ValueError(f"{', '.join(given)} do(es) not apply to --partial")
+        return
     size = getattr(args, "k_x", DEFAULT_SIZE)
     steps = getattr(args, "steps", ZOOMOUT_STEPS)
     if size < 2:
@@ -282,7 +287,7 @@ def _correspondence(
     from albo.matching.partial import match_partial
 
     full, part = normalize_pair(*shapes, "source" if args.normalize else "none")
-    result = match_partial(full, part, landmarks=landmarks, **options)
+    result = match_partial(full, part, landmarks=landmarks, **options)  # only --zoomout-samples
     if "quality" not in result.params:
         stretch = map_stretch(result.p2p, full.mesh, part.mesh)
         result.params["quality"] = {

@@ -73,7 +73,7 @@ def test_vts_truth_landmarks_and_basis_choice_on_a_rescaled_permuted_copy(pair):
     assert report["truth_points"] == 200 and report["evaluated_points"] == 200
     assert report["exact_share"] == 1.0 and report["mean_geodesic_error"] == 0.0
     assert "stretch (truth-free" in done.stdout and "kept" in done.stdout  # lb and alb
-    assert "areas differ by 2.56×" in done.stderr and "--partial" in done.stderr
+    assert "looks partial" not in done.stderr  # 2.56× the area, but closed: not a part
     curve = np.loadtxt(folder / "c.csv", delimiter=",", skiprows=1)
     assert np.all(curve[:, 1] == 1.0)
     assert "share_of_evaluated_points" in (folder / "c.csv").read_text().splitlines()[0]
@@ -129,3 +129,15 @@ def test_partial_matches_a_cut_back_to_its_whole_from_a_baryc_gt(tmp_path, wolf)
     assert summary(done.stdout)["mean_geodesic_error"] <= 0.01
     assert (tmp_path / "map.csv").is_file() and (tmp_path / "c.csv").is_file()
     assert not rendering or (tmp_path / "m_errors.png").is_file()
+
+
+def test_a_part_matched_as_a_whole_is_said_to_look_partial(pair):
+    folder, _ = pair
+    whole = albo.load_mesh(folder / "a.off")
+    part = whole.submesh(np.all(whole.vertices[whole.faces, 0] < 0.2, axis=1))
+    albo.save_mesh(folder / "part.off", part.mesh)
+    done = albo_match(
+        "a.off", "part.off", "--method", "fmap", "--operator", "lb", "-k", "50", cwd=folder
+    )
+    assert done.returncode == 0, done.stderr
+    assert "the pair looks partial" in done.stderr and "with --partial" in done.stderr

@@ -327,18 +327,30 @@ def _read_inputs(args: argparse.Namespace):
     return source, target, truth, landmarks
 
 
+def _boundary_share(mesh) -> float:
+    """Boundary length over √area: 0 for a closed surface, large for a cut or a scan."""
+    edges = mesh.boundary_edges
+    length = np.linalg.norm(mesh.vertices[edges[:, 0]] - mesh.vertices[edges[:, 1]], axis=1)
+    return float(length.sum() / np.sqrt(mesh.area))
+
+
 def _area_notice(args: argparse.Namespace, source, target) -> None:
-    """Say when the areas differ enough for the pair to look partial (not with --partial)."""
+    """Say when the pair looks partial: areas differ by > AREA_RATIO and the smaller is open.
+
+    The boundary condition keeps complete pairs quiet: FAUST_r and TOSCA non-isometric pairs
+    differ in area by up to 1.37× and 1.46× but are closed (docs/matching.md).
+    """
     if args.method != "fmap" or args.partial:
         return
     ratio = max(source.area, target.area) / min(source.area, target.area)
-    if ratio > AREA_RATIO:
-        smaller = "TARGET" if target.area < source.area else "SOURCE"
+    small, large = (target, source) if target.area < source.area else (source, target)
+    if ratio > AREA_RATIO and _boundary_share(small) > _boundary_share(large):
+        smaller = "TARGET" if small is target else "SOURCE"
         args.console.note(
-            f"the areas differ by {ratio:.3g}× ({smaller} is smaller): if {smaller} is a part "
-            "of the other shape, match WHOLE PART with --partial (WHOLE as SOURCE; both are "
-            "then scaled by the whole's area); if they differ only in units, this map is fine "
-            "(both were scaled to unit area)"
+            f"the pair looks partial: the areas differ by {ratio:.3g}× and {smaller}, the "
+            "smaller, has more boundary; if it is a part of the other shape, match WHOLE PART "
+            "with --partial (WHOLE as SOURCE; both then scaled by the whole's area); "
+            "otherwise this map stands (both were scaled to unit area)"
         )
 
 

@@ -15,8 +15,9 @@ For each pair (source X = the collection's null / full shape, target Y) found by
   ``--operator`` is not given;
 - ``multi-angle``: LB basis with ``albo.descriptors.multi_angle`` (4 angles, 64 eigenpairs,
   25 WKS energies, every 5th kept);
-- ``LB + 5 lm``, ``ALB + 5 lm`` (and 10): landmarks taken from the ground truth (its rows at
-  5 / 10 farthest-point samples of X), as descriptors and fixed rows in ZoomOut;
+- ``LB + 5 lm``, ``ALB + 5 lm`` (and 10): landmarks taken from the ground truth (5 / 10 of its
+  rows, farthest-point samples of their true points on X), as descriptors and fixed rows in
+  ZoomOut;
   ``choice + 5 lm`` picks between the two by stretch;
 - ``partial LB``, ``partial ALB``: ``albo.matching.partial.match_partial`` when the module
   exists, on the part and its whole scaled together by the whole's area (SHREC'16 partial).
@@ -106,11 +107,15 @@ def run_pyfm(source, target):
 
 
 def landmark_rows(source, truth, count: int) -> np.ndarray:
-    """(i_x, i_y) pairs of the truth rows at ``count`` farthest-point samples of X."""
-    from albo.evaluation.geodesic import evaluated_rows
-
-    rows = evaluated_rows(source, truth, count, seed=1)
-    pairs = np.column_stack([truth.source[rows], truth.target[rows]])
+    """(i_x, i_y) of ``count`` truth rows spread over X: farthest-point sampling (Euclidean)
+    of the rows' true points, from the row whose point is farthest from their centroid."""
+    points = source.vertices[truth.source]
+    chosen = [int(np.argmax(np.sum((points - points.mean(axis=0)) ** 2, axis=1)))]
+    distance = np.sum((points - points[chosen[0]]) ** 2, axis=1)
+    while len(chosen) < count:
+        chosen.append(int(np.argmax(distance)))
+        distance = np.minimum(distance, np.sum((points - points[chosen[-1]]) ** 2, axis=1))
+    pairs = np.column_stack([truth.source[chosen], truth.target[chosen]])
     _, first = np.unique(pairs[:, 1], return_index=True)  # one landmark per target vertex
     return pairs[np.sort(first)]
 
@@ -198,6 +203,7 @@ def run_pair(collection: str, pair, methods: set[str]) -> dict:
         "evaluated": len(rows),
         "truth_rows": truth.n_rows,
         "basis_seconds": basis_seconds,
+        "landmarks": {c: landmark_rows(source, truth, c).tolist() for c in (5, 10)},
         "load": os.getloadavg()[0],
         "methods": {
             n: {
@@ -248,9 +254,7 @@ def summarize(path: str, png_dir: str) -> None:
                 for n in symmetric
             ]
             print("symmetric-aware means: " + ", ".join(cells))
-        curves = {
-            n: np.mean([r["methods"][n]["curve"] for r in members], axis=0) for n in names
-        }
+        curves = {n: np.mean([r["methods"][n]["curve"] for r in members], axis=0) for n in names}
         png = os.path.join(png_dir, f"correspondence_{collection}.png")
         viz.plot_curves(
             ERROR_THRESHOLDS, curves, png, "geodesic error / √area(source)",

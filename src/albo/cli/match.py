@@ -415,10 +415,13 @@ def run(args: argparse.Namespace) -> int:
     )
     _print_quality(candidates, chosen, correspondence)
     if summary is not None:
+        besides = ""
+        if args.method == "nearest":
+            besides = " but the hit ratios (ranks of 1,000 farthest-point samples, paper Fig. 7)"
         print(
             f"errors over {summary['evaluated_points']} of {summary['truth_points']} ground-truth "
             "points (those at farthest-point samples of SOURCE), the same points for every "
-            "figure; lengths over √area(SOURCE):"
+            f"figure{besides}; lengths over √area(SOURCE):"
         )
         print(json.dumps(summary, indent=2))
     print("wrote " + ", ".join(str(path) for path in written))

@@ -30,7 +30,7 @@ ZoomOut (Melzi et al. 2019), then nearest neighbours in the aligned spectral emb
 
 Without --operator, --method fmap computes the map on both the LB and the ALB basis and
 keeps the one whose point map tears fewer of TARGET's edges apart (the stretch, a
-truth-free criterion, printed with every map; above 3 the map is flagged as doubtful;
+truth-free criterion, printed with every map; above 1.5 the map is flagged as doubtful;
 docs/matching.md). Both shapes are scaled to unit area and centred first (--no-normalize
 keeps their units). --partial matches a part TARGET to its whole SOURCE (partial
 functional maps; both scaled by SOURCE's area). --landmarks adds known pairs: their wave

@@ -16,7 +16,7 @@ from albo.mesh import MeshLike, as_mesh
 
 __all__ = ["DOUBTFUL_STRETCH", "map_coverage", "map_stretch"]
 
-DOUBTFUL_STRETCH = 3.0
+DOUBTFUL_STRETCH = 1.5
 """Stretch above which a map is flagged as doubtful (measurements in docs/matching.md)."""
 
 

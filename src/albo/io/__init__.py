@@ -1,7 +1,8 @@
 """Reading and writing every file format albo knows: meshes and ground-truth correspondences.
 
 - :mod:`albo.io.meshes`: OFF (standard and the SHREC'10 variant), OBJ, PLY, STL.
-- :mod:`albo.io.correspondence`: ``.labels``, ``_ref.txt``, ``.baryc_gt``.
+- :mod:`albo.io.correspondence`: ``.labels``, ``_ref.txt``, ``.baryc_gt``, ``.vts`` pairs and
+  the one ground-truth type :class:`GroundTruth` (:func:`read_truth`).
 - :mod:`albo.io.points`: point clouds (vertex-only ``.ply``, ``.xyz``/``.pts``/``.txt``,
   ``.npy``, or a mesh file's vertices).
 
@@ -10,14 +11,23 @@
 
 from albo.io.correspondence import (
     BARYCENTRIC_SUFFIX,
+    SYMMETRIC_VTS_SUFFIX,
+    VTS_SUFFIX,
     WEIGHT_TOLERANCE,
     Barycentric,
     CorrespondenceError,
+    GroundTruth,
     load_labels,
     load_ref,
+    load_vts,
     read_barycentric,
     read_correspondence,
+    read_landmarks,
+    read_truth,
+    read_vts_pair,
     remap_labels,
+    symmetric_vts,
+    vts_pair_spec,
 )
 from albo.io.meshes import (
     READ_FORMATS,
@@ -37,23 +47,32 @@ __all__ = [
     "BARYCENTRIC_SUFFIX",
     "READ_FORMATS",
     "SAMPLES",
+    "SYMMETRIC_VTS_SUFFIX",
+    "VTS_SUFFIX",
     "WEIGHT_TOLERANCE",
     "WRITE_FORMATS",
     "POINT_FORMATS",
     "Barycentric",
     "CorrespondenceError",
+    "GroundTruth",
     "load_labels",
     "is_point_file",
     "load_mesh",
     "load_points",
     "load_ref",
     "load_repaired",
+    "load_vts",
     "mesh_file",
     "off_vertex_count",
     "parse_mesh",
     "read_barycentric",
     "read_correspondence",
+    "read_landmarks",
+    "read_truth",
+    "read_vts_pair",
     "remap_labels",
     "sample_path",
     "save_mesh",
+    "symmetric_vts",
+    "vts_pair_spec",
 ]

@@ -6,7 +6,8 @@
 - :mod:`albo.matching.terms`, :mod:`albo.matching.fmap`: functional maps by least squares
   (``docs/matching.md``);
 - :mod:`albo.matching.pointwise`: point maps ↔ functional maps, ZoomOut;
-- :mod:`albo.matching.pipeline`: the whole nearest-descriptor and functional-map pipelines.
+- :mod:`albo.matching.pipeline`: the whole nearest-descriptor and functional-map pipelines;
+- :mod:`albo.matching.partial`: a part matched to its full shape (partial functional maps).
 
 Correspondences follow the SHREC'10 convention used everywhere in albo: one entry per
 vertex of the target (deformed) shape Y, the 0-based vertex of the source (null) shape X,
@@ -28,6 +29,7 @@ from albo.matching.nearest import (
     farthest_point_sampling,
     match_descriptors,
 )
+from albo.matching.partial import match_partial, part_indicator, partial_wks
 from albo.matching.pipeline import (
     FULL_ZOOMOUT_UP_TO,
     ZOOMOUT_SAMPLES,
@@ -68,6 +70,9 @@ __all__ = [
     "match_descriptors",
     "match_fmap",
     "match_nearest",
+    "match_partial",
+    "part_indicator",
+    "partial_wks",
     "pointwise_map",
     "spectral_shape",
     "zoomout",

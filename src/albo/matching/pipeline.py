@@ -68,6 +68,10 @@ class Correspondence:
         Descriptor distance (``match_nearest``; see :data:`albo.matching.nearest.METRICS`).
     params : dict
         JSON-serializable settings.
+    indicator : ndarray of float64, shape (n_x,), or None
+        For a part Y matched to a full shape X (:func:`~albo.matching.match_partial`): the
+        part of X that Y covers, a 0/1 mask (1 = matched) of area ≈ area(Y); None for
+        complete shapes.
     """
 
     p2p: np.ndarray
@@ -76,6 +80,7 @@ class Correspondence:
     desc_y: np.ndarray
     metric: str | None = None
     params: dict[str, Any] = field(default_factory=dict)
+    indicator: np.ndarray | None = None
 
 
 def descriptor_pair(

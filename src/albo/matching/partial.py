@@ -1,0 +1,446 @@
+"""Part-to-whole matching: partial functional maps with a part indicator on the full shape.
+
+After Rodolà, Cosmo, Bronstein, Torsello, Cremers, "Partial Functional Correspondence"
+(CGF 2017, PFM). The full shape X holds n_x vertices, the part Y n_y, and the map goes, as
+everywhere in albo, from Y to X: ``p2p[i]`` is the vertex of the full shape matched to
+vertex i of the part; the functional map C (k_y, k_x) carries functions on the full shape
+to functions on the part (restriction to the part).
+
+The method (``docs/matching.md``, § Partial matching):
+
+1. **Rectangular functional map.** By Weyl's law the j-th eigenvalue of the part is close
+   to the (j / r)-th of the full shape, r = area(Y) / area(X), so the map of the part's
+   k_y first functions needs about k_y / r functions of the full shape: C is rectangular,
+   with k_x = k_y / r, and its non-zero coefficients lie along a slanted diagonal of slope
+   r. The Laplacian commutativity mask of :func:`~albo.matching.functional_map`, built on
+   the two spectra, carries that slope; the first column (the constant) is fixed to
+   √r e₁, exactly the restriction of the constant to the part.
+2. **Part indicator** v on the full shape (alternating with 1). The descriptor term
+   ‖C A(v) − B‖ compares the part's descriptors B with the full shape's restricted to the
+   estimated part, A(v) = Φₓᵀ Mₓ diag(v) Fₓ (PFM's data term, here in the direction
+   full → part). v is the relaxation of PFM's area-constrained, perimeter-regularized
+   indicator used by this module: the area pushed onto the full shape by the current point
+   map, smoothed by a heat filter on the full basis (a Dirichlet, i.e. H¹, penalty instead
+   of PFM's total variation), and thresholded where the selected area equals area(Y). The
+   result is a 0/1 mask of area ≈ area(Y) with a smooth boundary.
+3. **Partial ZoomOut.** Point map and functional map alternate while the part's basis grows
+   by one function per step and the full one by 1 / r; each part point is matched to its
+   nearest neighbour in the aligned spectral embedding among the full-shape vertices inside
+   a slightly enlarged indicator (area (1 + ``margin``) area(Y)), and the indicator is
+   re-estimated from every new point map.
+
+Landmarks (pairs of a full-shape and a part vertex) add one heat-kernel descriptor per pair,
+centred at the landmark on each shape, and are imposed on every point map.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from albo import descriptors as signatures
+from albo.matching.fmap import FunctionalMap, functional_map
+from albo.matching.nearest import farthest_point_sampling, match_descriptors
+from albo.matching.pipeline import WKS_EVERY, Correspondence
+from albo.matching.pointwise import fmap_from_pointwise
+from albo.matching.shape import SpectralShape
+
+__all__ = [
+    "AREA_RATIO_LIMIT",
+    "DENSE_STEPS",
+    "PARTIAL_SAMPLES",
+    "landmark_heat_kernels",
+    "match_partial",
+    "part_indicator",
+    "partial_wks",
+]
+
+AREA_RATIO_LIMIT = 1.05
+"""Largest area(part) / area(full) accepted (remeshing changes areas by a few per cent)."""
+
+PARTIAL_SAMPLES = 2000
+"""Farthest-point samples of the part for the ZoomOut iterations (the full shape gets
+proportionally more, so that both are sampled at the same spacing)."""
+
+DENSE_STEPS = 2
+"""Iterations at the final size on all vertices after a subsampled partial ZoomOut."""
+
+LANDMARK_TIMES = (0.05, 0.2)
+"""Heat-kernel times of the landmark descriptors, in units of 1/λ₁ of the full shape."""
+
+
+def partial_wks(
+    full: SpectralShape, part: SpectralShape, *, n_energies: int = 100, every: int = WKS_EVERY
+) -> tuple[np.ndarray, np.ndarray]:
+    """WKS of both shapes on the same log-energies, within both spectra.
+
+    A part and its whole share the units (they are scaled together), so the same energy
+    means the same scale on both; the energies span the overlap of the two spectra's
+    non-zero eigenvalues, with pyFM's width σ = 7 (e_max − e_min) / n_energies and 2σ
+    margins (as :func:`~albo.matching.fmap_wks`).
+
+    Parameters
+    ----------
+    full, part : SpectralShape
+    n_energies : int, default 100
+    every : int, default 5
+        Keep every ``every``-th energy.
+
+    Returns
+    -------
+    desc_full, desc_part : ndarray, shapes (n_x, E), (n_y, E)
+        E = ⌈n_energies / every⌉ columns (units 1/length²).
+    """
+    if n_energies < 2 or every < 1:
+        raise ValueError(f"need n_energies ≥ 2 and every ≥ 1, got {n_energies} and {every}")
+    ranges = []
+    for shape in (full, part):
+        values = shape.spectrum.values[~shape.spectrum.zero_mask]
+        if len(values) < 2:
+            raise ValueError("the WKS needs at least two non-zero eigenvalues on each shape")
+        ranges.append(np.log(values[[0, -1]]))
+    low, high = max(ranges[0][0], ranges[1][0]), min(ranges[0][1], ranges[1][1])
+    if not high > low:
+        raise ValueError(
+            "the spectra of the part and the full shape do not overlap: are they in the same "
+            "units (scaled together)? compute more eigenpairs of the full shape"
+        )
+    sigma = 7 * (high - low) / n_energies
+    energies = np.linspace(low + 2 * sigma, high - 2 * sigma, n_energies)[::every]
+    return tuple(signatures.wks(s.spectrum, energies, sigma=sigma) for s in (full, part))
+
+
+def landmark_heat_kernels(
+    shape: SpectralShape, vertices: np.ndarray, times: np.ndarray, *, k: int
+) -> np.ndarray:
+    """Heat kernels k_t(l, ·) = Σᵢ e^{−t λᵢ} φᵢ(l) φᵢ(·) centred at landmark vertices.
+
+    Parameters
+    ----------
+    shape : SpectralShape
+    vertices : ndarray of int, shape (L,)
+        Landmark vertices.
+    times : ndarray, shape (T,)
+        Diffusion times (length²).
+    k : int
+        Eigenpairs used.
+
+    Returns
+    -------
+    ndarray, shape (n, L·T)
+        Landmark-major: the T kernels of landmark 0, then of landmark 1, ...
+    """
+    basis, values = shape.basis(k), shape.spectrum.values[:k]
+    decay = np.exp(-np.outer(times, values))  # (T, k)
+    centred = basis[vertices][:, None, :] * decay[None, :, :]  # (L, T, k)
+    return basis @ centred.reshape(-1, k).T
+
+
+def _landmark_descriptors(
+    full: SpectralShape, part: SpectralShape, landmarks: np.ndarray, k_x: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Heat kernels at the landmarks on both shapes, at times relative to the full λ₁."""
+    first = full.spectrum.values[~full.spectrum.zero_mask][0]
+    times = np.asarray(LANDMARK_TIMES) / first
+    k_y = min(part.spectrum.k, k_x)
+    return (
+        landmark_heat_kernels(full, landmarks[:, 0], times, k=k_x),
+        landmark_heat_kernels(part, landmarks[:, 1], times, k=k_y),
+    )
+
+
+def part_indicator(
+    full: SpectralShape,
+    matched: np.ndarray,
+    weights: np.ndarray,
+    area: float,
+    *,
+    k: int,
+) -> np.ndarray:
+    """The part of the full shape covered by a point map, as a 0/1 mask of a given area.
+
+    The measure Σᵢ wᵢ δ_{matched[i]} (the area of the part carried onto the full shape) is
+    smoothed by the heat filter e^{−λ/λ_k} on the full shape's first k eigenfunctions, and
+    the vertices of largest smoothed density are selected until their area reaches ``area``.
+
+    Parameters
+    ----------
+    full : SpectralShape
+    matched : ndarray of int, shape (s,)
+        Full-shape vertices that part points are matched to.
+    weights : ndarray, shape (s,)
+        Area each matched part point stands for (length²).
+    area : float
+        Area of the mask (length²), at most the full shape's.
+    k : int
+        Eigenfunctions of the smoothing (≥ 2).
+
+    Returns
+    -------
+    ndarray of bool, shape (n_x,)
+    """
+    basis, values = full.basis(k), full.spectrum.values[:k]
+    measure = np.bincount(matched, weights=weights, minlength=full.mesh.n_vertices)
+    density = basis @ (np.exp(-values / values[-1]) * (basis.T @ measure))
+    order = np.argsort(-density, kind="stable")
+    covered = np.cumsum(full.vertex_areas[order])
+    mask = np.zeros(full.mesh.n_vertices, dtype=bool)
+    mask[order[: np.searchsorted(covered, area) + 1]] = True
+    return mask
+
+
+def _check_inputs(
+    full: SpectralShape,
+    part: SpectralShape,
+    desc_full: np.ndarray | None,
+    desc_part: np.ndarray | None,
+    landmarks: np.ndarray | None,
+    k_part: int,
+    k_final: int,
+) -> tuple[float, np.ndarray]:
+    """Validate the pair and the sizes; return the area ratio and the landmarks (L, 2)."""
+    if not isinstance(full, SpectralShape) or not isinstance(part, SpectralShape):
+        raise ValueError("match_partial takes two SpectralShape objects (full shape, part)")
+    ratio = part.area / full.area
+    if not np.isfinite(ratio) or ratio <= 0:
+        raise ValueError(f"the shapes need positive finite areas, got ratio {ratio}")
+    if ratio > AREA_RATIO_LIMIT:
+        raise ValueError(
+            f"the part's area is {ratio:.3g} times the full shape's: the first shape must be "
+            "the full one and the second its part (swap them), and both must be in the same "
+            "units (scaled together)"
+        )
+    if (desc_full is None) != (desc_part is None):
+        raise ValueError("give descriptors for both shapes, or for neither")
+    if k_part < 3 or k_final < k_part:
+        raise ValueError(
+            f"need 3 ≤ k_part ≤ k_final (part basis sizes), got k_part={k_part}, k_final={k_final}"
+        )
+    for name, shape, k in (("part", part, k_final), ("full shape", full, 2 * k_part)):
+        if shape.spectrum.k < k:
+            raise ValueError(
+                f"the {name} has {shape.spectrum.k} eigenpairs, the partial map needs at "
+                f"least {k}: compute more eigenpairs or lower k_part / k_final"
+            )
+    if landmarks is None:
+        return ratio, np.zeros((0, 2), dtype=np.int64)
+    pairs = np.asarray(landmarks)
+    if pairs.ndim != 2 or pairs.shape[1] != 2 or not np.issubdtype(pairs.dtype, np.integer):
+        raise ValueError(f"landmarks are (L, 2) integer pairs (full vertex, part vertex), got "
+                         f"{pairs.dtype} of shape {pairs.shape}")  # fmt: skip
+    for column, shape, name in ((0, full, "full shape"), (1, part, "part")):
+        if pairs.size and (
+            pairs[:, column].min() < 0 or pairs[:, column].max() >= shape.mesh.n_vertices
+        ):
+            raise ValueError(f"landmark column {column} must hold vertices of the {name} in "
+                             f"[0, {shape.mesh.n_vertices})")  # fmt: skip
+    return ratio, pairs.astype(np.int64)
+
+
+def _full_size(k_part: int, ratio: float, available: int) -> int:
+    """Full-shape basis size for a part basis of k_part functions: k_part / r, capped."""
+    return int(min(available, max(k_part, round(k_part / ratio))))
+
+
+def match_partial(
+    full: SpectralShape,
+    part: SpectralShape,
+    *,
+    desc_full: np.ndarray | None = None,
+    desc_part: np.ndarray | None = None,
+    landmarks: np.ndarray | None = None,
+    k_part: int = 10,
+    k_final: int = 80,
+    step: int = 2,
+    rounds: int = 2,
+    margin: float = 0.2,
+    samples: int | str | None = "auto",
+    **fmap_options: Any,
+) -> Correspondence:
+    """Match a part Y to the full shape X it was cut from (partial functional maps).
+
+    Parameters
+    ----------
+    full : SpectralShape
+        The full shape X (n_x vertices), with at least k_final / r eigenpairs for the
+        finest map (fewer are used when fewer were computed; at least 2 k_part).
+    part : SpectralShape
+        The part Y (n_y vertices), in the same units as X (scale both together), with at
+        least ``k_final`` eigenpairs, of the same operator kind (LB, ALB, ...).
+    desc_full, desc_part : ndarray, optional
+        The same p descriptors on both shapes, shapes (n_x, p), (n_y, p); default
+        :func:`partial_wks`.
+    landmarks : array_like of int, shape (L, 2), optional
+        Known pairs (full vertex, part vertex): heat-kernel descriptors centred at them are
+        added, and the part vertices keep their landmark in every point map.
+    k_part : int, default 10
+        Part basis size of the initial functional map (the full one gets k_part / r).
+    k_final : int, default 80
+        Part basis size after the partial ZoomOut.
+    step : int, default 2
+        Part basis functions added per ZoomOut iteration (the full basis grows by step / r).
+    rounds : int, default 2
+        Alternations of functional map and indicator before the refinement.
+    margin : float, default 0.2
+        The point maps search the indicator enlarged to (1 + margin) area(Y).
+    samples : int, "auto" or None, default "auto"
+        Farthest-point samples of the part for the ZoomOut iterations (None: all vertices;
+        "auto": :data:`PARTIAL_SAMPLES` when the part has more vertices, else all). The
+        final point map covers every part vertex, after :data:`DENSE_STEPS` iterations on
+        all vertices at the final size.
+    **fmap_options
+        Weights and options of :func:`~albo.matching.functional_map` (not k_x, k_y).
+
+    Returns
+    -------
+    Correspondence
+        ``p2p`` (n_y,) full-shape vertex of every part vertex; ``fmap`` the final C
+        (k_final, k_x); ``indicator`` (n_x,) the estimated part, a 0/1 float mask of area
+        ≈ area(Y); ``params`` the settings, the area ratio and the sizes.
+
+    Raises
+    ------
+    ValueError
+        When the part is larger than the full shape (swapped or differently scaled
+        shapes), too few eigenpairs were computed, or the inputs are malformed.
+    """
+    if {"k_x", "k_y"} & fmap_options.keys():
+        raise ValueError("match_partial sets k_x and k_y itself: use k_part and k_final")
+    if rounds < 1 or step < 1 or not margin >= 0:
+        raise ValueError(
+            f"need rounds ≥ 1, step ≥ 1 and margin ≥ 0, got {rounds}, {step} and {margin}"
+        )
+    ratio, pairs = _check_inputs(full, part, desc_full, desc_part, landmarks, k_part, k_final)
+    k_x = _full_size(k_part, ratio, full.spectrum.k)
+    if desc_full is None:
+        desc_full, desc_part = partial_wks(full, part)
+    if len(pairs):
+        extra = _landmark_descriptors(full, part, pairs, full.spectrum.k)
+        desc_full = np.hstack([np.asarray(desc_full, float), extra[0]])
+        desc_part = np.hstack([np.asarray(desc_part, float), extra[1]])
+    desc_full, desc_part = np.asarray(desc_full, float), np.asarray(desc_part, float)
+    if desc_full.shape[0] != full.mesh.n_vertices or desc_part.shape[0] != part.mesh.n_vertices:
+        raise ValueError(
+            f"descriptors need one row per vertex: full {desc_full.shape} for "
+            f"{full.mesh.n_vertices} vertices, part {desc_part.shape} for {part.mesh.n_vertices}"
+        )
+    search = _Search(full, part, ratio, margin, pairs, samples)
+    allowed = np.ones(full.mesh.n_vertices, dtype=bool)
+    for _ in range(rounds):
+        restricted = desc_full * allowed[:, None]
+        fmap = functional_map(full, part, restricted, desc_part, k_x=k_x, k_y=k_part,
+                              **fmap_options)  # fmt: skip
+        matrix = fmap.matrix
+        p2p = search.match(matrix, allowed)
+        allowed = search.indicator(p2p, k_x, enlarged=True)
+    for k_y in [*range(k_part + step, k_final, step), k_final]:
+        k_x = _full_size(k_y, ratio, full.spectrum.k)
+        matrix = search.refit(p2p, k_x, k_y)
+        p2p = search.match(matrix, allowed)
+        allowed = search.indicator(p2p, k_x, enlarged=True)
+    final = search.dense_match(matrix, allowed)
+    for _ in range(search.dense_steps):
+        allowed = search.indicator(final, k_x, enlarged=True, dense=True)
+        matrix = fmap_from_pointwise(final, full, part, k_x=k_x, k_y=k_final).matrix
+        final = search.dense_match(matrix, allowed)
+    indicator = search.indicator(final, k_x, enlarged=False, dense=True).astype(np.float64)
+    params = {
+        "method": "partial",
+        "area_ratio": ratio,
+        "k_part": k_part,
+        "k_final": k_final,
+        "rounds": rounds,
+        "margin": margin,
+        "samples": search.samples,
+        "landmarks": len(pairs),
+        **fmap.params,
+        "k_x": matrix.shape[1],
+        "k_y": matrix.shape[0],
+    }
+    result = FunctionalMap(matrix, params)
+    return Correspondence(final, result, desc_full, desc_part, None, params, indicator)
+
+
+class _Search:
+    """The point maps of the partial ZoomOut, on all vertices or on farthest-point samples."""
+
+    def __init__(
+        self,
+        full: SpectralShape,
+        part: SpectralShape,
+        ratio: float,
+        margin: float,
+        pairs: np.ndarray,
+        samples: int | str | None,
+    ) -> None:
+        if samples == "auto":
+            samples = PARTIAL_SAMPLES if part.mesh.n_vertices > PARTIAL_SAMPLES else None
+        elif samples is not None and (isinstance(samples, str) or samples < 1):
+            raise ValueError(f"samples must be a positive int, 'auto' or None, got {samples!r}")
+        self.full, self.part, self.ratio, self.margin = full, part, ratio, margin
+        self.samples = samples
+        self.dense_steps = DENSE_STEPS if samples is not None else 0
+        if samples is None or samples >= part.mesh.n_vertices:
+            self.sub_x = np.arange(full.mesh.n_vertices)
+            self.sub_y = np.arange(part.mesh.n_vertices)
+        else:
+            self.sub_y = farthest_point_sampling(part.mesh, samples)
+            count = min(full.mesh.n_vertices, int(np.ceil(samples / ratio)))
+            self.sub_x = farthest_point_sampling(full.mesh, count)
+        self.weights_y = np.full(len(self.sub_y), part.area / len(self.sub_y))
+        if len(self.sub_y) == part.mesh.n_vertices:
+            self.weights_y = part.vertex_areas
+        # landmarks among the samples: the part samples that are landmarks keep them
+        position = np.full(part.mesh.n_vertices, -1)
+        position[self.sub_y] = np.arange(len(self.sub_y))
+        self.fixed_rows = position[pairs[:, 1]]
+        self.fixed_targets = pairs[:, 0][self.fixed_rows >= 0]
+        self.fixed_rows = self.fixed_rows[self.fixed_rows >= 0]
+        self.pairs = pairs
+
+    def _nearest(
+        self, matrix: np.ndarray, allowed: np.ndarray, rows_x: np.ndarray, rows_y: np.ndarray
+    ) -> np.ndarray:
+        """Full-shape vertex (of ``rows_x`` ∩ allowed) nearest to each part vertex in rows_y."""
+        k_y, k_x = matrix.shape
+        candidates = rows_x[allowed[rows_x]]
+        embedded = self.full.basis(k_x)[candidates] @ matrix.T
+        with threadpool_limits(limits=1):
+            nearest = match_descriptors(self.part.basis(k_y)[rows_y], embedded)
+        return candidates[nearest]
+
+    def match(self, matrix: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+        """Full-shape vertex of every part sample (landmarks imposed)."""
+        p2p = self._nearest(matrix, allowed, self.sub_x, self.sub_y)
+        p2p[self.fixed_rows] = self.fixed_targets
+        return p2p
+
+    def dense_match(self, matrix: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+        """Full-shape vertex of every part vertex (landmarks imposed)."""
+        every_x = np.arange(self.full.mesh.n_vertices)
+        every_y = np.arange(self.part.mesh.n_vertices)
+        p2p = self._nearest(matrix, allowed, every_x, every_y)
+        p2p[self.pairs[:, 1]] = self.pairs[:, 0]
+        return p2p
+
+    def indicator(
+        self, p2p: np.ndarray, k: int, *, enlarged: bool, dense: bool = False
+    ) -> np.ndarray:
+        """The mask covered by a sample (or, with ``dense``, a vertex) point map."""
+        weights = self.part.vertex_areas if dense else self.weights_y
+        area = min(self.full.area, self.part.area * (1 + self.margin if enlarged else 1))
+        mask = part_indicator(self.full, p2p, weights, area, k=k)
+        mask[self.pairs[:, 0]] = True
+        return mask
+
+    def refit(self, p2p: np.ndarray, k_x: int, k_y: int) -> np.ndarray:
+        """C (k_y, k_x) of a sample point map: Φ_y[sub] C = Φₓ[p2p] in least squares."""
+        if len(self.sub_y) == self.part.mesh.n_vertices:
+            return fmap_from_pointwise(p2p, self.full, self.part, k_x=k_x, k_y=k_y).matrix
+        with threadpool_limits(limits=1):
+            solution = np.linalg.lstsq(
+                self.part.basis(k_y)[self.sub_y], self.full.basis(k_x)[p2p], rcond=None
+            )
+        return solution[0]

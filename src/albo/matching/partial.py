@@ -51,6 +51,8 @@ __all__ = [
     "AREA_RATIO_LIMIT",
     "DENSE_STEPS",
     "PARTIAL_SAMPLES",
+    "WKS_CANDIDATES",
+    "WKS_SKIP_LOW",
     "landmark_heat_kernels",
     "match_partial",
     "part_indicator",
@@ -64,6 +66,13 @@ PARTIAL_SAMPLES = 2000
 """Farthest-point samples of the part for the ZoomOut iterations (the full shape gets
 proportionally more, so that both are sampled at the same spacing)."""
 
+WKS_SKIP_LOW = 0.5
+"""Share of the low log-energies :func:`partial_wks` leaves out by default."""
+
+WKS_CANDIDATES = (0.0, 0.5)
+"""``skip_low`` of the descriptor sets :func:`match_partial` tries by default; it keeps the
+map whose aligned embeddings end closest (measured in ``docs/matching.md``)."""
+
 DENSE_STEPS = 2
 """Iterations at the final size on all vertices after a subsampled partial ZoomOut."""
 
@@ -72,14 +81,20 @@ LANDMARK_TIMES = (0.05, 0.2)
 
 
 def partial_wks(
-    full: SpectralShape, part: SpectralShape, *, n_energies: int = 100, every: int = WKS_EVERY
+    full: SpectralShape,
+    part: SpectralShape,
+    *,
+    n_energies: int = 100,
+    every: int = WKS_EVERY,
+    skip_low: float = WKS_SKIP_LOW,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """WKS of both shapes on the same log-energies, within both spectra.
+    """WKS of both shapes on the same log-energies, the upper part of both spectra.
 
     A part and its whole share the units (they are scaled together), so the same energy
-    means the same scale on both; the energies span the overlap of the two spectra's
-    non-zero eigenvalues, with pyFM's width σ = 7 (e_max − e_min) / n_energies and 2σ
-    margins (as :func:`~albo.matching.fmap_wks`).
+    means the same scale on both. The low energies are global (their wave functions see
+    the whole shape, and the part lacks what was cut off), so the energies span the upper
+    ``1 − skip_low`` of the overlap of the two spectra's log-eigenvalues, with pyFM's width
+    σ = 7 (e_max − e_min) / n_energies and 2σ margins (as :func:`~albo.matching.fmap_wks`).
 
     Parameters
     ----------
@@ -87,14 +102,19 @@ def partial_wks(
     n_energies : int, default 100
     every : int, default 5
         Keep every ``every``-th energy.
+    skip_low : float, default 0.5
+        Share of the overlapping log-energy range left out at its low end, in [0, 1).
 
     Returns
     -------
     desc_full, desc_part : ndarray, shapes (n_x, E), (n_y, E)
         E = ⌈n_energies / every⌉ columns (units 1/length²).
     """
-    if n_energies < 2 or every < 1:
-        raise ValueError(f"need n_energies ≥ 2 and every ≥ 1, got {n_energies} and {every}")
+    if n_energies < 2 or every < 1 or not 0 <= skip_low < 1:
+        raise ValueError(
+            f"need n_energies ≥ 2, every ≥ 1 and 0 ≤ skip_low < 1, got {n_energies}, {every} "
+            f"and {skip_low}"
+        )
     ranges = []
     for shape in (full, part):
         values = shape.spectrum.values[~shape.spectrum.zero_mask]
@@ -107,6 +127,7 @@ def partial_wks(
             "the spectra of the part and the full shape do not overlap: are they in the same "
             "units (scaled together)? compute more eigenpairs of the full shape"
         )
+    low += skip_low * (high - low)
     sigma = 7 * (high - low) / n_energies
     energies = np.linspace(low + 2 * sigma, high - 2 * sigma, n_energies)[::every]
     return tuple(signatures.wks(s.spectrum, energies, sigma=sigma) for s in (full, part))
@@ -270,8 +291,10 @@ def match_partial(
         The part Y (n_y vertices), in the same units as X (scale both together), with at
         least ``k_final`` eigenpairs, of the same operator kind (LB, ALB, ...).
     desc_full, desc_part : ndarray, optional
-        The same p descriptors on both shapes, shapes (n_x, p), (n_y, p); default
-        :func:`partial_wks`.
+        The same p descriptors on both shapes, shapes (n_x, p), (n_y, p). Default: the
+        whole method runs with :func:`partial_wks` for each ``skip_low`` of
+        :data:`WKS_CANDIDATES` and keeps the map whose last point map has the smallest
+        mean distance in the aligned embedding (``params["residuals"]``).
     landmarks : array_like of int, shape (L, 2), optional
         Known pairs (full vertex, part vertex): heat-kernel descriptors centred at them are
         added, and the part vertices keep their landmark in every point map.
@@ -313,33 +336,32 @@ def match_partial(
             f"need rounds ≥ 1, step ≥ 1 and margin ≥ 0, got {rounds}, {step} and {margin}"
         )
     ratio, pairs = _check_inputs(full, part, desc_full, desc_part, landmarks, k_part, k_final)
-    k_x = _full_size(k_part, ratio, full.spectrum.k)
     if desc_full is None:
-        desc_full, desc_part = partial_wks(full, part)
+        candidates = [partial_wks(full, part, skip_low=skip) for skip in WKS_CANDIDATES]
+        labels: list[float | None] = list(WKS_CANDIDATES)
+    else:
+        candidates, labels = [(np.asarray(desc_full, float), np.asarray(desc_part, float))], [None]
+    for given_full, given_part in candidates:
+        if (
+            given_full.shape[0] != full.mesh.n_vertices
+            or given_part.shape[0] != part.mesh.n_vertices
+        ):
+            raise ValueError(
+                f"descriptors need one row per vertex: full {given_full.shape} for "
+                f"{full.mesh.n_vertices} vertices, part {given_part.shape} for "
+                f"{part.mesh.n_vertices}"
+            )
     if len(pairs):
         extra = _landmark_descriptors(full, part, pairs, full.spectrum.k)
-        desc_full = np.hstack([np.asarray(desc_full, float), extra[0]])
-        desc_part = np.hstack([np.asarray(desc_part, float), extra[1]])
-    desc_full, desc_part = np.asarray(desc_full, float), np.asarray(desc_part, float)
-    if desc_full.shape[0] != full.mesh.n_vertices or desc_part.shape[0] != part.mesh.n_vertices:
-        raise ValueError(
-            f"descriptors need one row per vertex: full {desc_full.shape} for "
-            f"{full.mesh.n_vertices} vertices, part {desc_part.shape} for {part.mesh.n_vertices}"
-        )
+        candidates = [(np.hstack([a, extra[0]]), np.hstack([b, extra[1]])) for a, b in candidates]
     search = _Search(full, part, ratio, margin, pairs, samples)
-    allowed = np.ones(full.mesh.n_vertices, dtype=bool)
-    for _ in range(rounds):
-        restricted = desc_full * allowed[:, None]
-        fmap = functional_map(full, part, restricted, desc_part, k_x=k_x, k_y=k_part,
-                              **fmap_options)  # fmt: skip
-        matrix = fmap.matrix
-        p2p = search.match(matrix, allowed)
-        allowed = search.indicator(p2p, k_x, enlarged=True)
-    for k_y in [*range(k_part + step, k_final, step), k_final]:
-        k_x = _full_size(k_y, ratio, full.spectrum.k)
-        matrix = search.refit(p2p, k_x, k_y)
-        p2p = search.match(matrix, allowed)
-        allowed = search.indicator(p2p, k_x, enlarged=True)
+    sizes = {"k_part": k_part, "k_final": k_final, "step": step, "rounds": rounds}
+    runs = [_refine(search, a, b, sizes, fmap_options) for a, b in candidates]
+    residuals = [run[3] for run in runs]
+    best = int(np.argmin(residuals))
+    matrix, p2p, allowed, _, fit_params = runs[best]
+    desc_full, desc_part = candidates[best]
+    k_x = matrix.shape[1]
     final = search.dense_match(matrix, allowed)
     for _ in range(search.dense_steps):
         allowed = search.indicator(final, k_x, enlarged=True, dense=True)
@@ -347,20 +369,52 @@ def match_partial(
         final = search.dense_match(matrix, allowed)
     indicator = search.indicator(final, k_x, enlarged=False, dense=True).astype(np.float64)
     params = {
+        **fit_params,
         "method": "partial",
         "area_ratio": ratio,
-        "k_part": k_part,
-        "k_final": k_final,
-        "rounds": rounds,
+        **sizes,
         "margin": margin,
         "samples": search.samples,
         "landmarks": len(pairs),
-        **fmap.params,
+        "wks_skip_low": labels[best],
+        "residuals": residuals,
         "k_x": matrix.shape[1],
         "k_y": matrix.shape[0],
     }
     result = FunctionalMap(matrix, params)
     return Correspondence(final, result, desc_full, desc_part, None, params, indicator)
+
+
+def _refine(
+    search: _Search,
+    desc_full: np.ndarray,
+    desc_part: np.ndarray,
+    sizes: dict[str, int],
+    fmap_options: dict[str, Any],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, dict[str, Any]]:
+    """Steps 1–3 of the module docstring on the search's samples, for one descriptor set.
+
+    Returns the final C (k_final, k_x), the sample point map, the enlarged indicator, the
+    mean embedding distance of the last point map (the criterion between descriptor sets)
+    and the initial map's parameters.
+    """
+    full, part, ratio = search.full, search.part, search.ratio
+    k_x = _full_size(sizes["k_part"], ratio, full.spectrum.k)
+    allowed = np.ones(full.mesh.n_vertices, dtype=bool)
+    for _ in range(sizes["rounds"]):
+        restricted = desc_full * allowed[:, None]
+        fmap = functional_map(full, part, restricted, desc_part, k_x=k_x, k_y=sizes["k_part"],
+                              **fmap_options)  # fmt: skip
+        matrix = fmap.matrix
+        p2p = search.match(matrix, allowed)
+        allowed = search.indicator(p2p, k_x, enlarged=True)
+    k_part, k_final, step = sizes["k_part"], sizes["k_final"], sizes["step"]
+    for k_y in [*range(k_part + step, k_final, step), k_final]:
+        k_x = _full_size(k_y, ratio, full.spectrum.k)
+        matrix = search.refit(p2p, k_x, k_y)
+        p2p = search.match(matrix, allowed)
+        allowed = search.indicator(p2p, k_x, enlarged=True)
+    return matrix, p2p, allowed, search.residual(matrix, p2p), fmap.params
 
 
 class _Search:
@@ -434,6 +488,12 @@ class _Search:
         mask = part_indicator(self.full, p2p, weights, area, k=k)
         mask[self.pairs[:, 0]] = True
         return mask
+
+    def residual(self, matrix: np.ndarray, p2p: np.ndarray) -> float:
+        """Mean distance between the part samples and their matches, aligned by C (k_y, k_x)."""
+        k_y, k_x = matrix.shape
+        aligned = self.full.basis(k_x)[p2p] @ matrix.T
+        return float(np.mean(np.linalg.norm(self.part.basis(k_y)[self.sub_y] - aligned, axis=1)))
 
     def refit(self, p2p: np.ndarray, k_x: int, k_y: int) -> np.ndarray:
         """C (k_y, k_x) of a sample point map: Φ_y[sub] C = Φₓ[p2p] in least squares."""

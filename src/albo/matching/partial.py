@@ -260,9 +260,16 @@ def _check_inputs(
     return ratio, pairs.astype(np.int64)
 
 
-def _full_size(k_part: int, ratio: float, available: int) -> int:
-    """Full-shape basis size for a part basis of k_part functions: k_part / r, capped."""
-    return int(min(available, max(k_part, round(k_part / ratio))))
+def _full_size(k_part: int, full: SpectralShape, part: SpectralShape) -> int:
+    """Full-shape basis size for k_part part functions: the full eigenvalues up to the part's.
+
+    The number of eigenvalues of X below λ_{k_part}(Y) is the slope of PFM's slanted
+    diagonal; it is k_part / r for a cut-off piece (Weyl's law), but close to k_part for a
+    part with holes spread over the whole shape, whose low frequencies are those of the
+    whole. At least k_part, at most the eigenpairs computed.
+    """
+    below = int(np.searchsorted(full.spectrum.values, part.spectrum.values[k_part - 1], "right"))
+    return int(min(full.spectrum.k, max(k_part, below)))
 
 
 def match_partial(
@@ -398,8 +405,8 @@ def _refine(
     mean embedding distance of the last point map (the criterion between descriptor sets)
     and the initial map's parameters.
     """
-    full, part, ratio = search.full, search.part, search.ratio
-    k_x = _full_size(sizes["k_part"], ratio, full.spectrum.k)
+    full, part = search.full, search.part
+    k_x = _full_size(sizes["k_part"], full, part)
     allowed = np.ones(full.mesh.n_vertices, dtype=bool)
     for _ in range(sizes["rounds"]):
         restricted = desc_full * allowed[:, None]
@@ -410,7 +417,7 @@ def _refine(
         allowed = search.indicator(p2p, k_x, enlarged=True)
     k_part, k_final, step = sizes["k_part"], sizes["k_final"], sizes["step"]
     for k_y in [*range(k_part + step, k_final, step), k_final]:
-        k_x = _full_size(k_y, ratio, full.spectrum.k)
+        k_x = _full_size(k_y, full, part)
         matrix = search.refit(p2p, k_x, k_y)
         p2p = search.match(matrix, allowed)
         allowed = search.indicator(p2p, k_x, enlarged=True)

@@ -11,10 +11,12 @@ The method (``docs/matching.md``, § Partial matching):
 1. **Rectangular functional map.** By Weyl's law the j-th eigenvalue of the part is close
    to the (j / r)-th of the full shape, r = area(Y) / area(X), so the map of the part's
    k_y first functions needs about k_y / r functions of the full shape: C is rectangular,
-   with k_x = k_y / r, and its non-zero coefficients lie along a slanted diagonal of slope
-   r. The Laplacian commutativity mask of :func:`~albo.matching.functional_map`, built on
-   the two spectra, carries that slope; the first column (the constant) is fixed to
-   √r e₁, exactly the restriction of the constant to the part.
+   and its non-zero coefficients lie along a slanted diagonal of slope r. k_x is the number
+   of full-shape eigenvalues below the part's k_y-th (PFM's definition of the slope; it
+   is also right for a part with holes, whose low frequencies are those of the whole).
+   The Laplacian commutativity mask of :func:`~albo.matching.functional_map`, built on the
+   two spectra, carries that slope; the first column (the constant) is fixed to √r e₁,
+   exactly the restriction of the constant to the part.
 2. **Part indicator** v on the full shape (alternating with 1). The descriptor term
    ‖C A(v) − B‖ compares the part's descriptors B with the full shape's restricted to the
    estimated part, A(v) = Φₓᵀ Mₓ diag(v) Fₓ (PFM's data term, here in the direction
@@ -24,13 +26,17 @@ The method (``docs/matching.md``, § Partial matching):
    of PFM's total variation), and thresholded where the selected area equals area(Y). The
    result is a 0/1 mask of area ≈ area(Y) with a smooth boundary.
 3. **Partial ZoomOut.** Point map and functional map alternate while the part's basis grows
-   by one function per step and the full one by 1 / r; each part point is matched to its
-   nearest neighbour in the aligned spectral embedding among the full-shape vertices inside
-   a slightly enlarged indicator (area (1 + ``margin``) area(Y)), and the indicator is
-   re-estimated from every new point map.
+   by ``step`` functions per iteration and the full one with it (the same eigenvalue
+   count); each part point is matched to its nearest neighbour in the aligned spectral
+   embedding among the full-shape vertices inside a slightly enlarged indicator (area
+   (1 + ``margin``) area(Y)), and the indicator is re-estimated from every new point map.
 
-Landmarks (pairs of a full-shape and a part vertex) add one heat-kernel descriptor per pair,
-centred at the landmark on each shape, and are imposed on every point map.
+4. **Descriptors**: WKS on the same energies on both shapes (:func:`partial_wks`), with and
+   without the lower half of the energies; the map whose aligned embeddings end closest is
+   kept.
+
+Landmarks (pairs of a full-shape and a part vertex) add two heat kernels per pair, centred
+at the landmark on each shape, and are imposed on every point map.
 """
 
 from __future__ import annotations
@@ -292,8 +298,9 @@ def match_partial(
     Parameters
     ----------
     full : SpectralShape
-        The full shape X (n_x vertices), with at least k_final / r eigenpairs for the
-        finest map (fewer are used when fewer were computed; at least 2 k_part).
+        The full shape X (n_x vertices), with at least as many eigenpairs as lie below the
+        part's k_final-th eigenvalue (≈ k_final / r; fewer are used when fewer were
+        computed; at least 2 k_part).
     part : SpectralShape
         The part Y (n_y vertices), in the same units as X (scale both together), with at
         least ``k_final`` eigenpairs, of the same operator kind (LB, ALB, ...).
@@ -306,11 +313,12 @@ def match_partial(
         Known pairs (full vertex, part vertex): heat-kernel descriptors centred at them are
         added, and the part vertices keep their landmark in every point map.
     k_part : int, default 10
-        Part basis size of the initial functional map (the full one gets k_part / r).
+        Part basis size of the initial functional map (the full one gets the eigenvalues
+        below the part's k_part-th).
     k_final : int, default 80
         Part basis size after the partial ZoomOut.
     step : int, default 2
-        Part basis functions added per ZoomOut iteration (the full basis grows by step / r).
+        Part basis functions added per ZoomOut iteration (the full basis grows with it).
     rounds : int, default 2
         Alternations of functional map and indicator before the refinement.
     margin : float, default 0.2

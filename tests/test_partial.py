@@ -107,6 +107,7 @@ def small_pair(wolf, cut):
         ({"landmarks": np.array([[0, 1, 2]]), "k_final": 16}, "landmarks"),
         ({"landmarks": np.array([[0, 10**6]]), "k_final": 16}, "landmark column 1"),
         ({"desc_full": np.ones((4344, 3)), "k_final": 16}, "both shapes"),
+        ({"desc_full": np.ones(4344), "desc_part": np.ones(5), "k_final": 16}, "one row"),
     ],
 )
 def test_bad_input_is_refused_clearly(small_pair, options, message):

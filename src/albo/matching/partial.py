@@ -355,7 +355,9 @@ def match_partial(
         candidates = [partial_wks(full, part, skip_low=skip) for skip in WKS_CANDIDATES]
         labels: list[float | None] = list(WKS_CANDIDATES)
     else:
-        candidates, labels = [(np.asarray(desc_full, float), np.asarray(desc_part, float))], [None]
+        given = [np.asarray(d, float) for d in (desc_full, desc_part)]
+        candidates = [tuple(d[:, None] if d.ndim == 1 else d for d in given)]
+        labels = [None]
     for given_full, given_part in candidates:
         if (
             given_full.shape[0] != full.mesh.n_vertices

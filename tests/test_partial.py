@@ -103,6 +103,7 @@ def small_pair(wolf, cut):
         ({"k_final": 30}, "eigenpairs"),
         ({"k_x": 10}, "k_part and k_final"),
         ({"rounds": 0, "k_final": 16}, "rounds"),
+        ({"slope": "steep", "k_final": 16}, "slope"),
         ({"samples": 0, "k_final": 16}, "samples"),
         ({"landmarks": np.array([[0, 1, 2]]), "k_final": 16}, "landmarks"),
         ({"landmarks": np.array([[0, 10**6]]), "k_final": 16}, "landmark column 1"),

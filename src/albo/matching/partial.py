@@ -57,6 +57,7 @@ __all__ = [
     "AREA_RATIO_LIMIT",
     "DENSE_STEPS",
     "PARTIAL_SAMPLES",
+    "SLOPES",
     "WKS_CANDIDATES",
     "WKS_SKIP_LOW",
     "landmark_heat_kernels",
@@ -64,6 +65,9 @@ __all__ = [
     "part_indicator",
     "partial_wks",
 ]
+
+SLOPES = ("spectral", "area")
+"""How :func:`match_partial` sizes the full basis (its ``slope`` option)."""
 
 AREA_RATIO_LIMIT = 1.05
 """Largest area(part) / area(full) accepted (remeshing changes areas by a few per cent)."""
@@ -266,16 +270,20 @@ def _check_inputs(
     return ratio, pairs.astype(np.int64)
 
 
-def _full_size(k_part: int, full: SpectralShape, part: SpectralShape) -> int:
-    """Full-shape basis size for k_part part functions: the full eigenvalues up to the part's.
+def _full_size(k_part: int, full: SpectralShape, part: SpectralShape, slope: str) -> int:
+    """Full-shape basis size for k_part part functions (see ``slope`` of match_partial).
 
-    The number of eigenvalues of X below λ_{k_part}(Y) is the slope of PFM's slanted
-    diagonal; it is k_part / r for a cut-off piece (Weyl's law), but close to k_part for a
-    part with holes spread over the whole shape, whose low frequencies are those of the
-    whole. At least k_part, at most the eigenpairs computed.
+    ``"spectral"``: the number of eigenvalues of X below λ_{k_part}(Y), PFM's slope of the
+    slanted diagonal; ``"area"``: k_part / r (Weyl's law for a cut-off piece). At least
+    k_part, at most the eigenpairs computed.
     """
-    below = int(np.searchsorted(full.spectrum.values, part.spectrum.values[k_part - 1], "right"))
-    return int(min(full.spectrum.k, max(k_part, below)))
+    if slope == "area":
+        wanted = round(k_part * full.area / part.area)
+    else:
+        wanted = int(
+            np.searchsorted(full.spectrum.values, part.spectrum.values[k_part - 1], "right")
+        )
+    return int(min(full.spectrum.k, max(k_part, wanted)))
 
 
 def match_partial(
@@ -291,6 +299,7 @@ def match_partial(
     rounds: int = 2,
     margin: float = 0.2,
     samples: int | str | None = "auto",
+    slope: str = "spectral",
     **fmap_options: Any,
 ) -> Correspondence:
     """Match a part Y to the full shape X it was cut from (partial functional maps).
@@ -328,6 +337,11 @@ def match_partial(
         "auto": :data:`PARTIAL_SAMPLES` when the part has more vertices, else all). The
         final point map covers every part vertex, after :data:`DENSE_STEPS` iterations on
         all vertices at the final size.
+    slope : {"spectral", "area"}, default "spectral"
+        Full basis size for k part functions: the number of full-shape eigenvalues below
+        the part's k-th (PFM's slope; it suits parts with holes spread over the shape) or
+        k / r (Weyl's law for a cut-off piece). Each was better on different SHREC'16
+        shapes (``docs/matching.md``).
     **fmap_options
         Weights and options of :func:`~albo.matching.functional_map` (not k_x, k_y).
 
@@ -346,6 +360,8 @@ def match_partial(
     """
     if {"k_x", "k_y"} & fmap_options.keys():
         raise ValueError("match_partial sets k_x and k_y itself: use k_part and k_final")
+    if slope not in SLOPES:
+        raise ValueError(f"unknown slope {slope!r}; choose one of {SLOPES}")
     if rounds < 1 or step < 1 or not margin >= 0:
         raise ValueError(
             f"need rounds ≥ 1, step ≥ 1 and margin ≥ 0, got {rounds}, {step} and {margin}"
@@ -372,7 +388,7 @@ def match_partial(
         extra = _landmark_descriptors(full, part, pairs, full.spectrum.k)
         candidates = [(np.hstack([a, extra[0]]), np.hstack([b, extra[1]])) for a, b in candidates]
     search = _Search(full, part, ratio, margin, pairs, samples)
-    sizes = {"k_part": k_part, "k_final": k_final, "step": step, "rounds": rounds}
+    sizes = {"k_part": k_part, "k_final": k_final, "step": step, "rounds": rounds, "slope": slope}
     runs = [_refine(search, a, b, sizes, fmap_options) for a, b in candidates]
     residuals = [run[3] for run in runs]
     best = int(np.argmin(residuals))
@@ -406,7 +422,7 @@ def _refine(
     search: _Search,
     desc_full: np.ndarray,
     desc_part: np.ndarray,
-    sizes: dict[str, int],
+    sizes: dict[str, Any],
     fmap_options: dict[str, Any],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, dict[str, Any]]:
     """Steps 1–3 of the module docstring on the search's samples, for one descriptor set.
@@ -416,7 +432,7 @@ def _refine(
     and the initial map's parameters.
     """
     full, part = search.full, search.part
-    k_x = _full_size(sizes["k_part"], full, part)
+    k_x = _full_size(sizes["k_part"], full, part, sizes["slope"])
     allowed = np.ones(full.mesh.n_vertices, dtype=bool)
     for _ in range(sizes["rounds"]):
         restricted = desc_full * allowed[:, None]
@@ -427,7 +443,7 @@ def _refine(
         allowed = search.indicator(p2p, k_x, enlarged=True)
     k_part, k_final, step = sizes["k_part"], sizes["k_final"], sizes["step"]
     for k_y in [*range(k_part + step, k_final, step), k_final]:
-        k_x = _full_size(k_y, full, part)
+        k_x = _full_size(k_y, full, part, sizes["slope"])
         matrix = search.refit(p2p, k_x, k_y)
         p2p = search.match(matrix, allowed)
         allowed = search.indicator(p2p, k_x, enlarged=True)

@@ -3,7 +3,8 @@
 ``python tests/golden_regions.py`` records them in ``tests/data/golden_regions.json``;
 ``tests/test_golden_regions.py`` recomputes them and compares bit for bit, so a refactoring
 of :mod:`albo.regions` that changes any output bit fails. The spectrum the detectors read
-is fingerprinted too, so a failure says whether the regions or their input changed.
+is fingerprinted too, so a failure says whether the regions or their input changed. The
+library versions are recorded beside them (``record_golden.environment``).
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ import numpy as np
 
 import albo
 from albo.regions import consensus_segmentation, diffusion_mser
+
+sys.path.insert(0, str(Path(__file__).parent))
+from record_golden import environment  # noqa: E402
 
 __all__ = ["FACTORIZATION", "GOLDEN", "K", "SHAPES", "fingerprints"]
 
@@ -88,5 +92,6 @@ def fingerprints(name: str) -> dict[str, str]:
 if __name__ == "__main__":
     if GOLDEN.exists() and "--force" not in sys.argv:
         sys.exit(f"{GOLDEN} exists; it records the outputs before a change (pass --force)")
-    GOLDEN.write_text(json.dumps({n: fingerprints(n) for n in SHAPES}, indent=2) + "\n")
+    recording = {"environment": environment(), **{n: fingerprints(n) for n in SHAPES}}
+    GOLDEN.write_text(json.dumps(recording, indent=2) + "\n")
     print(f"wrote {GOLDEN}")

@@ -7,13 +7,17 @@ Run it only on purpose, when a change is meant to alter the numbers::
 It writes ``tests/data/golden.json``: for the bundled wolf0 and horse0, the SHA-256 of
 the bytes (with dtype and shape) of the curvature, the stiffness and mass matrices of
 the three operator kinds (canonical CSR), the first 30 eigenpairs of the LB and ALB
-operators and the HKS, WKS, SI-HKS and GPS computed from them.
+operators and the HKS, WKS, SI-HKS and GPS computed from them, and under ``environment``
+the versions of the libraries whose arithmetic the bits depend on: bit identity is a claim
+about one code change in one environment, so the tests compare only under the versions
+that made the recording (:func:`environment`) and skip, naming both, under others.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +33,34 @@ K = 30
 #: The spectra were recorded with CHOLMOD through scikit-sparse; another backend
 #: (cholespy, SuperLU) gives the same pairs to rounding, not the same bits.
 FACTORIZATION = "cholmod"
+
+
+#: The libraries whose arithmetic the recorded bits depend on (numpy's includes its BLAS).
+LIBRARIES = ("numpy", "scipy", "scikit-sparse", "scikit-learn")
+
+
+def environment() -> dict[str, str]:
+    """The installed version of each of :data:`LIBRARIES` ("absent" when not installed)."""
+    versions = {}
+    for name in LIBRARIES:
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = "absent"
+    return versions
+
+
+def environment_mismatch(recorded: dict[str, Any]) -> str | None:
+    """Why a recording cannot be compared bit for bit here, or None when it can."""
+    now = environment()
+    then = recorded.get("environment", {})
+    if then == now:
+        return None
+    return (
+        f"the fingerprints were recorded under {then or 'unrecorded versions'}, this "
+        f"environment has {now}; re-record them on the code before a change "
+        "(tests/record_golden.py, tests/golden_regions.py --force)"
+    )
 
 
 def fingerprint(array: np.ndarray) -> dict[str, Any]:
@@ -78,8 +110,8 @@ def fingerprints(shape: str, spectra: bool = True) -> dict[str, Any]:
 
 
 def record() -> dict[str, Any]:
-    """The fingerprints of every shape, keyed by shape name."""
-    return {shape: fingerprints(shape) for shape in SHAPES}
+    """The fingerprints of every shape, keyed by shape name, and the ``environment``."""
+    return {"environment": environment(), **{shape: fingerprints(shape) for shape in SHAPES}}
 
 
 if __name__ == "__main__":

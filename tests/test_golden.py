@@ -17,6 +17,7 @@ import record_golden  # noqa: E402
 from albo.factorization import available_backends  # noqa: E402
 
 RECORDED = json.loads(record_golden.GOLDEN.read_text())
+MISMATCH = record_golden.environment_mismatch(RECORDED)
 
 
 FACTORIZATION_INSTALLED = record_golden.FACTORIZATION in available_backends()
@@ -25,6 +26,8 @@ FACTORIZATION_INSTALLED = record_golden.FACTORIZATION in available_backends()
 @pytest.mark.parametrize("shape", record_golden.SHAPES)
 @pytest.mark.parametrize("spectra", [False, True], ids=["operators", "spectra"])
 def test_bit_identical_to_the_recording(shape: str, spectra: bool) -> None:
+    if MISMATCH:
+        pytest.skip(MISMATCH)
     if spectra and not FACTORIZATION_INSTALLED:
         pytest.skip("the spectra were recorded with CHOLMOD (scikit-sparse), not installed here")
     computed = record_golden.fingerprints(shape, spectra=spectra)

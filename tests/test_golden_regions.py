@@ -8,6 +8,7 @@ import pytest
 
 from albo.factorization import available_backends
 from golden_regions import FACTORIZATION, GOLDEN, SHAPES, fingerprints
+from record_golden import environment_mismatch
 
 
 @pytest.mark.skipif(
@@ -16,7 +17,11 @@ from golden_regions import FACTORIZATION, GOLDEN, SHAPES, fingerprints
 )
 @pytest.mark.parametrize("name", SHAPES)
 def test_regions_bit_identical_to_recorded(name):
-    recorded = json.loads(GOLDEN.read_text())[name]
+    recording = json.loads(GOLDEN.read_text())
+    mismatch = environment_mismatch(recording)
+    if mismatch:
+        pytest.skip(mismatch)
+    recorded = recording[name]
     now = fingerprints(name)
     # The spectrum first: if it moved, the region digests cannot be compared.
     assert now["spectrum"] == recorded["spectrum"], "the detectors' input spectrum changed"

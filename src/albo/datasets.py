@@ -49,7 +49,14 @@ __all__ = [
     "sample_path",
 ]
 
-DISPLAY_NAMES = {"tosca": "TOSCA", "shrec10": "SHREC'10", "kids": "KIDS", "shrec16": "SHREC'16"}
+DISPLAY_NAMES = {
+    "tosca": "TOSCA",
+    "shrec10": "SHREC'10",
+    "kids": "KIDS",
+    "shrec16": "SHREC'16",
+    "faust_r": "FAUST_r",
+    "tosca_noniso": "TOSCA non-isometric",
+}
 """Display names of the layouts :func:`discover` finds (a pair's ``source``)."""
 
 

@@ -25,6 +25,7 @@ from albo.mesh import Mesh
 __all__ = [
     "BUNDLED",
     "FULL",
+    "PAPER_DATASETS",
     "PLANS",
     "QUICK",
     "Plan",
@@ -109,6 +110,11 @@ class Plan:
     consensus_max_vertices: int = 30_000
 
 
+PAPER_DATASETS = ("tosca", "shrec10", "kids", "shrec16")
+"""The collections of the paper's protocol (SHREC'10-style deformations with dense truth). The
+``.vts`` collections (FAUST_r, TOSCA non-isometric: 900 landmark rows) are correspondence
+benchmarks (``benchmarks/bench_correspondence.py``); the report names them as left out."""
+
 FULL = Plan(
     quick=False,
     k=100,
@@ -125,6 +131,7 @@ FULL = Plan(
     max_vertices=60_000,
     real_strengths=None,
     real_per_dataset=None,
+    real_datasets=PAPER_DATASETS,
 )
 QUICK = replace(
     FULL,

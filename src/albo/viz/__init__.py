@@ -1,0 +1,39 @@
+"""Pictures of albo's results: fixed-view PNGs (:mod:`albo.viz.render`) and the
+interactive WebGL viewer page (:mod:`albo.viz.view`, docs/viewer.md).
+
+Every public name of both is importable from ``albo.viz``.
+"""
+
+from albo.viz.render import (
+    BACKGROUND,
+    FRONT,
+    UNLABELLED_GRAY,
+    UP,
+    VIEW_ANGLE_DEG,
+    Camera,
+    export_ply,
+    plot_curves,
+    render_labels,
+    render_panels,
+    render_scalar,
+    shape_camera,
+)
+from albo.viz.view import Field, ViewerPage, view
+
+__all__ = [
+    "BACKGROUND",
+    "FRONT",
+    "UNLABELLED_GRAY",
+    "UP",
+    "VIEW_ANGLE_DEG",
+    "Camera",
+    "Field",
+    "ViewerPage",
+    "export_ply",
+    "plot_curves",
+    "render_labels",
+    "render_panels",
+    "render_scalar",
+    "shape_camera",
+    "view",
+]

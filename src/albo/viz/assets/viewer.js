@@ -1,0 +1,418 @@
+// albo viewer: per-vertex fields on one or more linked WebGL views (three.js, see THREE.md).
+// Reads the JSON manifest in <script id="albo-data">; binary arrays are base64 strings.
+// Test hook: window.alboViewer (ready, setField, setStep, setView, getView, project, ...).
+"use strict";
+(function () {
+  const scriptStartMs = performance.now();
+  const data = JSON.parse(document.getElementById("albo-data").textContent);
+
+  function decode(text, Type) {
+    const binary = atob(text);
+    const bytes = new Uint8Array(binary.length);
+    for (let i = 0; i < binary.length; i++) bytes[i] = binary.charCodeAt(i);
+    return new Type(bytes.buffer);
+  }
+
+  const luts = {};
+  for (const [name, text] of Object.entries(data.colormaps)) {
+    const texture = new THREE.DataTexture(decode(text, Uint8Array), 256, 1, THREE.RGBAFormat);
+    texture.magFilter = THREE.LinearFilter;
+    texture.minFilter = THREE.LinearFilter;
+    texture.needsUpdate = true;
+    luts[name] = { texture: texture, bytes: decode(text, Uint8Array) };
+  }
+
+  // Scalars go through the colour map in the fragment shader (no interpolation of colours);
+  // rgb fields (regions, colour transfer) are per-vertex colours. The headlight is optional.
+  const vertexShader = `
+    attribute float value;
+    attribute vec3 rgb;
+    varying float vValue;
+    varying vec3 vRgb;
+    varying vec3 vNormal;
+    void main() {
+      vValue = value;
+      vRgb = rgb;
+      vNormal = normalize(normalMatrix * normal);
+      gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
+    }`;
+  const fragmentShader = `
+    uniform sampler2D lut;
+    uniform float low;
+    uniform float high;
+    uniform int mode;
+    uniform float shading;
+    varying float vValue;
+    varying vec3 vRgb;
+    varying vec3 vNormal;
+    void main() {
+      vec3 colour;
+      if (mode == 0 && isnan(vValue)) {
+        colour = vec3(0.67);
+      } else if (mode == 0) {
+        float t = clamp((vValue - low) / (high - low), 0.0, 1.0);
+        colour = texture2D(lut, vec2((t * 255.0 + 0.5) / 256.0, 0.5)).rgb;
+      } else if (mode == 1) {
+        colour = vRgb;
+      } else {
+        colour = vec3(0.67);
+      }
+      float light = 0.35 + 0.65 * abs(normalize(vNormal).z);
+      gl_FragColor = vec4(colour * mix(1.0, light, shading), 1.0);
+    }`;
+
+  const state = { field: 0, step: 0, region: -1, shading: 1.0, drawn: 0 };
+  // The shared camera: orientation (world → camera), zoom and pan in units of each shape's radius.
+  const orbit = { quaternion: new THREE.Quaternion(), zoom: 1.0, panX: 0.0, panY: 0.0 };
+  const views = [];
+  const container = document.getElementById("views");
+
+  data.shapes.forEach((shape, index) => {
+    const positions = decode(shape.positions, Float32Array);
+    const faces = decode(shape.faces, Uint32Array);
+    const n = positions.length / 3;
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute("position", new THREE.BufferAttribute(positions, 3));
+    geometry.setIndex(new THREE.BufferAttribute(faces, 1));
+    geometry.computeVertexNormals();
+    geometry.setAttribute("value", new THREE.BufferAttribute(new Float32Array(n), 1));
+    geometry.setAttribute("rgb", new THREE.BufferAttribute(new Float32Array(3 * n), 3));
+    const material = new THREE.ShaderMaterial({
+      vertexShader: vertexShader,
+      fragmentShader: fragmentShader,
+      side: THREE.DoubleSide,
+      uniforms: {
+        lut: { value: luts[Object.keys(luts)[0]].texture },
+        low: { value: 0.0 },
+        high: { value: 1.0 },
+        mode: { value: 2 },
+        shading: { value: 1.0 },
+      },
+    });
+    const cell = document.createElement("div");
+    cell.className = "view";
+    cell.style.width = data.size[0] + "px";
+    const title = document.createElement("div");
+    title.className = "title";
+    title.textContent = shape.name;
+    const canvas = document.createElement("canvas");
+    canvas.className = "gl";
+    canvas.width = data.size[0];
+    canvas.height = data.size[1];
+    const bar = document.createElement("div");
+    bar.className = "bar";
+    cell.append(title, canvas, bar);
+    container.append(cell);
+    const renderer = new THREE.WebGLRenderer({
+      canvas: canvas,
+      antialias: false,
+      preserveDrawingBuffer: true,
+    });
+    renderer.setPixelRatio(1);
+    renderer.setSize(data.size[0], data.size[1], false);
+    renderer.setClearColor(0xffffff, 1);
+    const scene = new THREE.Scene();
+    scene.add(new THREE.Mesh(geometry, material));
+    const camera = new THREE.PerspectiveCamera(data.fov, data.size[0] / data.size[1], 1, 2);
+    views.push({
+      shape: shape,
+      n: n,
+      positions: positions,
+      geometry: geometry,
+      material: material,
+      renderer: renderer,
+      scene: scene,
+      camera: camera,
+      canvas: canvas,
+      bar: bar,
+      centre: new THREE.Vector3().fromArray(shape.centre),
+    });
+    attachControls(canvas);
+  });
+
+  // The first shape's albo camera (albo.viz.shape_camera) gives the initial orientation.
+  function homeQuaternion() {
+    const c = data.shapes[0].camera;
+    const back = new THREE.Vector3().fromArray(c.position).sub(new THREE.Vector3().fromArray(c.focal));
+    const z = back.normalize();
+    const y = new THREE.Vector3().fromArray(c.up).normalize();
+    const x = new THREE.Vector3().crossVectors(y, z).normalize();
+    const basis = new THREE.Matrix4().makeBasis(x, y, z);
+    return new THREE.Quaternion().setFromRotationMatrix(basis);
+  }
+
+  function placeCameras() {
+    const back = new THREE.Vector3(0, 0, 1).applyQuaternion(orbit.quaternion);
+    const right = new THREE.Vector3(1, 0, 0).applyQuaternion(orbit.quaternion);
+    const up = new THREE.Vector3(0, 1, 0).applyQuaternion(orbit.quaternion);
+    for (const view of views) {
+      const radius = view.shape.radius;
+      const distance = (view.shape.distance / orbit.zoom);
+      const target = view.centre.clone()
+        .addScaledVector(right, -orbit.panX * radius)
+        .addScaledVector(up, -orbit.panY * radius);
+      view.camera.position.copy(target).addScaledVector(back, distance);
+      view.camera.up.copy(up);
+      view.camera.lookAt(target);
+      view.camera.near = Math.max(distance - 1.5 * radius, distance * 1e-3);
+      view.camera.far = distance + 1.5 * radius;
+      view.camera.updateProjectionMatrix();
+      view.camera.updateMatrixWorld();
+    }
+  }
+
+  function currentField() {
+    return data.fields[state.field];
+  }
+
+  function fieldValues(field, shapeIndex) {
+    const entry = field.data[shapeIndex];
+    if (entry === null) return null;
+    if (!entry.decoded) {
+      entry.decoded = decode(entry.values, field.kind === "scalar" ? Float32Array : Uint8Array);
+    }
+    return entry.decoded;
+  }
+
+  function applyField() {
+    const field = currentField();
+    const step = Math.min(state.step, field.steps.length - 1);
+    views.forEach((view, index) => {
+      const values = fieldValues(field, index);
+      const uniforms = view.material.uniforms;
+      if (values === null) {
+        uniforms.mode.value = 2;
+      } else if (field.kind === "scalar") {
+        const attribute = view.geometry.getAttribute("value");
+        attribute.array.set(values.subarray(step * view.n, (step + 1) * view.n));
+        attribute.needsUpdate = true;
+        uniforms.mode.value = 0;
+        uniforms.lut.value = luts[field.cmap].texture;
+        uniforms.low.value = field.ranges[step][0];
+        uniforms.high.value = field.ranges[step][1];
+      } else {
+        const attribute = view.geometry.getAttribute("rgb");
+        const chosen = field.kind === "regions" ? regionMask(field.data[index], view.n) : null;
+        for (let v = 0; v < view.n; v++) {
+          for (let c = 0; c < 3; c++) {
+            const colour = values[4 * v + c] / 255;
+            attribute.array[3 * v + c] = chosen && !chosen[v] ? 0.85 + 0.15 * colour : colour;
+          }
+        }
+        attribute.needsUpdate = true;
+        uniforms.mode.value = 1;
+      }
+      uniforms.shading.value = state.shading;
+      drawBar(view, field, step, values !== null);
+    });
+    updateControls();
+    render();
+  }
+
+  function drawBar(view, field, step, shown) {
+    view.bar.textContent = "";
+    if (field.kind !== "scalar" || !shown) return;
+    const gradient = document.createElement("canvas");
+    gradient.width = 256;
+    gradient.height = 1;
+    const context = gradient.getContext("2d");
+    const image = context.createImageData(256, 1);
+    image.data.set(luts[field.cmap].bytes);
+    context.putImageData(image, 0, 0);
+    gradient.className = "gradient";
+    const [low, high] = field.ranges[step];
+    const labels = document.createElement("div");
+    labels.className = "range";
+    labels.innerHTML = "<span></span><span></span><span></span>";
+    labels.children[0].textContent = formatNumber(low);
+    labels.children[1].textContent = field.label + (field.units ? " [" + field.units + "]" : "");
+    labels.children[2].textContent = formatNumber(high);
+    view.bar.append(gradient, labels);
+  }
+
+  function formatNumber(x) {
+    return Math.abs(x) >= 1e4 || (Math.abs(x) < 1e-2 && x !== 0) ? x.toExponential(2) : x.toPrecision(3);
+  }
+
+  function render() {
+    placeCameras();
+    for (const view of views) view.renderer.render(view.scene, view.camera);
+    state.drawn += 1;
+  }
+
+  // Mouse input redraws once per animation frame, however many events arrive.
+  let pending = false;
+  function scheduleRender() {
+    if (pending) return;
+    pending = true;
+    requestAnimationFrame(() => {
+      pending = false;
+      render();
+    });
+  }
+
+  // Orbit (drag), pan (shift- or right-drag), zoom (wheel); every view shares `orbit`.
+  function attachControls(canvas) {
+    let last = null;
+    canvas.addEventListener("contextmenu", (event) => event.preventDefault());
+    canvas.addEventListener("pointerdown", (event) => {
+      last = { x: event.clientX, y: event.clientY, pan: event.shiftKey || event.button === 2 };
+      canvas.setPointerCapture(event.pointerId);
+    });
+    canvas.addEventListener("pointermove", (event) => {
+      if (!last) return;
+      const dx = (event.clientX - last.x) / canvas.clientHeight;
+      const dy = (event.clientY - last.y) / canvas.clientHeight;
+      last.x = event.clientX;
+      last.y = event.clientY;
+      if (last.pan) {
+        orbit.panX += 2 * dx / orbit.zoom;
+        orbit.panY -= 2 * dy / orbit.zoom;
+      } else {
+        rotate(-Math.PI * dx, -Math.PI * dy);
+      }
+      scheduleRender();
+    });
+    canvas.addEventListener("pointerup", () => (last = null));
+    canvas.addEventListener("wheel", (event) => {
+      event.preventDefault();
+      orbit.zoom = Math.min(20, Math.max(0.2, orbit.zoom * Math.exp(-event.deltaY / 500)));
+      scheduleRender();
+    }, { passive: false });
+  }
+
+  // Turn the camera about its own up axis (yaw) and right axis (pitch), in radians.
+  function rotate(yaw, pitch) {
+    const up = new THREE.Vector3(0, 1, 0).applyQuaternion(orbit.quaternion);
+    const right = new THREE.Vector3(1, 0, 0).applyQuaternion(orbit.quaternion);
+    const turn = new THREE.Quaternion().setFromAxisAngle(up, yaw)
+      .multiply(new THREE.Quaternion().setFromAxisAngle(right, pitch));
+    orbit.quaternion.premultiply(turn).normalize();
+  }
+
+  // The controls: field selector, step slider, region list, shading, home.
+  const select = document.getElementById("field");
+  data.fields.forEach((field, index) => select.add(new Option(field.name, index)));
+  select.addEventListener("change", () => setField(Number(select.value)));
+  const slider = document.getElementById("step");
+  slider.addEventListener("input", () => setStep(Number(slider.value)));
+  document.getElementById("shading").addEventListener("change", (event) => {
+    state.shading = event.target.checked ? 1.0 : 0.0;
+    applyField();
+  });
+  document.getElementById("home").addEventListener("click", () => {
+    Object.assign(orbit, { zoom: 1, panX: 0, panY: 0 });
+    orbit.quaternion.copy(homeQuaternion());
+    render();
+  });
+  const regionList = document.getElementById("regions");
+
+  function updateControls() {
+    const field = currentField();
+    select.value = String(state.field);
+    slider.max = String(field.steps.length - 1);
+    slider.value = String(state.step);
+    slider.parentElement.hidden = field.steps.length < 2;
+    document.getElementById("step-label").textContent = field.steps[state.step] || "";
+    regionList.hidden = field.kind !== "regions";
+    if (field.kind === "regions" && regionList.dataset.field !== String(state.field)) {
+      regionList.dataset.field = String(state.field);
+      regionList.textContent = "";
+      field.regions.forEach((text, index) => {
+        const item = document.createElement("li");
+        item.textContent = text;
+        item.addEventListener("click", () => highlight(state.region === index ? -1 : index));
+        regionList.append(item);
+      });
+    }
+    Array.from(regionList.children).forEach((item, index) => {
+      item.className = index === state.region ? "chosen" : "";
+    });
+  }
+
+  // The highlighted region's vertices (null: none highlighted, or not on this shape).
+  function regionMask(entry, n) {
+    if (state.region < 0 || state.region >= entry.count) return null;
+    if (!entry.offsetArray) {
+      entry.vertexArray = decode(entry.vertices, Uint32Array);
+      entry.offsetArray = decode(entry.offsets, Uint32Array);
+    }
+    const mask = new Uint8Array(n);
+    const start = entry.offsetArray[state.region];
+    const stop = entry.offsetArray[state.region + 1];
+    for (let i = start; i < stop; i++) mask[entry.vertexArray[i]] = 1;
+    return mask;
+  }
+
+  function setField(index) {
+    if (!(index >= 0 && index < data.fields.length)) throw new Error("no field " + index);
+    state.field = index;
+    state.step = Math.min(state.step, data.fields[index].steps.length - 1);
+    state.region = -1;
+    applyField();
+  }
+
+  function setStep(step) {
+    state.step = Math.max(0, Math.min(step, currentField().steps.length - 1));
+    applyField();
+  }
+
+  function highlight(region) {
+    state.region = region;
+    applyField();
+  }
+
+  // Screen pixel (x right, y down, CSS pixels of the canvas) of a vertex of a view.
+  function project(viewIndex, vertex) {
+    const view = views[viewIndex];
+    const p = new THREE.Vector3().fromArray(view.positions, 3 * vertex).project(view.camera);
+    return {
+      x: (p.x + 1) / 2 * view.canvas.width,
+      y: (1 - p.y) / 2 * view.canvas.height,
+      depth: p.z,
+    };
+  }
+
+  orbit.quaternion.copy(homeQuaternion());
+  const initial = data.fields.findIndex((field) => field.name === data.initial);
+  setField(Math.max(initial, 0));
+
+  window.alboViewer = {
+    ready: true,
+    fields: data.fields.map((field) => field.name),
+    setField: setField,
+    setStep: setStep,
+    highlight: highlight,
+    setShading: (on) => {
+      state.shading = on ? 1.0 : 0.0;
+      applyField();
+    },
+    rotate: (yaw, pitch) => {
+      rotate(yaw, pitch);
+      render();
+    },
+    getView: () => ({ quaternion: orbit.quaternion.toArray(), zoom: orbit.zoom, panX: orbit.panX, panY: orbit.panY }),
+    setView: (view) => {
+      if (view.quaternion) orbit.quaternion.fromArray(view.quaternion);
+      for (const key of ["zoom", "panX", "panY"]) if (key in view) orbit[key] = view[key];
+      render();
+    },
+    cameraOf: (viewIndex) => ({
+      position: views[viewIndex].camera.position.toArray(),
+      up: views[viewIndex].camera.up.toArray(),
+      direction: views[viewIndex].camera.getWorldDirection(new THREE.Vector3()).toArray(),
+    }),
+    project: project,
+    // RGBA bytes (a Uint8Array) of a block of a view's pixels, rows bottom to top.
+    readPixels: (viewIndex, x, y, width, height) => {
+      const gl = views[viewIndex].renderer.getContext();
+      const out = new Uint8Array(4 * width * height);
+      gl.readPixels(x, views[viewIndex].canvas.height - y - height, width, height, gl.RGBA, gl.UNSIGNED_BYTE, out);
+      return out;
+    },
+    frames: () => state.drawn,
+    // milliseconds from the start of navigation to the end of the first frame
+    firstFrameMs: (views[0].renderer.getContext().finish(), performance.now()),
+    scriptStartMs: scriptStartMs,
+  };
+})();

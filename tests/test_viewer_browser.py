@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from browser import Browser, find_chromium
-from shapes import icosphere
 
 from albo import viz
 from albo.mesh import Mesh
+from browser import Browser, find_chromium
+from shapes import icosphere
 
 pytest.importorskip("websocket", reason="the browser tests need websocket-client")
 pytest.importorskip("matplotlib")

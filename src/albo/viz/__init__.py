@@ -1,5 +1,7 @@
-"""Pictures of albo's results: fixed-view PNGs (:mod:`albo.viz.render`) and the
-interactive WebGL viewer page (:mod:`albo.viz.view`, docs/viewer.md).
+"""Pictures of albo's results: PNGs and the interactive viewer page.
+
+Fixed-view PNGs are :mod:`albo.viz.render`; the WebGL viewer page is :mod:`albo.viz.view`
+with its fields from albo's results in :mod:`albo.viz.fields` (docs/viewer.md).
 
 Every public name of both is importable from ``albo.viz``.
 """

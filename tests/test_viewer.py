@@ -1,0 +1,232 @@
+"""The viewer page without a browser: its data, its checks, ``albo view`` (issue 23).
+
+The page in a real browser is tests/test_viewer_browser.py.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from albo import viz
+from albo.mesh import Mesh
+from albo.operators import laplacian
+from albo.regions.regionset import RegionSet
+from albo.spectrum import eigen
+from albo.viz import fields as vf
+
+pytest.importorskip("matplotlib")
+
+REPO = Path(__file__).resolve().parents[1]
+TOSCA = REPO.parent / "shared" / "data" / "tosca"
+
+
+def manifest(page: viz.ViewerPage) -> dict:
+    found = re.search(r'<script id="albo-data" type="application/json">(.*?)</script>', page.html)
+    return json.loads(found.group(1))
+
+
+def decoded(text: str, dtype: str) -> np.ndarray:
+    return np.frombuffer(base64.b64decode(text), dtype=dtype)
+
+
+@pytest.fixture(scope="module")
+def wolf_spectrum(wolf):
+    return eigen(laplacian(wolf), 6)
+
+
+def test_the_page_is_self_contained_and_carries_the_data_in_binary(wolf, tmp_path):
+    values = np.stack([wolf.vertices[:, 2], wolf.vertices[:, 0]])
+    page = viz.view(wolf, [viz.Field("z and x", [values], steps=["z", "x"], units="length")])
+    data = manifest(page)
+    shape = data["shapes"][0]
+    np.testing.assert_array_equal(
+        decoded(shape["positions"], "<f4").reshape(-1, 3), wolf.vertices.astype(np.float32)
+    )
+    np.testing.assert_array_equal(decoded(shape["faces"], "<u4").reshape(-1, 3), wolf.faces)
+    field = data["fields"][0]
+    np.testing.assert_array_equal(
+        decoded(field["data"][0]["values"], "<f4").reshape(2, -1), values.astype(np.float32)
+    )
+    assert field["ranges"][1] == pytest.approx([values[1].min(), values[1].max()])
+    assert field["units"] == "length"
+    # no server, no network: nothing is loaded from anywhere
+    assert not re.search(r"""(src|href)\s*=\s*["']?(https?:|//)""", page.html)
+    assert "import(" not in page.html
+    assert "window.alboViewer" in page.html
+    written = page.save(tmp_path / "wolf.html")
+    assert written.read_text(encoding="utf-8") == page.html
+    assert page._repr_html_().startswith("<iframe srcdoc=")
+
+
+def test_the_vendored_three_js_is_pinned_with_its_licence():
+    assets = REPO / "src" / "albo" / "viz" / "assets"
+    assert "0.187.0" in (assets / "THREE.md").read_text()
+    assert "MIT License" in (assets / "THREE_LICENSE").read_text()
+    bundle = (assets / "three.min.js").read_text()
+    revision = re.search(r"REVISION:\(\)=>([\w$]+)", bundle).group(1)
+    assert f'{revision}="187"' in bundle
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        (np.zeros(10), r"needs shape \(4344,\)"),
+        (np.full(4344, np.inf), "infinite"),
+        (np.full(4344, np.nan), "no finite value"),
+    ],
+)
+def test_a_broken_field_is_refused_before_writing(wolf, tmp_path, values, message):
+    path = tmp_path / "broken.html"
+    with pytest.raises(ValueError, match=message):
+        viz.view(wolf, {"broken": values}, path=path)
+    assert not path.exists()
+
+
+def test_a_wrong_extension_is_refused_before_any_work(wolf, tmp_path):
+    with pytest.raises(ValueError, match=r"choose \.html"):
+        viz.view(wolf, {"z": np.zeros(3)}, path=tmp_path / "page.htm")
+
+
+def test_a_spectrum_of_another_mesh_is_refused(wolf, wolf_spectrum):
+    vf.check_spectrum(wolf_spectrum, wolf)
+    other_pose = Mesh(wolf.vertices * [1.0, 1.0, 1.3], wolf.faces, name="stretched")
+    with pytest.raises(ValueError, match="not M-orthonormal on stretched"):
+        vf.eigenfunction_field(wolf_spectrum, other_pose)
+    smaller = Mesh(wolf.vertices[:-1], wolf.faces[np.all(wolf.faces < len(wolf.vertices) - 1, 1)])
+    with pytest.raises(ValueError, match="length 4344.*4343 vertices"):
+        vf.heat_field(wolf_spectrum, smaller, 0)
+
+
+def test_regions_of_another_mesh_are_refused(wolf):
+    regions = RegionSet((np.array([0, 1, 5000]),), {}, detector="test")
+    with pytest.raises(ValueError, match="index vertex 5000.*4344 vertices"):
+        viz.view(wolf, [vf.regions_field(regions, wolf)])
+
+
+def test_spectral_fields_hold_what_albo_computes(wolf, wolf_spectrum):
+    from albo.descriptors import hks
+    from albo.diffusion import heat_kernel
+
+    eigenfunctions = vf.eigenfunction_field(wolf_spectrum, wolf)
+    np.testing.assert_array_equal(eigenfunctions.values[0], wolf_spectrum.vectors.T)
+    assert len(eigenfunctions.steps) == 6 and eigenfunctions.symmetric
+    heat = vf.heat_field(wolf_spectrum, wolf, 7, times=[1.0, 10.0])
+    np.testing.assert_allclose(heat.values[0][1], heat_kernel(wolf_spectrum, 10.0, 7))
+    signature = vf.signature_field(wolf_spectrum, wolf, "hks", scales=[5.0, 50.0])
+    np.testing.assert_allclose(signature.values[0], hks(wolf_spectrum, [5.0, 50.0]).T)
+    with pytest.raises(ValueError, match="heat source"):
+        vf.heat_field(wolf_spectrum, wolf, wolf.n_vertices)
+
+
+def test_a_correspondence_transfers_colours_and_shows_zero_error_for_the_truth(wolf):
+    pytest.importorskip("potpourri3d")
+    identity = np.arange(wolf.n_vertices)
+    transfer, error = vf.correspondence_fields(wolf, wolf, identity, truth=identity, samples=50)
+    np.testing.assert_array_equal(transfer.values[0], transfer.values[1])
+    assert error.values[0] is None and np.all(error.values[1] == 0)
+    shifted = np.roll(identity, 1)
+    _, error = vf.correspondence_fields(wolf, wolf, shifted, truth=identity, samples=50)
+    assert error.values[1].min() > 0
+    with pytest.raises(ValueError, match="one source vertex per target vertex"):
+        vf.correspondence_fields(wolf, wolf, identity[:-1])
+
+
+def test_merged_fields_keep_the_common_steps(wolf):
+    a = viz.Field("φ", [np.zeros((5, 4344))], steps=list("abcde"))
+    b = viz.Field("φ", [np.ones((3, 4344))], steps=list("abc"))
+    only_second = viz.Field("z", [wolf.vertices[:, 2]])
+    merged = vf.merge_fields([[a], [b, only_second]])
+    assert [f.name for f in merged] == ["φ", "z"]
+    assert merged[0].steps == ("a", "b", "c") and merged[0].values[0].shape == (3, 4344)
+    assert merged[1].values[0] is None
+
+
+def albo(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "albo", *args], cwd=cwd, capture_output=True, text=True, timeout=300
+    )
+
+
+def test_cli_views_a_spectrum_and_regions_of_a_mesh(tmp_path, wolf, wolf_spectrum):
+    wolf_spectrum.save(tmp_path / "s.npz")
+    top = np.flatnonzero(wolf.vertices[:, 2] > np.percentile(wolf.vertices[:, 2], 90))
+    RegionSet((top,), {"level": np.array([0.5])}, detector="mser").save(tmp_path / "r.npz")
+    result = albo("view", "sample:wolf", "s.npz", "r.npz", "-o", "v.html", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    data = manifest(viz.ViewerPage((tmp_path / "v.html").read_text(), (0, 0)))
+    kinds = {f["name"]: f["kind"] for f in data["fields"]}
+    assert kinds == {"eigenfunctions (LB)": "scalar", "regions (mser)": "regions"}
+    assert len(data["fields"][0]["steps"]) == 6
+    assert data["fields"][1]["regions"] == [f"{len(top)} vertices, level 0.5"]
+
+
+BROKEN = [
+    (["sample:wolf", "missing.npz"], "no such file: missing.npz"),
+    (["sample:wolf", "sphere.npz"], "length 162.*4344 vertices: it is the spectrum of another"),
+    (["sample:wolf", "sphere_curvature.npz"], "κ_min has shape \\(162,\\).*another mesh"),
+    (["sphere.npz", "sample:wolf"], "name the mesh first"),
+    (["sample:wolf", "--field", "nothing", "--compute", "curvature"], "--field 'nothing'"),
+]
+
+
+@pytest.fixture
+def broken_inputs(tmp_path, monkeypatch):
+    from shapes import icosphere
+
+    from albo.curvature import principal_curvature
+
+    sphere = icosphere(2)
+    assert sphere.n_vertices == 162
+    principal_curvature(sphere).save(tmp_path / "sphere_curvature.npz")
+    eigen(laplacian(sphere), 4).save(tmp_path / "sphere.npz")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+@pytest.mark.parametrize(("files", "message"), BROKEN[:2])
+def test_cli_refuses_broken_inputs_before_writing(broken_inputs, files, message):
+    result = albo("view", *files, "-o", "v.html", cwd=broken_inputs)
+    assert result.returncode == 1, result.stderr
+    assert re.search(message, result.stderr), result.stderr
+    assert not (broken_inputs / "v.html").exists()
+
+
+@pytest.mark.parametrize(("files", "message"), BROKEN[2:])
+def test_the_view_command_refuses_broken_inputs_in_process(broken_inputs, capsys, files, message):
+    from albo.cli import main
+
+    assert main(["view", *files, "-o", "v.html"]) == 1
+    assert re.search(message, capsys.readouterr().err)
+    assert not (broken_inputs / "v.html").exists()
+
+
+@pytest.mark.skipif(not TOSCA.is_dir(), reason=f"TOSCA poses not found at {TOSCA}")
+def test_cli_refuses_the_spectrum_of_another_pose(tmp_path, wolf_spectrum):
+    wolf_spectrum.save(tmp_path / "s.npz")  # of wolf0, the bundled sample
+    result = albo("view", str(TOSCA / "wolf1.off"), "s.npz", "-o", "v.html", cwd=tmp_path)
+    assert result.returncode == 1 and "another mesh (another pose?)" in result.stderr
+    assert not (tmp_path / "v.html").exists()
+
+
+def test_cli_refuses_a_point_map_of_another_pair(tmp_path):
+    np.savetxt(tmp_path / "m.csv", np.column_stack([np.arange(10), np.zeros(10)]), fmt="%d",
+               delimiter=",", header="target_vertex,source_vertex", comments="")  # fmt: skip
+    result = albo("view", "sample:wolf", "sample:wolf", "m.csv", "-o", "v.html", cwd=tmp_path)
+    assert result.returncode == 1 and "a map of another pair?" in result.stderr
+    assert not (tmp_path / "v.html").exists()
+
+
+def test_cli_help_has_examples():
+    result = subprocess.run(
+        [sys.executable, "-m", "albo", "view", "--help"], capture_output=True, text=True
+    )
+    assert result.returncode == 0
+    assert result.stdout.count("albo view ") >= 3

@@ -179,9 +179,8 @@ BROKEN = [
 
 @pytest.fixture
 def broken_inputs(tmp_path, monkeypatch):
-    from shapes import icosphere
-
     from albo.curvature import principal_curvature
+    from shapes import icosphere
 
     sphere = icosphere(2)
     assert sphere.n_vertices == 162

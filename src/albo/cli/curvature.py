@@ -45,9 +45,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "-o", "--output", default="curvature.npz", metavar="FILE", help="output .npz or .ply"
     )
+    parser.add_argument(
+        "--png",
+        metavar="PNG",
+        help="also render κ_max with a colour bar (needs albo[viz]; limits at the 5th and "
+        "95th percentiles, as Fig. 2)",
+    )
     parser.set_defaults(
         func=run,
-        outputs={"output": {".npz": "NumPy archive", ".ply": "mesh with curvature properties"}},
+        outputs={
+            "output": {".npz": "NumPy archive", ".ply": "mesh with curvature properties"},
+            "png": {".png": "image"},
+        },
     )
 
 
@@ -85,6 +94,17 @@ def run(args: argparse.Namespace) -> int:
             vertex_colors=scalar_colors(curvature.kmax),
             vertex_data={"kmin": np.asarray(curvature.kmin), "kmax": np.asarray(curvature.kmax)},
         )
+    if args.png:
+        from albo import viz
+
+        units = "1/length" if args.method == "normal_cycle" else "dimensionless"
+        low, high = np.percentile(curvature.kmax, [5.0, 95.0])
+        viz.render_scalar(
+            mesh, curvature.kmax, args.png, cmap="jet", clim=(low, max(high, low + 1e-12)),
+            title=f"{mesh.name or 'mesh'}: maximal curvature ({args.method})",
+            bar_title=f"κ_max [{units}]",
+        )  # fmt: skip
+        output = f"{output}, {args.png}"
     print(
         f"{mesh.n_vertices} vertices, {args.method}: κ_min in "
         f"[{curvature.kmin.min():.4g}, {curvature.kmin.max():.4g}], κ_max in "

@@ -61,8 +61,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--eigenpairs", type=int, dest="k", help=argparse.SUPPRESS)
     add_operator_arguments(parser)
     parser.add_argument("-o", "--output", default="heat.ply", metavar="PLY", help="output .ply")
+    parser.add_argument(
+        "--png", metavar="PNG", help="also render the heat with a colour bar (needs albo[viz])"
+    )
     parser.set_defaults(
-        func=run, outputs={"output": {".ply": "colored mesh with the heat property"}}
+        func=run,
+        outputs={
+            "output": {".ply": "colored mesh with the heat property"},
+            "png": {".png": "image"},
+        },
     )
 
 
@@ -98,6 +105,14 @@ def run(args: argparse.Namespace) -> int:
             save_mesh(
                 args.output, mesh, vertex_colors=scalar_colors(heat), vertex_data={"heat": heat}
             )
+            if args.png:
+                from albo import viz
+
+                viz.render_scalar(
+                    mesh, heat, args.png, cmap="turbo",
+                    title=f"heat from vertex {args.source}, t = {args.time:g} ({args.method})",
+                    bar_title="heat u(t) [1/length²]",
+                )  # fmt: skip
     finally:
         stages.close()
     if args.method == "spectral" and heat.min() < -NEGATIVE_HEAT * heat.max():
@@ -110,6 +125,6 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"{mesh.name or args.mesh}: heat from vertex {args.source} after t = {args.time:g} "
         f"({args.method})\nmax {heat.max():.6g} at vertex {int(heat.argmax())}, "
-        f"total {total:.12g}\nwrote {args.output}"
+        f"total {total:.12g}\nwrote {args.output}" + (f", {args.png}" if args.png else "")
     )
     return 0

@@ -262,6 +262,8 @@ class Panels:
         Matplotlib colormap for scalars.
     clim : list of (low, high) or None
         Per-panel colour limits (None = the field's range).
+    bar_title : str
+        What the colour bar of scalar panels measures, with its units.
     numbers : dict of str to float
         Measurements that go with the figure (stated in the report).
     """
@@ -274,6 +276,7 @@ class Panels:
     kind: str = "scalar"
     cmap: str = "viridis"
     clim: list[tuple[float, float] | None] | None = None
+    bar_title: str = ""
     numbers: dict[str, float] = field(default_factory=dict)
 
 
@@ -308,6 +311,7 @@ def fig2_curvature(meshes: Sequence[Mesh], cache: SpectrumCache) -> Panels:
         titles=[f"{m.name or 'shape'}: κ_max" for m in meshes],
         cmap="jet",
         clim=[_robust_limits(k) for k in kmax],
+        bar_title="κ_max [1/length]",
     )
 
 
@@ -391,6 +395,7 @@ def fig3_heat(
         ],
         cmap="turbo",
         clim=[(0.0, 1.0)] * 3,
+        bar_title="u(t) / max u(t) [dimensionless]",
         numbers=numbers,
     )
 
@@ -479,6 +484,7 @@ def fig4_eigenfunction(
         titles=titles,
         cmap="coolwarm",
         clim=clim,
+        bar_title=f"φ{index} [1/length, M-orthonormal]",
         numbers=numbers,
     )
 

@@ -177,6 +177,7 @@ def render_figure(panels: ex.Panels, out: Path) -> Path:
         kind=panels.kind,
         cmap=panels.cmap,
         clim=panels.clim,
+        bar_title=panels.bar_title,
     )
 
 

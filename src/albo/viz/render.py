@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from albo.atomic import atomic_path
 from albo.colors import NO_LABEL_GRAY, label_colors, scalar_colors
 from albo.mesh import Mesh, as_mesh
 
@@ -235,7 +236,8 @@ def render_panels(
     clim: tuple[float, float] | Sequence[tuple[float, float] | None] | None = None,
     cameras: Sequence[Camera | None] | None = None,
     panel_size: tuple[int, int] = (420, 480),
-    scalar_bar: bool = False,
+    scalar_bar: bool = True,
+    bar_title: str | Sequence[str] = "",
 ) -> Path:
     """Render meshes side by side, each coloured by its per-vertex field, to a PNG.
 
@@ -262,7 +264,10 @@ def render_panels(
     panel_size : (width, height)
         Pixels per panel.
     scalar_bar : bool
-        Draw a color bar under each scalar panel.
+        Draw a colour bar under each scalar panel (with its range and ``bar_title``).
+    bar_title : str or sequence of str
+        What the bar measures, with its units (``"κ_max [1/length]"``): one for all
+        panels or one per panel.
 
     Returns
     -------
@@ -281,8 +286,11 @@ def render_panels(
         clims = [clim] * n_panels
     else:
         clims = list(clim)
-    if not len(titles) == len(cameras) == len(clims) == n_panels:
-        raise ValueError("titles, cameras and clim (when per panel) need one entry per mesh")
+    bar_titles = [bar_title] * n_panels if isinstance(bar_title, str) else list(bar_title)
+    if not len(titles) == len(cameras) == len(clims) == len(bar_titles) == n_panels:
+        raise ValueError(
+            "titles, cameras, clim and bar_title (when per panel) need one entry per mesh"
+        )
 
     pv = _pyvista()
     font = _unicode_font()
@@ -294,8 +302,8 @@ def render_panels(
     )
     try:
         plotter.set_background(BACKGROUND)
-        for column, (mesh, field, title, camera, panel_clim) in enumerate(
-            zip(meshes, fields, titles, cameras, clims, strict=True)
+        for column, (mesh, field, title, camera, panel_clim, panel_bar) in enumerate(
+            zip(meshes, fields, titles, cameras, clims, bar_titles, strict=True)
         ):
             plotter.subplot(0, column)
             values = _checked_field(mesh, field, kind)
@@ -315,9 +323,10 @@ def render_panels(
                     cmap=cmap,
                     clim=(float(low), float(high)),
                     smooth_shading=True,
-                    show_scalar_bar=scalar_bar,
-                    scalar_bar_args={"title": "", "color": "black", "n_labels": 3},
+                    show_scalar_bar=False,
                 )
+                if scalar_bar:
+                    _add_bar(plotter, panel_bar, column, font)
             if title:
                 plotter.add_text(
                     title, position="upper_edge", font_size=10, color="black", font_file=font
@@ -326,10 +335,35 @@ def render_panels(
             plotter.camera_position = camera.as_pyvista()
             plotter.camera.view_angle = VIEW_ANGLE_DEG
             plotter.reset_camera_clipping_range()
-        plotter.screenshot(str(path))
+        with atomic_path(path) as temporary:
+            plotter.screenshot(str(temporary))
     finally:
         plotter.close()
     return path
+
+
+def _add_bar(plotter: Any, title: str, column: int, font: str | None) -> None:
+    """A horizontal colour bar under the current panel, its title in a Unicode font."""
+    import vtk
+
+    # PyVista keys bars by title: trailing spaces keep each panel's bar its own
+    bar = plotter.add_scalar_bar(
+        title=title + " " * column,
+        color="black",
+        n_labels=3,
+        fmt="%.3g",
+        vertical=False,
+        position_x=0.12,
+        position_y=0.03,
+        width=0.76,
+        height=0.09,
+        title_font_size=13,
+        label_font_size=11,
+    )
+    if font is not None:
+        for text in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):
+            text.SetFontFamily(vtk.VTK_FONT_FILE)
+            text.SetFontFile(font)
 
 
 def render_scalar(
@@ -342,6 +376,7 @@ def render_scalar(
     title: str = "",
     window_size: tuple[int, int] = (640, 560),
     scalar_bar: bool = True,
+    bar_title: str = "",
 ) -> Path:
     """Render a per-vertex scalar on a mesh to a PNG.
 
@@ -364,7 +399,9 @@ def render_scalar(
     window_size : (width, height)
         Image size in pixels.
     scalar_bar : bool
-        Draw a color bar.
+        Draw a colour bar.
+    bar_title : str
+        What the bar measures, with its units.
 
     Returns
     -------
@@ -381,6 +418,7 @@ def render_scalar(
         cameras=[camera],
         panel_size=window_size,
         scalar_bar=scalar_bar,
+        bar_title=bar_title,
     )
 
 
@@ -489,7 +527,8 @@ def plot_curves(
     figure.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary)
     return path
 
 

@@ -229,3 +229,45 @@ def test_cli_help_has_examples():
     )
     assert result.returncode == 0
     assert result.stdout.count("albo view ") >= 3
+
+
+def report_with_figures(wolf, folder: Path) -> Path:
+    from albo.evaluation.experiments import Panels
+    from albo.report import write_report
+    from albo.viz.report_page import write_report_html
+
+    labels = (wolf.vertices[:, 2] > np.median(wolf.vertices[:, 2])).astype(int)
+    figures = [
+        (
+            Panels("figa", "height of the wolf", [wolf, wolf], [wolf.vertices[:, 2]] * 2,
+                   ["left", "right"], bar_title="z [length]"),
+            folder / "figa.png",
+        ),
+        (Panels("figb", "two halves", [wolf], [labels], ["halves"], kind="labels"), folder / "figb.png"),
+    ]  # fmt: skip
+    from matplotlib.image import imsave
+
+    for _, png in figures:
+        imsave(png, np.zeros((4, 4, 3)))
+    run_info = {"mode": "test", "shapes": "wolf0"}
+    report = write_report(folder / "report.md", "a test run", run_info, figures=figures)
+    return write_report_html(report, figures)
+
+
+def test_report_html_shows_each_figure_beside_its_viewer(wolf, tmp_path):
+    page = report_with_figures(wolf, tmp_path).read_text(encoding="utf-8")
+    assert page.count('<div class="figure">') == 2
+    assert '<img src="figa.png" alt="figa">' in page and '<img src="figb.png"' in page
+    assert page.count("<iframe srcdoc=") == 2
+    assert "<h1>a test run</h1>" in page and "<strong>mode</strong>: test" in page
+
+
+def test_markdown_tables_lists_and_spans_become_html():
+    from albo.viz.report_page import markdown_to_html
+
+    text = "## Claims\n\n| a | b |\n|---|---|\n| `x` | **y** |\n\n- one\n- two [doc](docs/x.md)"
+    assert markdown_to_html(text) == (
+        "<h2>Claims</h2>\n<table>\n<tr><th>a</th><th>b</th></tr>\n"
+        "<tr><td><code>x</code></td><td><strong>y</strong></td></tr>\n</table>\n"
+        '<ul>\n<li>one</li>\n<li>two <a href="docs/x.md">doc</a></li>\n</ul>'
+    )

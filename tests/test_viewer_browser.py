@@ -190,3 +190,18 @@ def test_a_regions_field_lists_and_highlights_regions(browser, shapes, tmp_path)
     np.testing.assert_allclose(after[0], before[0], atol=2)  # the chosen region keeps its colour
     assert np.all(255 - after[1] < (255 - before[1]) / 3 + 2)  # the others fade to white
     assert browser.errors == []
+
+
+def test_the_report_page_runs_a_viewer_per_figure(browser, wolf, tmp_path):
+    from test_viewer import report_with_figures
+
+    path = report_with_figures(wolf, tmp_path)
+    frames = "Array.from(document.querySelectorAll('iframe'))"
+    ready = f"{frames}.every(f => f.contentWindow.alboViewer && f.contentWindow.alboViewer.ready)"
+    browser.open(path, ready=f"document.readyState === 'complete' && {ready}")
+    assert browser.evaluate(f"{frames}.length") == 2
+    assert browser.evaluate(f"{frames}.map(f => f.contentWindow.alboViewer.fields[0])") == [
+        "figa",
+        "figb",
+    ]
+    assert browser.errors == []

@@ -35,7 +35,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "shape of Figs. 2 and 4): Fig. 2 (maximal curvature), Fig. 3 (heat diffusion, "
             "isotropic vs anisotropic with both tensor pairings), Fig. 4 (10th "
             "eigenfunction, LB vs ALB) and Fig. 6 (MSER for α = 0, 5, 10), then write "
-            "OUT/report.md. Needs the viz extra; no data download. For the quantitative "
+            "OUT/report.md, and OUT/report.html: the report with an interactive 3D viewer "
+            "beside each figure (docs/viewer.md). Needs the viz extra; no data download. For the quantitative "
             "experiments on real benchmarks use 'albo reproduce'."
         ),
     )
@@ -44,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_demo(out: Path, *, console: Console | None = None) -> Path:
-    """Compute and render the demo figures into ``out`` and write ``out/report.md``.
+    """Compute and render the demo figures into ``out``; write ``report.md`` and ``report.html``.
 
     Parameters
     ----------
@@ -60,6 +61,7 @@ def run_demo(out: Path, *, console: Console | None = None) -> Path:
     """
     from albo.datasets import sample
     from albo.report import write_report
+    from albo.viz.report_page import write_report_html
 
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
@@ -93,7 +95,9 @@ def run_demo(out: Path, *, console: Console | None = None) -> Path:
         "shape: the pose comparison of the paper needs the TOSCA data (`albo reproduce`).",
         "Fig. 3 time: the paper's t = 3·10⁻³ assumes unit area; the demo uses t · area.",
     ]
-    return write_report(out / "report.md", "albo demo", run_info, figures=figures, notes=notes)
+    report = write_report(out / "report.md", "albo demo", run_info, figures=figures, notes=notes)
+    write_report_html(report, figures)
+    return report
 
 
 def run(args: argparse.Namespace) -> int:

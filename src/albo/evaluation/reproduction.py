@@ -586,7 +586,7 @@ def run_reproduction(data: str | None, out: Path, plan: Plan, *, progress: bool 
         "wall time": f"{minutes:.1f} min ({cache.eigen_count} eigendecompositions, "
         f"{cache.eigen_seconds / 60:.1f} min)",
     }
-    return write_report(
+    report = write_report(
         out / "report.md",
         "albo reproduce: Andreux et al. (2014) on real shapes",
         run_info,
@@ -604,6 +604,10 @@ def run_reproduction(data: str | None, out: Path, plan: Plan, *, progress: bool 
         claims=claims,
         hit_pairs=hit_pairs,
     )
+    from albo.viz.report_page import write_report_html
+
+    write_report_html(report, figures)  # the same report with a 3D viewer per figure
+    return report
 
 
 NOTES = (

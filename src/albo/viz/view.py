@@ -363,9 +363,8 @@ def _describe_region(regions: RegionSet, index: int) -> str:
 
 
 def _frame_size(n_shapes: int, size: tuple[int, int]) -> tuple[int, int]:
-    columns = min(n_shapes, 2)
-    rows = -(-n_shapes // columns)
-    return (columns * (size[0] + 12) + 24, rows * (size[1] + 70) + 260)
+    # one row of views, the controls above, a colour bar under each
+    return (n_shapes * (size[0] + 14) + 30, size[1] + 140)
 
 
 def _fill_template(title: str, manifest: dict[str, Any]) -> str:

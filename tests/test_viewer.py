@@ -243,7 +243,7 @@ def report_with_figures(wolf, folder: Path) -> Path:
                    ["left", "right"], bar_title="z [length]"),
             folder / "figa.png",
         ),
-        (Panels("figb", "two halves", [wolf], [labels], ["halves"], kind="labels"), folder / "figb.png"),
+        (Panels("figb", "halves", [wolf], [labels], ["h"], kind="labels"), folder / "figb.png"),
     ]  # fmt: skip
     from matplotlib.image import imsave
 

@@ -36,7 +36,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "isotropic vs anisotropic with both tensor pairings), Fig. 4 (10th "
             "eigenfunction, LB vs ALB) and Fig. 6 (MSER for α = 0, 5, 10), then write "
             "OUT/report.md, and OUT/report.html: the report with an interactive 3D viewer "
-            "beside each figure (docs/viewer.md). Needs the viz extra; no data download. For the quantitative "
+            "beside each figure (docs/viewer.md). Needs the viz extra; no data download. "
+            "For the quantitative "
             "experiments on real benchmarks use 'albo reproduce'."
         ),
     )

@@ -25,7 +25,7 @@ __all__ = ["REPORT_VIEW_SIZE", "figure_view", "markdown_to_html", "write_report_
 REPORT_VIEW_SIZE = (300, 340)
 """Pixels per view of the viewers inside a report."""
 
-_STYLE = """body { font: 14px/1.45 sans-serif; max-width: 1400px; margin: 1em auto; padding: 0 1em; }
+_STYLE = """body { font: 14px/1.45 sans-serif; max-width: 1400px; margin: 1em auto; }
 table { border-collapse: collapse; margin: 0.6em 0; } td, th { border: 1px solid #ccc;
 padding: 2px 8px; } img { max-width: 100%; } code { background: #f3f3f3; }
 .figure { display: flex; gap: 16px; flex-wrap: wrap; align-items: flex-start; }"""
@@ -141,7 +141,7 @@ def markdown_to_html(text: str, viewers: dict[str, ViewerPage] | None = None) ->
 
 
 def _mixed(lines: list[str]) -> list[str]:
-    """A block that starts with a heading or mixes lines: each heading apart, the rest a paragraph."""
+    """A block of mixed lines: each heading on its own, the rest one paragraph."""
     out, paragraph = [], []
     for line in lines:
         heading = re.match(r"(#{1,6}) (.*)", line)

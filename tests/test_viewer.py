@@ -271,3 +271,13 @@ def test_markdown_tables_lists_and_spans_become_html():
         "<tr><td><code>x</code></td><td><strong>y</strong></td></tr>\n</table>\n"
         '<ul>\n<li>one</li>\n<li>two <a href="docs/x.md">doc</a></li>\n</ul>'
     )
+
+
+def test_a_50k_vertex_mesh_with_20_eigenfunctions_fits_in_15_mb():
+    from shapes import grid_plane
+
+    plane = grid_plane(224)
+    assert plane.n_vertices >= 50_000
+    functions = np.random.default_rng(0).standard_normal((20, plane.n_vertices))
+    page = viz.view(plane, [viz.Field("φ", [functions], steps=[str(i) for i in range(20)])])
+    assert len(page.html.encode()) <= 15e6

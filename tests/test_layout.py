@@ -96,10 +96,15 @@ def test_every_module_states_its_public_names(path):
     assert has_all(path), f"{module_name(path)} has no __all__"
 
 
+# third-party code shipped as package data (three.js's shader chunks say SPECULAR)
+VENDORED = {PACKAGE / "viz" / "assets" / "three.min.js"}
+
+
 def test_the_source_cites_no_spec_document():
+    files = [p for p in PACKAGE.rglob("*") if p.is_file() and p.suffix != ".pyc"]
     citing = [
         f"{path.relative_to(SRC)}:{number}"
-        for path in sorted(p for p in PACKAGE.rglob("*") if p.is_file() and p.suffix != ".pyc")
+        for path in sorted(set(files) - VENDORED)
         for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1)
         if "SPEC" in line
     ]

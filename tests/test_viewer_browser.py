@@ -3,6 +3,8 @@ must-hold 1). Skipped, with the reason, where no Chromium is installed."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -139,6 +141,25 @@ def test_the_slider_steps_through_a_field(browser, page, shapes):
         values = field.values[0][step][vertices]
         expected = expected_colours("coolwarm", values, *field_range(field, step))
         assert np.abs(found - expected).max() <= TOLERANCE, (step, found, expected)
+
+
+def test_a_click_names_the_vertex_under_the_pointer(browser, page, shapes):
+    browser.evaluate("alboViewer.setField(0)")
+    vertices = facing_vertices(browser, shapes[1], 1, page[0].values[1])
+    for vertex in vertices:
+        point = browser.evaluate(f"alboViewer.project(1, {int(vertex)})")
+        assert browser.evaluate(f"alboViewer.pick(1, {point['x']}, {point['y']})") == vertex
+    left, top = browser.evaluate(
+        "(() => { const r = document.querySelectorAll('#views canvas.gl')[1]"
+        ".getBoundingClientRect(); return [r.left, r.top]; })()"
+    )
+    point = browser.evaluate(f"alboViewer.project(1, {int(vertices[1])})")
+    x, y = left + point["x"], top + point["y"]
+    browser.drag(x, y, x, y, steps=1)
+    shown = browser.evaluate("document.getElementById('picked').textContent")
+    found = re.fullmatch(r"moved: vertex (\d+), height = (\S+)", shown)
+    assert found and int(found.group(1)) == vertices[1], shown
+    assert float(found.group(2)) == pytest.approx(page[0].values[1][vertices[1]], rel=5e-3)
 
 
 def test_dragging_one_view_turns_both(browser, page):

@@ -127,7 +127,7 @@
       bar: bar,
       centre: new THREE.Vector3().fromArray(shape.centre),
     });
-    attachControls(canvas);
+    attachControls(canvas, index);
   });
 
   // The first shape's albo camera (albo.viz.shape_camera) gives the initial orientation.
@@ -252,17 +252,21 @@
   }
 
   // Orbit (drag), pan (shift- or right-drag), zoom (wheel); every view shares `orbit`.
-  function attachControls(canvas) {
+  // A click (a press without a drag) names the vertex under the pointer and its value.
+  function attachControls(canvas, viewIndex) {
     let last = null;
+    let travel = 0;
     canvas.addEventListener("contextmenu", (event) => event.preventDefault());
     canvas.addEventListener("pointerdown", (event) => {
       last = { x: event.clientX, y: event.clientY, pan: event.shiftKey || event.button === 2 };
+      travel = 0;
       canvas.setPointerCapture(event.pointerId);
     });
     canvas.addEventListener("pointermove", (event) => {
       if (!last) return;
       const dx = (event.clientX - last.x) / canvas.clientHeight;
       const dy = (event.clientY - last.y) / canvas.clientHeight;
+      travel += Math.abs(event.clientX - last.x) + Math.abs(event.clientY - last.y);
       last.x = event.clientX;
       last.y = event.clientY;
       if (last.pan) {
@@ -273,12 +277,53 @@
       }
       scheduleRender();
     });
-    canvas.addEventListener("pointerup", () => (last = null));
+    canvas.addEventListener("pointerup", (event) => {
+      if (last && travel < 3) showPick(viewIndex, pick(viewIndex, event.offsetX, event.offsetY));
+      last = null;
+    });
     canvas.addEventListener("wheel", (event) => {
       event.preventDefault();
       orbit.zoom = Math.min(20, Math.max(0.2, orbit.zoom * Math.exp(-event.deltaY / 500)));
       scheduleRender();
     }, { passive: false });
+  }
+
+  // The front-most vertex projected within 6 pixels of (x, y), or -1.
+  function pick(viewIndex, x, y) {
+    const view = views[viewIndex];
+    const m = new THREE.Matrix4().multiplyMatrices(view.camera.projectionMatrix, view.camera.matrixWorldInverse).elements;
+    const p = view.positions;
+    const w = view.canvas.width;
+    const h = view.canvas.height;
+    let best = -1;
+    let bestDepth = Infinity;
+    for (let v = 0; v < view.n; v++) {
+      const px = p[3 * v], py = p[3 * v + 1], pz = p[3 * v + 2];
+      const cw = m[3] * px + m[7] * py + m[11] * pz + m[15];
+      const sx = ((m[0] * px + m[4] * py + m[8] * pz + m[12]) / cw + 1) / 2 * w;
+      const sy = (1 - (m[1] * px + m[5] * py + m[9] * pz + m[13]) / cw) / 2 * h;
+      const depth = (m[2] * px + m[6] * py + m[10] * pz + m[14]) / cw;
+      if ((sx - x) ** 2 + (sy - y) ** 2 <= 36 && depth < bestDepth) {
+        best = v;
+        bestDepth = depth;
+      }
+    }
+    return best;
+  }
+
+  function showPick(viewIndex, vertex) {
+    const label = document.getElementById("picked");
+    if (vertex < 0) {
+      label.textContent = "";
+      return;
+    }
+    const field = currentField();
+    const values = fieldValues(field, viewIndex);
+    let text = views[viewIndex].shape.name + ": vertex " + vertex;
+    if (values !== null && field.kind === "scalar") {
+      text += ", " + field.label + " = " + formatNumber(values[state.step * views[viewIndex].n + vertex]);
+    }
+    label.textContent = text;
   }
 
   // Turn the camera about its own up axis (yaw) and right axis (pitch), in radians.
@@ -403,6 +448,7 @@
       direction: views[viewIndex].camera.getWorldDirection(new THREE.Vector3()).toArray(),
     }),
     project: project,
+    pick: pick,
     // RGBA bytes (a Uint8Array) of a block of a view's pixels, rows bottom to top.
     readPixels: (viewIndex, x, y, width, height) => {
       const gl = views[viewIndex].renderer.getContext();

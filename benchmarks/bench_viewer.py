@@ -10,7 +10,9 @@ tests/browser.py: each of ``--browsers`` fresh browser processes loads the page 
 a cold load (first page of the process) and a warm one. The first frame is the page's
 own clock (``performance.now()`` from the start of navigation to the end of the first
 draw, after ``gl.finish()``), and the Python side's wall time from ``Page.navigate`` to
-``alboViewer.ready``. Medians and maxima are printed.
+``alboViewer.ready``, and the CPU seconds all of the browser's processes spent meanwhile
+(psutil; on a shared machine the wall times grow with the load, the CPU time much less).
+Medians and maxima are printed.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ import statistics
 import sys
 import tempfile
 import time
+
+import psutil
 import warnings
 from pathlib import Path
 
@@ -35,6 +39,19 @@ from albo.spectrum import eigen  # noqa: E402
 from albo.viz.fields import eigenfunction_field  # noqa: E402
 
 DEFAULT_MESH = Path(__file__).resolve().parents[2] / "shared" / "data" / "tosca" / "michael0.off"
+
+
+def browser_cpu_seconds(browser: Browser) -> float:
+    """User + system CPU seconds of the browser process and all its children so far."""
+    root = psutil.Process(browser.process.pid)
+    total = 0.0
+    for process in [root, *root.children(recursive=True)]:
+        try:
+            times = process.cpu_times()
+        except psutil.NoSuchProcess:
+            continue
+        total += times.user + times.system + times.children_user + times.children_system
+    return total
 
 
 def main() -> None:
@@ -61,10 +78,13 @@ def main() -> None:
         print(f"load average at start: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
         frames = {"cold": [], "warm": []}
         walls = {"cold": [], "warm": []}
+        cpus = {"cold": [], "warm": []}
         for _ in range(args.browsers):
             with Browser(executable, timeout=120) as browser:
                 for kind in ("cold", "warm"):
+                    before = browser_cpu_seconds(browser)
                     walls[kind].append(browser.open(path))
+                    cpus[kind].append(browser_cpu_seconds(browser) - before)
                     frames[kind].append(browser.evaluate("alboViewer.firstFrameMs") / 1000)
                     if browser.errors:
                         sys.exit(f"console errors: {browser.errors}")
@@ -72,7 +92,8 @@ def main() -> None:
             print(
                 f"{kind} load: first frame median {statistics.median(frames[kind]):.2f} s, "
                 f"max {max(frames[kind]):.2f} s (page clock); navigate→ready median "
-                f"{statistics.median(walls[kind]):.2f} s, max {max(walls[kind]):.2f} s"
+                f"{statistics.median(walls[kind]):.2f} s, max {max(walls[kind]):.2f} s; "
+                f"browser CPU median {statistics.median(cpus[kind]):.2f} s"
             )
         print(f"load average at end: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
 

@@ -23,20 +23,19 @@ import statistics
 import sys
 import tempfile
 import time
-
-import psutil
 import warnings
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import psutil
 
-from browser import Browser, find_chromium  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from albo import viz  # noqa: E402
 from albo.io import load_mesh  # noqa: E402
 from albo.operators import laplacian  # noqa: E402
 from albo.spectrum import eigen  # noqa: E402
 from albo.viz.fields import eigenfunction_field  # noqa: E402
+from browser import Browser, find_chromium  # noqa: E402
 
 DEFAULT_MESH = Path(__file__).resolve().parents[2] / "shared" / "data" / "tosca" / "michael0.off"
 

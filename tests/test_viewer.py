@@ -66,6 +66,12 @@ def test_the_page_is_self_contained_and_carries_the_data_in_binary(wolf, tmp_pat
     assert page._repr_html_().startswith("<iframe srcdoc=")
 
 
+def test_a_mesh_alone_is_shown_in_gray(wolf):
+    data = manifest(viz.view(wolf))
+    assert [f["name"] for f in data["fields"]] == ["shape"]
+    assert set(decoded(data["fields"][0]["data"][0]["values"], "u1")[:3]) == {200}
+
+
 def test_the_vendored_three_js_is_pinned_with_its_licence():
     assets = REPO / "src" / "albo" / "viz" / "assets"
     assert "0.187.0" in (assets / "THREE.md").read_text()

@@ -226,3 +226,32 @@ def test_the_report_page_runs_a_viewer_per_figure(browser, wolf, tmp_path):
         "figb",
     ]
     assert browser.errors == []
+
+
+def test_a_double_click_on_eigenfunctions_shows_the_heat_from_that_vertex(browser, tmp_path):
+    from albo.diffusion import heat_kernel
+    from albo.operators import laplacian
+    from albo.spectrum import eigen
+    from albo.viz.fields import eigenfunction_field
+
+    sphere = icosphere(3)
+    spectrum = eigen(laplacian(sphere), 10)
+    field = eigenfunction_field(spectrum, sphere)
+    browser.open(viz.view(sphere, [field]).save(tmp_path / "eigen.html"))
+    towards = -np.asarray(browser.evaluate("alboViewer.cameraOf(0).direction"))
+    source = int(np.argmax(sphere.vertices @ towards))
+    point = browser.evaluate(f"alboViewer.project(0, {source})")
+    x, y = point["x"], point["y"]
+    browser.evaluate(
+        "(() => { const c = document.querySelectorAll('#views canvas.gl')[0];"
+        " const r = c.getBoundingClientRect(); c.dispatchEvent(new MouseEvent('dblclick',"
+        f" {{clientX: r.left + {x}, clientY: r.top + {y}, bubbles: true}})); }})()"
+    )
+    assert browser.evaluate("alboViewer.fields")[-1] == f"heat from icosphere vertex {source}"
+    times = field.heat_times[0]
+    for step in (0, len(times) - 1):
+        browser.evaluate(f"alboViewer.setStep({step})")
+        shown = [browser.evaluate(f"alboViewer.value(0, {x})") for x in range(0, 642, 40)]
+        expected = heat_kernel(spectrum, times[step], source)[::40]
+        np.testing.assert_allclose(shown, expected, rtol=1e-4, atol=1e-5 * expected.max())
+    assert browser.errors == []

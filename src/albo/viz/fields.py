@@ -11,6 +11,7 @@ with the reason otherwise, so a page is never built from a result of another mes
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +21,7 @@ from albo.spectrum import Spectrum
 from albo.viz.view import Field
 
 __all__ = [
+    "HEAT_STEPS",
     "ORTHONORMALITY_TOLERANCE",
     "SIGNATURE_STEPS",
     "check_spectrum",
@@ -35,6 +37,9 @@ __all__ = [
 ORTHONORMALITY_TOLERANCE = 1e-4
 """Largest |φᵢᵀ M φᵢ − 1| of a spectrum on its own mesh's mass matrix M; a spectrum
 of another mesh (another pose with the same vertex count) lies far above it."""
+
+HEAT_STEPS = 8
+"""Diffusion times of a heat field by default (:func:`albo.descriptors.default_times`)."""
 
 SIGNATURE_STEPS = 16
 """Scales of an HKS/WKS field by default (log-spaced, :func:`albo.descriptors.default_times`)."""
@@ -119,7 +124,13 @@ def curvature_fields(
 
 
 def eigenfunction_field(spectrum: Spectrum, mesh: Mesh) -> Field:
-    """The eigenfunctions φ₀…φ_{k−1} (slider), each coloured symmetric around zero."""
+    """The eigenfunctions φ₀…φ_{k−1} (slider), each coloured symmetric around zero.
+
+    The eigenvalues and :data:`HEAT_STEPS` default times come along, so that a click on
+    the shape shows the heat from the clicked vertex.
+    """
+    from albo.descriptors import default_times
+
     check_spectrum(spectrum, mesh)
     kind = spectrum.params.get("operator", {}).get("kind", "")
     steps = [f"φ{i}  λ = {value:.4g}" for i, value in enumerate(spectrum.values)]
@@ -131,6 +142,8 @@ def eigenfunction_field(spectrum: Spectrum, mesh: Mesh) -> Field:
         label="φ (M-orthonormal)",
         cmap="coolwarm",
         symmetric=True,
+        eigenvalues=[spectrum.values],
+        heat_times=[default_times(spectrum, HEAT_STEPS) if spectrum.k > 1 else None],
     )
 
 
@@ -156,7 +169,7 @@ def heat_field(
         raise ValueError(
             f"the heat source must be a vertex in [0, {mesh.n_vertices - 1}], got {source}"
         )
-    times = default_times(spectrum, 8) if times is None else np.asarray(times, dtype=float)
+    times = default_times(spectrum, HEAT_STEPS) if times is None else np.asarray(times, float)
     heat = np.atleast_2d(heat_kernel(spectrum, times, int(source)))
     return Field(
         f"heat from vertex {source}",
@@ -316,6 +329,20 @@ def merge_fields(per_shape: Sequence[Sequence[Field]]) -> list[Field]:
                 limits=None if first.limits is None else first.limits[:n_steps],
                 robust=first.robust,
                 symmetric=first.symmetric,
+                eigenvalues=_per_shape(entries, "eigenvalues", n_steps),
+                heat_times=_per_shape(entries, "heat_times", None),
             )
         )
     return merged
+
+
+def _per_shape(entries: list[Field | None], name: str, n_steps: int | None) -> list[Any] | None:
+    """One shape's ``eigenvalues`` or ``heat_times`` for each entry (None if none has them)."""
+    if all(spec is None or getattr(spec, name) is None for spec in entries):
+        return None
+    return [
+        None
+        if spec is None or getattr(spec, name) is None
+        else np.asarray(getattr(spec, name)[0])[:n_steps]
+        for spec in entries
+    ]

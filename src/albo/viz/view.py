@@ -31,6 +31,7 @@ from albo.regions.regionset import RegionSet
 from albo.viz.render import VIEW_ANGLE_DEG, shape_camera
 
 __all__ = [
+    "CLICKED_HEAT_CMAP",
     "FIELD_KINDS",
     "MAX_SHAPES",
     "VIEW_SIZE",
@@ -48,6 +49,9 @@ MAX_SHAPES = 4
 
 VIEW_SIZE = (480, 520)
 """Width and height of each view's canvas, in CSS pixels."""
+
+CLICKED_HEAT_CMAP = "turbo"
+"""Colour map of the heat from a clicked vertex (computed in the page)."""
 
 _HTML_FORMATS = {".html": "web page"}
 
@@ -80,6 +84,11 @@ class Field:
         the 5th and 95th percentiles; ``symmetric``: ±max |value|).
     robust, symmetric : bool
         How the default ranges are taken.
+    eigenvalues, heat_times : sequence, one entry per shape (array or None), optional
+        For a field of eigenfunctions (one step per eigenpair): the eigenvalues (steps,)
+        and diffusion times (T,) in length². A click on the shape then shows the heat
+        kernel k_t(clicked, ·) = Σᵢ e^(−λᵢt) φᵢ(clicked) φᵢ at those times, computed in
+        the page from these eigenpairs.
     """
 
     name: str
@@ -92,6 +101,8 @@ class Field:
     limits: Sequence[tuple[float, float]] | None = None
     robust: bool = False
     symmetric: bool = False
+    eigenvalues: Sequence[Any] | None = None
+    heat_times: Sequence[Any] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in FIELD_KINDS:
@@ -186,7 +197,9 @@ def view(
         fields = [_shorthand(name, values, len(meshes)) for name, values in fields.items()]
     fields = list(fields)
     if not fields:
-        fields = [Field("shape", [None] * len(meshes), kind="rgb")]
+        fields = [
+            Field("shape", [np.full((m.n_vertices, 3), 200, np.uint8) for m in meshes], kind="rgb")
+        ]
     names = (
         list(names) if names is not None else [m.name or f"shape {i}" for i, m in enumerate(meshes)]
     )
@@ -195,14 +208,18 @@ def view(
     if initial is not None and initial not in [f.name for f in fields]:
         raise ValueError(f"initial field {initial!r} is not one of {[f.name for f in fields]}")
     encoded = [_encode_field(f, meshes) for f in fields]
+    cmaps = {f["cmap"] for f in encoded}
+    if any("spectra" in f for f in encoded):  # the heat from a clicked vertex
+        cmaps.add(CLICKED_HEAT_CMAP)
     aspect = size[0] / size[1]
     manifest = {
         "shapes": [_encode_shape(m, name, aspect) for m, name in zip(meshes, names, strict=True)],
         "fields": encoded,
-        "colormaps": {name: _b64(colormap_bytes(name)) for name in {f["cmap"] for f in encoded}},
+        "colormaps": {name: _b64(colormap_bytes(name)) for name in cmaps},
         "size": list(size),
         "fov": VIEW_ANGLE_DEG,
         "initial": initial or fields[0].name,
+        "heatCmap": CLICKED_HEAT_CMAP,
     }
     page = ViewerPage(_fill_template(title, manifest), _frame_size(len(meshes), size))
     if path is not None:
@@ -265,6 +282,8 @@ def _encode_field(spec: Field, meshes: list[Mesh]) -> dict[str, Any]:
     if spec.kind == "scalar":
         stacks = [_scalar_stack(spec, v, m) for v, m in zip(spec.values, meshes, strict=True)]
         encoded["ranges"] = _ranges(spec, [s for s in stacks if s is not None])
+        if spec.eigenvalues is not None:
+            encoded["spectra"] = _encode_spectra(spec, stacks)
         encoded["data"] = [None if s is None else {"values": _b64(s)} for s in stacks]
         colormap_bytes(spec.cmap)  # an unknown name is refused here, before any writing
     elif spec.kind == "rgb":
@@ -298,6 +317,23 @@ def _scalar_stack(spec: Field, values: Any, mesh: Mesh) -> np.ndarray | None:
     if np.isnan(stack).all(axis=1).any():
         raise ValueError(f"field {spec.name!r} has a step with no finite value")
     return stack.astype("<f4")
+
+
+def _encode_spectra(spec: Field, stacks: list[np.ndarray | None]) -> list[Any]:
+    """Eigenvalues and heat times per shape, for the heat from a clicked vertex."""
+    times = spec.heat_times if spec.heat_times is not None else [None] * len(stacks)
+    if not len(spec.eigenvalues) == len(times) == len(stacks):
+        raise ValueError(f"field {spec.name!r}: give eigenvalues and heat_times per shape")
+    encoded = []
+    for values, shape_times, stack in zip(spec.eigenvalues, times, stacks, strict=True):
+        if values is None or shape_times is None or stack is None:
+            encoded.append(None)
+            continue
+        values = np.asarray(values, dtype=float)
+        if values.shape != (len(stack),):
+            raise ValueError(f"field {spec.name!r}: need one eigenvalue per step")
+        encoded.append({"values": values.tolist(), "times": np.asarray(shape_times).tolist()})
+    return encoded
 
 
 def _ranges(spec: Field, stacks: list[np.ndarray]) -> list[list[float]]:

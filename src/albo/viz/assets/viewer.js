@@ -277,6 +277,10 @@
       }
       scheduleRender();
     });
+    canvas.addEventListener("dblclick", (event) => {
+      const vertex = pick(viewIndex, event.offsetX, event.offsetY);
+      if (vertex >= 0) heatFrom(viewIndex, vertex);
+    });
     canvas.addEventListener("pointerup", (event) => {
       if (last && travel < 3) showPick(viewIndex, pick(viewIndex, event.offsetX, event.offsetY));
       last = null;
@@ -309,6 +313,53 @@
       }
     }
     return best;
+  }
+
+  // Heat from a vertex, k_t(s, ·) = Σᵢ exp(−λᵢt) φᵢ(s) φᵢ, from the current field's
+  // eigenpairs (an eigenfunction field) at its times; shown as the field "heat from ...".
+  function heatFrom(viewIndex, vertex) {
+    const field = currentField();
+    const spectrum = field.spectra && field.spectra[viewIndex];
+    if (!spectrum) return false;
+    const phi = fieldValues(field, viewIndex);
+    const n = views[viewIndex].n;
+    const heat = new Float32Array(spectrum.times.length * n);
+    const ranges = spectrum.times.map((t, step) => {
+      const out = heat.subarray(step * n, (step + 1) * n);
+      spectrum.values.forEach((lambda, i) => {
+        const weight = Math.exp(-lambda * t) * phi[i * n + vertex];
+        for (let x = 0; x < n; x++) out[x] += weight * phi[i * n + x];
+      });
+      let low = Infinity;
+      let high = -Infinity;
+      for (let x = 0; x < n; x++) {
+        low = Math.min(low, out[x]);
+        high = Math.max(high, out[x]);
+      }
+      return [low, high > low ? high : low + 1];
+    });
+    const heatField = {
+      name: "heat from " + views[viewIndex].shape.name + " vertex " + vertex,
+      kind: "scalar",
+      label: "heat",
+      units: "1/length²",
+      cmap: data.heatCmap,
+      steps: spectrum.times.map((t) => "t = " + formatNumber(t)),
+      ranges: ranges,
+      data: views.map((_, index) => (index === viewIndex ? { decoded: heat } : null)),
+      clicked: true,
+    };
+    let index = data.fields.findIndex((f) => f.clicked);
+    if (index < 0) {
+      index = data.fields.push(heatField) - 1;
+      select.add(new Option(heatField.name, index));
+    } else {
+      data.fields[index] = heatField;
+      select.options[index].text = heatField.name;
+    }
+    state.step = 0;
+    setField(index);
+    return true;
   }
 
   function showPick(viewIndex, vertex) {
@@ -424,7 +475,9 @@
 
   window.alboViewer = {
     ready: true,
-    fields: data.fields.map((field) => field.name),
+    get fields() {
+      return data.fields.map((field) => field.name);
+    },
     setField: setField,
     setStep: setStep,
     highlight: highlight,
@@ -449,6 +502,15 @@
     }),
     project: project,
     pick: pick,
+    heatFrom: heatFrom,
+    // the current field's value at a vertex of a view (null where it has none)
+    value: (viewIndex, vertex) => {
+      const field = currentField();
+      const values = fieldValues(field, viewIndex);
+      const n = views[viewIndex].n;
+      return values === null || field.kind !== "scalar" ? null : values[state.step * n + vertex];
+    },
+    step: () => state.step,
     // RGBA bytes (a Uint8Array) of a block of a view's pixels, rows bottom to top.
     readPixels: (viewIndex, x, y, width, height) => {
       const gl = views[viewIndex].renderer.getContext();

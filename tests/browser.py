@@ -23,6 +23,7 @@ __all__ = ["Browser", "find_chromium"]
 _FLAGS = [
     "--headless=new",
     "--no-sandbox",  # CI runs as root
+    "--disable-dev-shm-usage",  # small /dev/shm in containers
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
     "--ignore-gpu-blocklist",

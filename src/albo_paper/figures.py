@@ -31,6 +31,7 @@ from albo.evaluation.segments import segment_agreement
 from albo.mesh import Mesh, as_mesh
 from albo.pairs import ShapePair
 from albo.regions import RegionSet, consensus_segmentation, diffusion_mser
+from albo.viz.fields import top_centre_vertex
 from albo_paper.spectra import LB, OperatorSpec, SpectrumCache
 
 __all__ = [
@@ -86,6 +87,8 @@ class Panels:
         Matplotlib colormap for scalars.
     clim : list of (low, high) or None
         Per-panel colour limits (None = the field's range).
+    bar_title : str
+        What the colour bar of scalar panels measures, with its units.
     numbers : dict of str to float
         Measurements that go with the figure (stated in the report).
     """
@@ -98,6 +101,7 @@ class Panels:
     kind: str = "scalar"
     cmap: str = "viridis"
     clim: list[tuple[float, float] | None] | None = None
+    bar_title: str = ""
     numbers: dict[str, float] = field(default_factory=dict)
 
 
@@ -132,18 +136,8 @@ def fig2_curvature(meshes: Sequence[Mesh], cache: SpectrumCache) -> Panels:
         titles=[f"{m.name or 'shape'}: κ_max" for m in meshes],
         cmap="jet",
         clim=[_robust_limits(k) for k in kmax],
+        bar_title="κ_max [1/length]",
     )
-
-
-def top_centre_vertex(mesh: Mesh) -> int:
-    """The vertex nearest to the centre of the top face (+z) of the bounding box.
-
-    On z-up TOSCA animals this is a point in the middle of the back.
-    """
-    mesh = as_mesh(mesh)
-    low, high = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
-    target = np.array([(low[0] + high[0]) / 2, (low[1] + high[1]) / 2, high[2]])
-    return int(np.argmin(np.linalg.norm(mesh.vertices - target, axis=1)))
 
 
 def fig3_heat(
@@ -213,6 +207,7 @@ def fig3_heat(
         ],
         cmap="turbo",
         clim=[(0.0, 1.0)] * 3,
+        bar_title="u(t) / max u(t) [dimensionless]",
         numbers=numbers,
     )
 
@@ -332,6 +327,7 @@ def fig4_eigenfunction(
         titles=titles,
         cmap="coolwarm",
         clim=clim,
+        bar_title=f"φ{index} [1/length, M-orthonormal]",
         numbers=numbers,
     )
 

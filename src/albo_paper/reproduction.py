@@ -29,6 +29,7 @@ from albo import __version__, viz
 from albo.datasets import PairFiles, data_root, discover
 from albo.evaluation.deformations import KINDS
 from albo.io import off_vertex_count
+from albo.viz.report_page import write_report_html
 from albo_paper import sensitivity
 from albo_paper.claims import (
     FIG1_CLAIM,
@@ -134,6 +135,7 @@ def render_figure(panels: Panels, out: Path) -> Path:
         kind=panels.kind,
         cmap=panels.cmap,
         clim=panels.clim,
+        bar_title=panels.bar_title,
     )
 
 
@@ -455,7 +457,7 @@ def write_outputs(result: Reproduction, out: Path) -> Path:
         plots += write_hit_ratio_outputs(result.hit, out)
     if result.repeatability is not None:
         plots += write_repeatability_outputs(result.repeatability, out)
-    return write_report(
+    report = write_report(
         out / "report.md",
         "albo reproduce: Andreux et al. (2014) on real shapes",
         result.run_info,
@@ -467,6 +469,8 @@ def write_outputs(result: Reproduction, out: Path) -> Path:
         claims=result.claims,
         hit_pairs=result.hit_pairs,
     )
+    write_report_html(report, figures)  # the same report with a 3D viewer per figure
+    return report
 
 
 def run_reproduction(

@@ -194,7 +194,9 @@ def build_operator(mesh: Mesh, args: argparse.Namespace):
 
     accepted = inspect.signature(OPERATOR_KINDS[args.operator]).parameters
     given = given_options(args, OPERATOR_OPTIONS)
-    used_anyway = ("curvature_method", "normalize_area") if args.command == "operator" else ()
+    used_anyway = (
+        ("curvature_method", "normalize_area") if getattr(args, "command", "") == "operator" else ()
+    )
     warn_ignored(
         args,
         [name for name in given if name not in accepted and name not in used_anyway],

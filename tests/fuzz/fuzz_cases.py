@@ -13,6 +13,7 @@ binary noise, empty, wrong header counts), and one command with random options.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -336,7 +337,9 @@ def make_case(seed: int, index: int, folder: Path) -> Case:
     names = list(rng.choice(list(MESH_MUTATIONS), size=int(rng.integers(0, 3)), replace=False))
     for name in names:
         if len(f):  # after "point-set" there is nothing left to mutate
-            v, f = MESH_MUTATIONS[name](rng, v, f)
+            # a mutation reading corners of faces an earlier one broke is left out
+            with contextlib.suppress(IndexError):
+                v, f = MESH_MUTATIONS[name](rng, v, f)
     suffix = str(rng.choice([".off", ".obj", ".ply", ".stl"]))
     suffix, data = _encode(v, np.asarray(f, dtype=np.int64), suffix, folder)
     data, damage = _mutate_bytes(rng, data, suffix)

@@ -343,3 +343,15 @@ def test_protocols_on_synthetic_non_bijective_deformations(wolf):
         areas = deformed.deformed.vertex_areas
         assert overlap(region, pulled, labels, areas) == pytest.approx(1.0)
     assert surviving < 1.0  # decimation removed some sampled null vertices
+
+
+def test_segment_agreement_is_an_area_share():
+    from albo.evaluation import segment_agreement
+
+    # B's segments (0, 1, 1) against A's (0, 0, 1) through the identity: vertex 1 disagrees;
+    # with areas (1, 1, 10) the agreeing area is 11 of 12 (a vertex count would say 2/3)
+    relabelled, share = segment_agreement(
+        np.array([0, 0, 1]), np.array([0, 1, 1]), np.arange(3), np.array([1.0, 1.0, 10.0])
+    )
+    np.testing.assert_array_equal(relabelled, [0, 1, 1])
+    assert share == pytest.approx(11.0 / 12.0)

@@ -167,12 +167,14 @@ def _property_field(name: str, values):
 
 
 def _match_fields(source, target, matches, args: argparse.Namespace) -> list:
-    from albo.cli.match import read_truth
+    from albo.io import read_truth
     from albo.viz import fields as vf
 
     truth = None
-    if args.truth is not None:
-        truth = read_truth(args.truth, target.n_vertices, source.n_vertices)
+    if args.truth is not None:  # any format albo match reads (docs/matching.md)
+        faces = source.faces if str(args.truth).endswith(".baryc_gt") else None  # as read
+        rows = read_truth(args.truth, source.n_vertices, target.n_vertices, source_faces=faces)
+        truth = rows.labels(target.n_vertices)
     return vf.correspondence_fields(source, target, matches, truth=truth)
 
 

@@ -60,6 +60,22 @@ def layout(tmp_path: Path) -> Path:
     return tmp_path
 
 
+def test_discovery_of_a_vts_collection(tmp_path: Path):
+    """FAUST_r layout (off/ with corres/): pose pairs within a person, people's pose 0."""
+    (tmp_path / "faust_r" / "corres").mkdir(parents=True)
+    (tmp_path / "faust_r" / "off").mkdir()
+    for stem in ("tr_reg_000", "tr_reg_001", "tr_reg_010"):
+        _write_off(tmp_path / "faust_r" / "off" / f"{stem}.off", 6)
+        (tmp_path / "faust_r" / "corres" / f"{stem}.vts").write_text("1\n2\n3\n")
+    pairs = discover(tmp_path)
+    assert all(isinstance(p, PairFiles) for p in pairs)
+    assert sorted((p.dataset, p.shape_class, p.kind, p.null_path.stem, p.name) for p in pairs) == [
+        ("faust_r", "00", "pose", "tr_reg_000", "tr_reg_001"),
+        ("faust_r", "people", "nonisometric", "tr_reg_000", "tr_reg_010"),
+    ]
+    assert pairs[0].correspondence == "vts" and pairs[0].truth().n_rows == 3
+
+
 def test_discovery_on_a_built_layout(layout: Path):
     pairs = discover(layout)
     names = {(p.dataset, p.name): p for p in pairs}

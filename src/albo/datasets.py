@@ -521,12 +521,14 @@ def _partial_pairs(files: list[Path]) -> list[PairFiles]:
     return pairs
 
 
-def _vts_pairs(files: list[Path]) -> list[ShapePair]:
+def _vts_pairs(files: list[Path]) -> list[PairFiles]:
     """Pairs of a ``.vts`` collection: ``off/<stem>.off`` with ``corres/<stem>.vts``."""
-    corres = files[0].parent.parent / "corres" if files else None
+    if not files:
+        return []
+    corres = files[0].parent.parent / "corres"
     shapes = {p.stem: p for p in files if (corres / f"{p.stem}{VTS_SUFFIX}").is_file()}
-    listed = files[0].parent.parent / TEST_PAIRS if files else None
-    if listed is not None and listed.is_file():
+    listed = files[0].parent.parent / TEST_PAIRS
+    if listed.is_file():
         dataset = files[0].parent.parent.name
         wanted = [
             (line.split()[0], line.split()[1], "nonisometric")
@@ -536,7 +538,7 @@ def _vts_pairs(files: list[Path]) -> list[ShapePair]:
     else:
         dataset, wanted = "faust_r", _faust_pairs(sorted(shapes))
     return [
-        ShapePair(
+        PairFiles(
             dataset=dataset,
             shape_class=_vts_class(dataset, null, deformed, kind),
             name=deformed,

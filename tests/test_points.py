@@ -318,6 +318,23 @@ def test_cli_reads_point_clouds(tmp_path, capsys):
     assert "jet" in capsys.readouterr().out
 
 
+def test_lb_operator_file_of_a_cloud_carries_the_normalized_curvature(tmp_path):
+    """``albo operator CLOUD --operator lb --normalize-area`` stores alb's curvature."""
+    from albo.cli import main
+    from albo.operators import load_operator
+
+    scan = tmp_path / "scan.xyz"
+    np.savetxt(scan, 3.0 * ellipsoid_points(400))
+    saved = {}
+    for kind in ("lb", "alb"):
+        output = tmp_path / f"{kind}.npz"
+        command = ["operator", str(scan), "--operator", kind, "--normalize-area", "-o"]
+        assert main([*command, str(output)]) == 0
+        saved[kind] = load_operator(output).curvature
+    np.testing.assert_allclose(saved["lb"].kmax, saved["alb"].kmax, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(saved["lb"].kmin, saved["alb"].kmin, rtol=1e-9, atol=1e-12)
+
+
 def test_every_cloud_array_is_read_only():
     from test_read_only import _assert_every_array_refuses_writes
 

@@ -195,7 +195,7 @@ def add_operator_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def build_operator(mesh: Mesh, args: argparse.Namespace):
+def build_operator(mesh: Mesh | PointCloud, args: argparse.Namespace):
     """Build the operator chosen by :func:`add_operator_arguments` options.
 
     Only the options given, and among them those the operator kind takes, are passed to

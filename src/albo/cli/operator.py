@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 from albo.cli._common import add_mesh_argument, add_operator_arguments, build_operator, read_mesh
 from albo.mesh import Mesh
+from albo.points import PointCloud
 
 __all__ = [
     "register",
@@ -72,13 +73,13 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _requested_curvature(mesh: Mesh, args: argparse.Namespace) -> Curvature:
+def _requested_curvature(mesh: Mesh | PointCloud, args: argparse.Namespace) -> Curvature:
     """The curvature the curvature options ask for, on the mesh the operator was built on.
 
     Parameters
     ----------
-    mesh : Mesh
-        The input mesh (n vertices).
+    mesh : Mesh or PointCloud
+        The input mesh (n vertices) or cloud (n points).
     args : argparse.Namespace
         Parsed options: ``curvature_method`` and ``normalize_area`` are honoured
         as by the curvature-based operators, so an ``lb`` file carries the same
@@ -92,10 +93,16 @@ def _requested_curvature(mesh: Mesh, args: argparse.Namespace) -> Curvature:
     """
     from albo.cli._common import given_options
     from albo.curvature import principal_curvature
+    from albo.local_triangulation import local_triangulation
 
     options = given_options(args, ("curvature_method", "normalize_area"))
+    method = {"method": options["curvature_method"]} if "curvature_method" in options else {}
     if options.get("normalize_area"):
+        if isinstance(mesh, PointCloud):
+            # as the operators do: estimated on the points, then scaled to the unit area
+            # of the (weighted) local triangulation
+            triangulation = local_triangulation(mesh)
+            area = float(triangulation.weights @ triangulation.mesh.face_areas)
+            return principal_curvature(mesh, **method).scaled(math.sqrt(area))
         mesh = mesh.with_vertices(mesh.vertices / math.sqrt(mesh.area))
-    if "curvature_method" in options:
-        return principal_curvature(mesh, method=options["curvature_method"])
-    return principal_curvature(mesh)
+    return principal_curvature(mesh, **method)

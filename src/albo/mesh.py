@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias, TypeVar
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias, TypeVar, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -23,6 +23,8 @@ from scipy.sparse.csgraph import connected_components
 if TYPE_CHECKING:
     import trimesh
     from numpy.typing import ArrayLike
+
+    from albo.points import PointCloud
 
 __all__ = [
     "as_mesh",
@@ -525,8 +527,9 @@ class ReindexedMesh(NamedTuple):
         return np.flatnonzero(self.index_map >= 0)
 
 
-MeshLike: TypeAlias = "Mesh | tuple[ArrayLike, ArrayLike] | trimesh.Trimesh"
-"""Anything :func:`as_mesh` accepts: a Mesh, a ``(V, F)`` pair or a ``trimesh.Trimesh``.
+MeshLike: TypeAlias = "Mesh | tuple[ArrayLike, ArrayLike] | trimesh.Trimesh | PointCloud"
+"""Anything :func:`as_mesh` accepts: a Mesh, a ``(V, F)`` pair, a ``trimesh.Trimesh`` or a
+:class:`albo.PointCloud`.
 
 The one place to extend when the builders take more kinds of input."""
 
@@ -551,7 +554,8 @@ def as_mesh(obj: MeshLike) -> Mesh:
         return obj
     surface = getattr(type(obj), "surface_mesh", None)
     if isinstance(surface, property):  # a point cloud: its local triangulation
-        return obj.surface_mesh
+        # albo.points imports this module, so the cloud is recognised by its property
+        return cast("PointCloud", obj).surface_mesh
     if isinstance(obj, tuple | list) and len(obj) == 2:
         return Mesh(np.asarray(obj[0]), np.asarray(obj[1]))
     if hasattr(obj, "vertices") and hasattr(obj, "faces"):

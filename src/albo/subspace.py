@@ -276,6 +276,7 @@ def _level_nulls(levels: list[Level], null: np.ndarray) -> list[np.ndarray]:
     """
     nulls = [null]
     for fine, coarse in zip(levels[:-1], levels[1:], strict=True):
+        assert fine.prolongation is not None  # only the coarsest level has none
         indicators = (fine.prolongation.T @ nulls[-1] > 0).astype(np.float64)
         norms = np.sqrt(np.einsum("ij,ij->j", indicators, coarse.mass @ indicators))
         nulls.append(np.asfortranarray(indicators / norms))
@@ -366,7 +367,9 @@ def hierarchical_eigenvectors(
     columns = _widened(values[z:], wanted, columns, coarsest.size - z)
     vectors = vectors[:, z : z + columns]
     timers[-1].add("dense", clock)
-    records = [{"size": coarsest.size, "columns": columns, "iterations": 0, "solved_columns": 0}]
+    records: list[dict[str, Any]] = [
+        {"size": coarsest.size, "columns": columns, "iterations": 0, "solved_columns": 0}
+    ]
     backend = "lapack"
     for index in range(len(levels) - 2, -1, -1):
         clock = time.perf_counter()

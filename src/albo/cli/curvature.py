@@ -94,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
             vertex_colors=scalar_colors(curvature.kmax),
             vertex_data={"kmin": np.asarray(curvature.kmin), "kmax": np.asarray(curvature.kmax)},
         )
+    written = str(output)
     if args.png:
         from albo import viz
 
@@ -104,10 +105,10 @@ def run(args: argparse.Namespace) -> int:
             title=f"{mesh.name or 'mesh'}: maximal curvature ({args.method})",
             bar_title=f"κ_max [{units}]",
         )  # fmt: skip
-        output = f"{output}, {args.png}"
+        written = f"{output}, {args.png}"
     print(
         f"{mesh.n_vertices} vertices, {curvature.method}: κ_min in "
         f"[{curvature.kmin.min():.4g}, {curvature.kmin.max():.4g}], κ_max in "
-        f"[{curvature.kmax.min():.4g}, {curvature.kmax.max():.4g}] ({elapsed:.2f} s) -> {output}"
+        f"[{curvature.kmax.min():.4g}, {curvature.kmax.max():.4g}] ({elapsed:.2f} s) -> {written}"
     )
     return 0

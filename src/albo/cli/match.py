@@ -295,7 +295,7 @@ def _correspondence(
         return match_fmap(*shapes, landmarks=landmarks, normalize=normalize, **options)
     from albo.matching.partial import match_partial
 
-    full, part = normalize_pair(*shapes, "source" if args.normalize else "none")
+    full, part = normalize_pair(shapes[0], shapes[1], "source" if args.normalize else "none")
     result = match_partial(full, part, landmarks=landmarks, **options)  # only --zoomout-samples
     if "quality" not in result.params:
         stretch = map_stretch(result.p2p, full.mesh, part.mesh)
@@ -325,10 +325,12 @@ def _read_inputs(args: argparse.Namespace):
             faces = parse_mesh(mesh_path(args.source)).faces  # the file's faces, no repair
         truth = read_truth(args.truth, n_source, n_target, source_faces=faces)
         if args.repair:
+            assert source_map is not None and target_map is not None  # --repair gives both
             truth = truth.remap(source_map, target_map).check(target.n_vertices, source.n_vertices)
     if args.landmarks is not None:
         landmarks = read_landmarks(args.landmarks, n_source, n_target)
         if args.repair:
+            assert source_map is not None and target_map is not None  # --repair gives both
             pairs = np.column_stack([source_map[landmarks[:, 0]], target_map[landmarks[:, 1]]])
             if np.any(pairs < 0):
                 raise ValueError(f"{args.landmarks}: a landmark vertex was removed by --repair")

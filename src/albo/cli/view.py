@@ -143,7 +143,9 @@ def _shape_fields(shape, args: argparse.Namespace) -> list:
         curvature = principal_curvature(mesh)
         found += vf.curvature_fields(mesh, curvature.kmin, curvature.kmax)
     spectral = [name for name in ("eigen", "heat", "hks", "wks") if name in args.compute]
-    if spectral and spectrum is None:
+    if not spectral:
+        return found
+    if spectrum is None:
         spectrum = eigen(build_operator(mesh, args), min(args.k, mesh.n_vertices - 1))
         if "eigen" in spectral:
             found.append(vf.eigenfunction_field(spectrum, mesh))

@@ -217,7 +217,7 @@ def geodesic_errors(
         raise ValueError(f"point maps must hold integer vertex indices, got {matched.dtype}")
     dense = not isinstance(labels, GroundTruth)
     truth = truth_rows(labels, matched.shape[1], mesh_x.n_vertices)
-    if dense and np.ndim(samples) > 0:
+    if dense and samples is not None and np.ndim(samples) > 0:
         vertices = np.asarray(samples, dtype=np.int64).ravel()
         if vertices.size and vertices.max() >= matched.shape[1]:
             raise ValueError(f"samples must be vertices of Y in [0, {matched.shape[1]})")
@@ -227,6 +227,7 @@ def geodesic_errors(
     found = matched[:, truth.target[rows]]
     distances = geodesic_distances(mesh_x, truth.source[rows], found)
     if symmetric:
+        assert truth.symmetric is not None  # refused above
         mirrored = geodesic_distances(mesh_x, truth.symmetric[rows], found)
         distances = np.minimum(distances, mirrored)
     errors = distances / np.sqrt(mesh_x.area)

@@ -238,7 +238,7 @@ def _read_table(
         raise CorrespondenceError(f"{path}: the file holds no rows; {expectation}")
     kind = int if dtype == np.int64 else float
     try:
-        table = np.loadtxt(lines, dtype=dtype, ndmin=2)
+        table: np.ndarray = np.loadtxt(lines, dtype=dtype, ndmin=2)
     except ValueError:
         raise _first_bad_line(path, lines, numbers, columns, kind, expectation) from None
     if table.shape[1] != columns:

@@ -483,8 +483,9 @@ def save_mesh(
     ----------
     path : str or Path
         Output file; the format follows the suffix (``.off``, ``.ply``, ``.obj``, ``.stl``).
-    mesh : Mesh, (V, F) pair or trimesh.Trimesh
-        The mesh to write.
+    mesh : Mesh, (V, F) pair, trimesh.Trimesh or PointCloud
+        The mesh to write (a cloud: its points and local triangulation, by
+        :func:`albo.as_mesh`).
     vertex_colors : ndarray of uint8, shape (n, 3) or (n, 4), optional
         Per-vertex RGB(A) colors (PLY only).
     vertex_data : dict of str to ndarray, shape (n,), optional

@@ -140,7 +140,10 @@ def partial_wks(
     low += skip_low * (high - low)
     sigma = 7 * (high - low) / n_energies
     energies = np.linspace(low + 2 * sigma, high - 2 * sigma, n_energies)[::every]
-    return tuple(signatures.wks(s.spectrum, energies, sigma=sigma) for s in (full, part))
+    return (
+        signatures.wks(full.spectrum, energies, sigma=sigma),
+        signatures.wks(part.spectrum, energies, sigma=sigma),
+    )
 
 
 def landmark_heat_kernels(
@@ -372,7 +375,8 @@ def match_partial(
         labels: list[float | None] = list(WKS_CANDIDATES)
     else:
         given = [np.asarray(d, float) for d in (desc_full, desc_part)]
-        candidates = [tuple(d[:, None] if d.ndim == 1 else d for d in given)]
+        columns = [d[:, None] if d.ndim == 1 else d for d in given]
+        candidates = [(columns[0], columns[1])]
         labels = [None]
     for given_full, given_part in candidates:
         if (

@@ -200,7 +200,8 @@ def zoomout(
     elif steps:
         sub_x, sub_y = zoomout_samples(x.mesh, y.mesh, samples)
         n_fixed = 0 if fixed is None else len(fixed)
-        if n_fixed:  # the landmarks are the last samples, matched to each other
+        if fixed is not None and n_fixed:
+            # the landmarks are the last samples, matched to each other
             sub_x, sub_y = np.r_[sub_x, fixed[:, 0]], np.r_[sub_y, fixed[:, 1]]
         basis_x, basis_y = basis_x[sub_x], basis_y[sub_y]
         # problems this small run slower on several threads, much slower on a busy machine

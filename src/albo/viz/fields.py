@@ -170,12 +170,12 @@ def heat_field(
         raise ValueError(
             f"the heat source must be a vertex in [0, {mesh.n_vertices - 1}], got {source}"
         )
-    times = default_times(spectrum, HEAT_STEPS) if times is None else np.asarray(times, float)
-    heat = np.atleast_2d(heat_kernel(spectrum, times, int(source)))
+    steps = default_times(spectrum, HEAT_STEPS) if times is None else np.asarray(times, float)
+    heat = np.atleast_2d(heat_kernel(spectrum, steps, int(source)))
     return Field(
         f"heat from vertex {source}",
         [heat],
-        steps=[f"t = {t:.3g}" for t in times],
+        steps=[f"t = {t:.3g}" for t in steps],
         units="1/length²",
         label="heat",
         cmap="turbo",
@@ -199,19 +199,19 @@ def signature_field(
 
     check_spectrum(spectrum, mesh)
     if kind == "hks":
-        scales = (
+        times = (
             default_times(spectrum, SIGNATURE_STEPS)
             if scales is None
             else np.asarray(scales, dtype=float)
         )
-        values, steps = hks(spectrum, scales), [f"t = {t:.3g}" for t in scales]
+        values, steps = hks(spectrum, times), [f"t = {t:.3g}" for t in times]
     elif kind == "wks":
-        scales = (
+        energies = (
             default_energies(spectrum, SIGNATURE_STEPS)
             if scales is None
             else np.asarray(scales, dtype=float)
         )
-        values, steps = wks(spectrum, scales), [f"log e = {e:.3g}" for e in scales]
+        values, steps = wks(spectrum, energies), [f"log e = {e:.3g}" for e in energies]
     else:
         raise ValueError(f"kind must be 'hks' or 'wks', got {kind!r}")
     return Field(kind.upper(), [values.T], steps=steps, units="1/length²", cmap="viridis")

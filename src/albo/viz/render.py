@@ -24,7 +24,7 @@ import numpy as np
 
 from albo.atomic import atomic_path
 from albo.colors import NO_LABEL_GRAY, label_colors, scalar_colors
-from albo.mesh import Mesh, as_mesh
+from albo.mesh import Mesh, MeshLike, as_mesh
 
 __all__ = [
     "BACKGROUND",
@@ -378,7 +378,7 @@ def _add_bar(plotter: Any, title: str, column: int, font: str | None) -> None:
 
 
 def render_scalar(
-    mesh: Mesh,
+    mesh: MeshLike,
     values: Any,
     path: str | Path,
     camera: Camera | None = None,
@@ -393,8 +393,8 @@ def render_scalar(
 
     Parameters
     ----------
-    mesh : Mesh or (V, F)
-        The shape, n vertices.
+    mesh : Mesh, (V, F), trimesh.Trimesh or PointCloud
+        The shape, n vertices (a cloud is drawn as its local triangulation).
     values : ndarray, shape (n,)
         The function to show (finite).
     path : str or Path

@@ -143,7 +143,8 @@ def markdown_to_html(text: str, viewers: dict[str, ViewerPage] | None = None) ->
 
 def _mixed(lines: list[str]) -> list[str]:
     """A block of mixed lines: each heading on its own, the rest one paragraph."""
-    out, paragraph = [], []
+    out: list[str] = []
+    paragraph: list[str] = []
     for line in lines:
         heading = re.match(r"(#{1,6}) (.*)", line)
         if heading:

@@ -271,7 +271,7 @@ def _encode_field(spec: Field, meshes: list[Mesh]) -> dict[str, Any]:
         )
     if all(v is None for v in spec.values):
         raise ValueError(f"field {spec.name!r} is defined on no shape")
-    encoded = {
+    encoded: dict[str, Any] = {
         "name": spec.name,
         "kind": spec.kind,
         "label": spec.label or spec.name,
@@ -321,10 +321,11 @@ def _scalar_stack(spec: Field, values: Any, mesh: Mesh) -> np.ndarray | None:
 
 def _encode_spectra(spec: Field, stacks: list[np.ndarray | None]) -> list[Any]:
     """Eigenvalues and heat times per shape, for the heat from a clicked vertex."""
+    assert spec.eigenvalues is not None  # the caller encodes spectra only when given
     times = spec.heat_times if spec.heat_times is not None else [None] * len(stacks)
     if not len(spec.eigenvalues) == len(times) == len(stacks):
         raise ValueError(f"field {spec.name!r}: give eigenvalues and heat_times per shape")
-    encoded = []
+    encoded: list[dict[str, Any] | None] = []
     for values, shape_times, stack in zip(spec.eigenvalues, times, stacks, strict=True):
         if values is None or shape_times is None or stack is None:
             encoded.append(None)

@@ -18,6 +18,7 @@ from albo.viz.render import (
     render_labels,
     render_panels,
     render_scalar,
+    require_renderer,
     shape_camera,
 )
 from albo.viz.view import Field, ViewerPage, view
@@ -36,6 +37,7 @@ __all__ = [
     "render_labels",
     "render_panels",
     "render_scalar",
+    "require_renderer",
     "shape_camera",
     "view",
 ]

@@ -11,14 +11,12 @@ far-apart clusters are separate shapes to the operator).
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
-from albo.mesh import MeshError, cached
+from albo.mesh import cached
 from albo.point_normals import knn_components, neighbourhood_variances
 from albo.points import PointCloud
-from albo.validation import MAX_COORDINATE, Finding, MeshWarning, ValidationReport
+from albo.validation import MAX_COORDINATE, Finding, ValidationReport, enforce
 
 __all__ = ["COLLINEAR_RTOL", "check_points", "validate_points"]
 
@@ -148,11 +146,4 @@ def check_points(cloud: PointCloud, source: str = "", *, warn: bool = True) -> V
     MeshError
         Listing every fatal finding.
     """
-    report = validate_points(cloud)
-    label = f"{source}: " if source else ""
-    if report.fatal:
-        raise MeshError(label + "; ".join(f.message for f in report.fatal))
-    tolerable = [f.message for f in report.findings if not f.fatal]
-    if tolerable and warn:
-        warnings.warn(label + "; ".join(tolerable), MeshWarning, stacklevel=3)
-    return report
+    return enforce(validate_points(cloud), source, warn=warn)

@@ -27,6 +27,7 @@ __all__ = [
     "MAX_TOTAL_AREA",
     "MIN_FACE_SPAN",
     "check",
+    "enforce",
     "coincident_vertices",
     "degenerate_faces",
     "duplicate_faces",
@@ -437,13 +438,37 @@ def check(mesh: MeshLike, source: str = "") -> ValidationReport:
         Listing every fatal finding.
 
     """
-    report = validate(mesh)
+    return enforce(validate(mesh), source)
+
+
+def enforce(report: ValidationReport, source: str = "", *, warn: bool = True) -> ValidationReport:
+    """Raise on a report's fatal findings and warn once, in one line, on the tolerable ones.
+
+    Parameters
+    ----------
+    report : ValidationReport
+        What :func:`validate` (or ``albo.point_validation.validate_points``) found.
+    source : str, optional
+        File name used in messages.
+    warn : bool, default True
+        Issue the :class:`MeshWarning` for tolerable findings.
+
+    Returns
+    -------
+    ValidationReport
+        ``report``, when nothing in it is fatal.
+
+    Raises
+    ------
+    MeshError
+        Listing every fatal finding.
+    """
     label = f"{source}: " if source else ""
     if report.fatal:
         raise MeshError(label + "; ".join(f.message for f in report.fatal))
     tolerable = [f.message for f in report.findings if not f.fatal]
-    if tolerable:
-        warnings.warn(label + "; ".join(tolerable), MeshWarning, stacklevel=3)
+    if tolerable and warn:  # at the caller of check / check_points
+        warnings.warn(label + "; ".join(tolerable), MeshWarning, stacklevel=4)
     return report
 
 

@@ -1,10 +1,14 @@
 """The layer rule of docs/design.md, checked on the real import graph (issue 22, must-hold 2).
 
 Every ``import`` and ``from ... import`` of every module of ``albo`` and ``albo_paper`` is
-read with ``ast`` — function-level and ``TYPE_CHECKING`` imports included — and resolved to
-the module it names (``from albo.x import y`` names ``albo.x.y`` when that is a module,
-else ``albo.x``). The rules: no module of the library imports the reproduction package,
-and the graph of the library's modules has no cycle (neither has the whole graph).
+read with ``ast`` — function-level imports included — and resolved to the module it names
+(``from albo.x import y`` names ``albo.x.y`` when that is a module, else ``albo.x``). The
+rules: no module of the library imports the reproduction package, not even for annotations
+(``if TYPE_CHECKING:`` imports count there), and the graph of the imports that run has no
+cycle in the library (nor in the whole graph). An import under ``if TYPE_CHECKING:`` names a
+type for the annotations and never runs, so it is no edge of that graph: a layer may
+annotate with a type of the layer above it (``albo.point_normals`` with ``PointCloud``,
+whose ``surface_mesh`` calls down into it).
 """
 
 from __future__ import annotations
@@ -23,8 +27,25 @@ def module_name(path: Path, src: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def import_graph(src: Path = SRC, roots: tuple[str, ...] = (LIBRARY, PAPER)) -> dict:
-    """Module → the set of modules of ``roots`` it imports (anywhere in its source)."""
+def type_checking_imports(tree: ast.AST) -> set[int]:
+    """The ids of the import nodes inside ``if TYPE_CHECKING:`` blocks of a module."""
+    guarded = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If):
+            test = node.test
+            name = test.attr if isinstance(test, ast.Attribute) else getattr(test, "id", "")
+            if name == "TYPE_CHECKING":
+                guarded |= {id(n) for child in node.body for n in ast.walk(child)}
+    return guarded
+
+
+def import_graph(
+    src: Path = SRC, roots: tuple[str, ...] = (LIBRARY, PAPER), *, annotations: bool = True
+) -> dict:
+    """Module → the set of modules of ``roots`` it imports (anywhere in its source).
+
+    With ``annotations=False`` the imports under ``if TYPE_CHECKING:`` are left out.
+    """
     paths = {module_name(path, src): path for root in roots for path in (src / root).rglob("*.py")}
 
     def target(name: str) -> str | None:
@@ -36,7 +57,11 @@ def import_graph(src: Path = SRC, roots: tuple[str, ...] = (LIBRARY, PAPER)) -> 
     for name, path in paths.items():
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         edges = set()
-        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        skipped = set() if annotations else type_checking_imports(tree)
+        for node in ast.walk(tree):
+            if id(node) in skipped:
+                continue
             if isinstance(node, ast.Import):
                 named = [alias.name for alias in node.names]
             elif isinstance(node, ast.ImportFrom):
@@ -88,6 +113,11 @@ def graph() -> dict:
     return import_graph()
 
 
+@pytest.fixture(scope="module")
+def runtime_graph() -> dict:
+    return import_graph(annotations=False)
+
+
 def test_the_library_never_imports_the_reproduction(graph):
     offenders = {
         module: sorted(t for t in targets if t.split(".")[0] == PAPER)
@@ -97,17 +127,17 @@ def test_the_library_never_imports_the_reproduction(graph):
     assert {m: t for m, t in offenders.items() if t} == {}
 
 
-def test_the_library_has_no_import_cycle(graph):
+def test_the_library_has_no_import_cycle(runtime_graph):
     library = {
         m: {t for t in ts if t.split(".")[0] == LIBRARY}
-        for m, ts in graph.items()
+        for m, ts in runtime_graph.items()
         if m.split(".")[0] == LIBRARY
     }
     assert find_cycle(library) == []
 
 
-def test_the_whole_graph_has_no_import_cycle(graph):
-    assert find_cycle(graph) == []
+def test_the_whole_graph_has_no_import_cycle(runtime_graph):
+    assert find_cycle(runtime_graph) == []
 
 
 def test_the_reproduction_imports_the_library(graph):
@@ -123,6 +153,11 @@ def test_the_checks_catch_what_they_look_for(tmp_path):
     (tmp_path / "albo" / "a.py").write_text("def f():\n    from albo.sub import b\n")
     (tmp_path / "albo" / "sub" / "b.py").write_text("from .. import a\nimport albo_paper.c\n")
     (tmp_path / "albo_paper" / "c.py").write_text("from albo.a import f\n")
+    (tmp_path / "albo" / "d.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from albo.a import f\n"
+    )
+    assert import_graph(tmp_path)["albo.d"] == {"albo.a"}  # for the paper rule
+    assert import_graph(tmp_path, annotations=False)["albo.d"] == set()  # not for cycles
     graph = import_graph(tmp_path)
     assert graph["albo.a"] == {"albo.sub.b"}  # a function-level import counts
     assert graph["albo.sub.b"] == {"albo.a", "albo_paper.c"}  # relative, and the paper

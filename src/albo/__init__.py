@@ -41,6 +41,7 @@ _PUBLIC = {
     "load_curvature": "curvature",
     "Anisotropy": "tensor",
     "point_curvature": "point_curvature",
+    "shape_curvature": "point_curvature",
     "anisotropy_tensor": "tensor",
     "Operator": "operators",
     "anisotropic_laplacian": "operators",

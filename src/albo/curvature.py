@@ -52,7 +52,6 @@ from albo.mesh import (
     row_norms,
 )
 from albo.options import resolve_options
-from albo.points import PointCloud
 
 __all__ = [
     "CURVATURE_METHODS",
@@ -465,14 +464,12 @@ def principal_curvature(
 
     Parameters
     ----------
-    mesh : Mesh, (V, F) tuple, trimesh.Trimesh or PointCloud
-        Triangle mesh with n vertices, or a cloud of n points.
+    mesh : Mesh, (V, F) tuple or trimesh.Trimesh
+        Triangle mesh with n vertices (a point cloud: :func:`albo.shape_curvature`).
     method : {"normal_cycle", "reference"}
         ``normal_cycle`` (Cohen-Steiner & Morvan 2003, values in 1/length) or the
         ``reference`` toolbox estimator of the ALB paper (dimensionless,
-        resolution dependent). See the module docstring. A point cloud's curvature is
-        always the jet fit of :func:`albo.point_curvature.point_curvature` (method
-        ``"jet"``; the default is read as it).
+        resolution dependent). See the module docstring.
     rings : int, default 1
         ``normal_cycle`` only: size of the k-ring neighbourhood the edge tensors
         are integrated over (larger = smoother).
@@ -495,15 +492,12 @@ def principal_curvature(
     The result is cached on the mesh (per method, rings and smoothing), so that the
     operators built on one mesh estimate its curvature once.
     """
-    if isinstance(mesh, PointCloud):
-        from albo.point_curvature import point_curvature  # the module built on this one
-
-        if method not in ("normal_cycle", "jet"):  # normal_cycle: the default
-            raise ValueError(
-                f"curvature method {method!r} needs a mesh; a point cloud's curvature is "
-                "the jet fit ('jet', albo.point_curvature)"
-            )
-        return point_curvature(mesh)
+    # a point cloud (recognised by its property, as in as_mesh: albo.points is a layer above)
+    if isinstance(getattr(type(mesh), "surface_mesh", None), property):
+        raise TypeError(
+            "principal_curvature takes a mesh; a point cloud's curvature is the jet fit of "
+            "albo.point_curvature(cloud) (albo.shape_curvature takes either)"
+        )
     mesh = as_mesh(mesh)
     if method not in CURVATURE_METHODS:
         raise ValueError(f"unknown curvature method {method!r}; choose one of {CURVATURE_METHODS}")

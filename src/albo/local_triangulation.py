@@ -28,13 +28,15 @@ no longer converged).
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from albo.mesh import Mesh, cached
 from albo.point_normals import tangent_frames
-from albo.points import PointCloud
+
+if TYPE_CHECKING:  # annotations only: albo.points calls down into this module
+    from albo.points import PointCloud
 
 __all__ = ["SLIVER_RATIO", "LocalTriangulation", "local_triangulation"]
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias, TypeVar, cast
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, TypeAlias, TypeVar, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -24,14 +24,13 @@ if TYPE_CHECKING:
     import trimesh
     from numpy.typing import ArrayLike
 
-    from albo.points import PointCloud
-
 __all__ = [
     "as_mesh",
     "cached",
     "cross_rows",
     "derived",
     "EdgeTopology",
+    "HasSurfaceMesh",
     "Immutable",
     "Mesh",
     "MeshError",
@@ -527,9 +526,22 @@ class ReindexedMesh(NamedTuple):
         return np.flatnonzero(self.index_map >= 0)
 
 
-MeshLike: TypeAlias = "Mesh | tuple[ArrayLike, ArrayLike] | trimesh.Trimesh | PointCloud"
+class HasSurfaceMesh(Protocol):
+    """A shape that is not a mesh but has one: an :class:`albo.PointCloud`.
+
+    Its ``surface_mesh`` is its local triangulation. A protocol, since ``albo.points`` is a
+    layer above this module.
+    """
+
+    @property
+    def surface_mesh(self) -> Mesh:
+        """The triangle mesh the operators are built on."""
+        ...
+
+
+MeshLike: TypeAlias = "Mesh | tuple[ArrayLike, ArrayLike] | trimesh.Trimesh | HasSurfaceMesh"
 """Anything :func:`as_mesh` accepts: a Mesh, a ``(V, F)`` pair, a ``trimesh.Trimesh`` or a
-:class:`albo.PointCloud`.
+shape with a ``surface_mesh`` (:class:`albo.PointCloud`).
 
 The one place to extend when the builders take more kinds of input."""
 
@@ -554,8 +566,7 @@ def as_mesh(obj: MeshLike) -> Mesh:
         return obj
     surface = getattr(type(obj), "surface_mesh", None)
     if isinstance(surface, property):  # a point cloud: its local triangulation
-        # albo.points imports this module, so the cloud is recognised by its property
-        return cast("PointCloud", obj).surface_mesh
+        return cast("HasSurfaceMesh", obj).surface_mesh
     if isinstance(obj, tuple | list) and len(obj) == 2:
         return Mesh(np.asarray(obj[0]), np.asarray(obj[1]))
     if hasattr(obj, "vertices") and hasattr(obj, "faces"):

@@ -46,6 +46,7 @@ from albo.mesh import (
     read_only,
     sort_with_order,
 )
+from albo.point_curvature import shape_curvature
 from albo.point_validation import check_points
 from albo.points import PointCloud
 from albo.tensor import (
@@ -546,7 +547,7 @@ def _curvature_for(
 ) -> Curvature:
     mesh, factor = surface.mesh, surface.factor
     if curvature is None and surface.cloud is not None:  # estimated before any rescaling
-        curvature = principal_curvature(surface.cloud, method=settings.method)
+        curvature = shape_curvature(surface.cloud, method=settings.method)
     elif curvature is None:
         return principal_curvature(
             mesh, method=settings.method, rings=settings.rings, smoothing=settings.smoothing

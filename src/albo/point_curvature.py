@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from albo.curvature import Curvature, half_angle, symmetric_eigen_2x2
-from albo.mesh import cached
+from albo.curvature import Curvature, half_angle, principal_curvature, symmetric_eigen_2x2
+from albo.mesh import MeshLike, cached
 from albo.point_normals import tangent_frames
 from albo.points import PointCloud
 
-__all__ = ["JET_METHOD", "point_curvature"]
+__all__ = ["JET_METHOD", "point_curvature", "shape_curvature"]
 
 JET_METHOD = "jet"
 """``Curvature.method`` of the point-cloud estimate (values in 1/length)."""
@@ -98,3 +98,41 @@ def point_curvature(cloud: PointCloud) -> Curvature:
         oriented ``normals`` (n, 3), ``method == "jet"``.
     """
     return cached(cloud, _jet)
+
+
+def shape_curvature(
+    shape: MeshLike | PointCloud,
+    method: str = "normal_cycle",
+    *,
+    rings: int = 1,
+    smoothing: int = 3,
+) -> Curvature:
+    """Principal curvature of a mesh (:func:`albo.principal_curvature`) or a point cloud.
+
+    Parameters
+    ----------
+    shape : Mesh, (V, F) tuple, trimesh.Trimesh or PointCloud
+        n vertices or points.
+    method : str, default "normal_cycle"
+        A mesh's estimator (see :func:`albo.principal_curvature`); a cloud's curvature is
+        always the jet fit of :func:`point_curvature` (``"jet"``; the default is read as it).
+    rings, smoothing : int
+        As in :func:`albo.principal_curvature` (meshes only).
+
+    Returns
+    -------
+    Curvature
+
+    Raises
+    ------
+    ValueError
+        For a cloud with a mesh-only method (``"reference"``).
+    """
+    if not isinstance(shape, PointCloud):
+        return principal_curvature(shape, method=method, rings=rings, smoothing=smoothing)
+    if method not in ("normal_cycle", JET_METHOD):  # normal_cycle: the default
+        raise ValueError(
+            f"curvature method {method!r} needs a mesh; a point cloud's curvature is "
+            f"the jet fit ({JET_METHOD!r}, albo.point_curvature)"
+        )
+    return point_curvature(shape)

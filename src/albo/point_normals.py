@@ -21,7 +21,7 @@ by point.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -29,7 +29,9 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components, mini
 
 from albo.curvature import tangent_frame
 from albo.mesh import cached, row_norms
-from albo.points import PointCloud
+
+if TYPE_CHECKING:  # annotations only: albo.points calls down into this module
+    from albo.points import PointCloud
 
 __all__ = [
     "ORIENTATION_NEIGHBORS",

@@ -63,8 +63,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Compute the curvature and write it; returns the exit code."""
     from albo.colors import scalar_colors
-    from albo.curvature import principal_curvature
     from albo.io import save_mesh
+    from albo.point_curvature import shape_curvature
 
     output = Path(args.output)
     # Each estimator has one option of its own; the other one is refused, not ignored.
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     options = {name: getattr(args, name) for name in ("rings", "smoothing")}
     mesh = read_mesh(args)
     start = time.perf_counter()
-    curvature = principal_curvature(
+    curvature = shape_curvature(
         mesh,
         method=args.method,
         **{name: value for name, value in options.items() if value is not None},

@@ -92,8 +92,8 @@ def _requested_curvature(mesh: Mesh | PointCloud, args: argparse.Namespace) -> C
         the mesh scaled to unit total area.
     """
     from albo.cli._common import given_options
-    from albo.curvature import principal_curvature
     from albo.local_triangulation import local_triangulation
+    from albo.point_curvature import shape_curvature
 
     options = given_options(args, ("curvature_method", "normalize_area"))
     method = {"method": options["curvature_method"]} if "curvature_method" in options else {}
@@ -103,6 +103,6 @@ def _requested_curvature(mesh: Mesh | PointCloud, args: argparse.Namespace) -> C
             # of the (weighted) local triangulation
             triangulation = local_triangulation(mesh)
             area = float(triangulation.weights @ triangulation.mesh.face_areas)
-            return principal_curvature(mesh, **method).scaled(math.sqrt(area))
+            return shape_curvature(mesh, **method).scaled(math.sqrt(area))
         mesh = mesh.with_vertices(mesh.vertices / math.sqrt(mesh.area))
-    return principal_curvature(mesh, **method)
+    return shape_curvature(mesh, **method)

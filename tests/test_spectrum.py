@@ -401,8 +401,12 @@ def test_cli_spectrum_writes_a_loadable_file(tmp_path, capsys):
 def test_cli_spectrum_reports_bad_k(tmp_path, capsys):
     from albo.cli import main
 
-    assert main(["spectrum", "sample:wolf", "-k", "0", "-o", str(tmp_path / "s.npz")]) == 1
-    assert "k must be an integer" in capsys.readouterr().err
+    # refused by the option's own check, before the mesh is read (a usage error, exit 2)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["spectrum", "sample:wolf", "-k", "0", "-o", str(tmp_path / "s.npz")])
+    assert exit_info.value.code == 2
+    assert "argument -k: must be at least 1, got '0'" in capsys.readouterr().err
+    assert not (tmp_path / "s.npz").exists()
 
 
 def test_factorize_lives_in_linalg_only():

@@ -60,6 +60,16 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
         "albo batch data/ --alpha 5,10,20 -k 100 --descriptors hks,wks --out results/",
         "albo batch a.off b.ply --workers 0 --regions mser   # serially, into results/",
     ),
+    # the commands of the paper's reproduction (albo_paper, a plugin of this command line)
+    "demo": (
+        "albo demo                     # bundled shapes -> out/report.md, out/report.html",
+        "albo demo --out figures/ -q   # no progress bar",
+    ),
+    "reproduce": (
+        "albo reproduce --data ../shared/data            # -> out/reproduce/report.md",
+        "albo reproduce --data ../shared/data --quick    # one pair per dataset, k = 30",
+        "albo reproduce --data ../shared/data --sensitivity --out out/grid",
+    ),
 }
 """Real invocations per subcommand (``sample:horse`` is the bundled shape)."""
 

@@ -19,6 +19,7 @@ from albo.point_curvature import point_curvature
 from albo.point_normals import oriented_normals
 from albo.point_validation import validate_points
 from albo.points import PointCloud
+from albo.spectrum import SpectrumWarning
 from albo.validation import MeshWarning
 from points_shapes import (
     ELLIPSOID_AXES,
@@ -120,7 +121,8 @@ def test_two_far_apart_clusters_give_two_zero_eigenvalues():
     for kind in OPERATOR_KINDS:
         op = build(kind, cloud)
         assert np.all(np.isfinite(op.stiffness.data))
-        values = albo.eigen(op, 4).values
+        with pytest.warns(SpectrumWarning, match="2 connected components"):  # the answer, said
+            values = albo.eigen(op, 4).values
         assert np.all(np.abs(values[:2]) < 1e-8) and values[2] > 0.5
 
 

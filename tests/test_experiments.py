@@ -330,9 +330,8 @@ def test_reproduce_end_to_end_on_a_tiny_collection(wolf, tmp_path):
     pytest.importorskip("pyvista")
     import json
 
-    from tiny_reproduction import RECORDED, run_tiny
-
     from albo.factorization import available_backends
+    from tiny_reproduction import RECORDED, run_tiny
 
     numbers = run_tiny(wolf, tmp_path)
     # the numbers recorded from the code before the reproduction was refactored, bit for bit;

@@ -18,7 +18,21 @@ random subset of each shape); the clouds have ``--neighbors`` k (default 16;
 benchmarks/README.md says why). Mean geodesic error over √area on 1000
 farthest-point samples, always on the *source mesh* the truth refers to (for (3) the matched
 points are mapped back to their mesh vertices); "up to symmetry" is the smaller of that and
-the error against the left-right mirrored truth (``.sym.vts``), per variant.
+the error against the left-right mirrored truth (``.sym.vts``), per variant. On the 70 %
+subsample the truth rows of the removed target vertices are left out (the evaluated rows are
+the kept target points whose true source vertex is a farthest-point sample), and a true
+source vertex that was removed still counts: the error is its geodesic distance on the mesh
+to the matched (kept) vertex.
+
+``--diagnose`` adds what separates the causes of the jittered clouds' error (same jittered
+points): the clouds with the *meshes'* normal-cycle curvature instead of their jet curvature
+(``jittered, mesh curvature``), with their normals' signs taken from the meshes' normals
+(``jittered, mesh normal signs``: the winding of the local triangles, which only the map's
+orientation term reads), with both, and the LB (α = 0) of the jittered clouds and of the
+meshes.
+
+Results are appended to ``--output`` (JSON lines) as they come; ``--skip-done`` skips the
+pairs and timing cases already there, so a stopped run resumes.
 
 Run: ``flock /work/bench.lock python benchmarks/bench_points.py`` (the machine is shared).
 """
@@ -36,6 +50,7 @@ from pathlib import Path
 import numpy as np
 
 import albo
+from albo.curvature import Curvature
 from albo.evaluation.geodesic import geodesic_errors
 from albo.matching import match_fmap, spectral_shape
 from albo.points import DEFAULT_NEIGHBORS
@@ -71,7 +86,9 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--skip-timing", action="store_true")
     parser.add_argument("--skip-matching", action="store_true")
     parser.add_argument("--skip-mesh", action="store_true", help="point-cloud columns only")
+    parser.add_argument("--diagnose", action="store_true", help="the oracle columns (above)")
     parser.add_argument("--output", default="bench_points.json", help="results (JSON lines)")
+    parser.add_argument("--skip-done", action="store_true", help="skip what --output already holds")
     return parser.parse_args()
 
 
@@ -133,11 +150,25 @@ def _dense_truth(vts_source: np.ndarray, vts_target: np.ndarray, n_target: int) 
     return truth
 
 
-def _match(source, target) -> np.ndarray:
+def _match(source, target, alpha: float = 10.0, curvatures=(None, None)) -> np.ndarray:
     shapes = [
-        spectral_shape(s, albo.anisotropic_laplacian(s, 10.0), EIGENPAIRS) for s in (source, target)
+        spectral_shape(s, albo.anisotropic_laplacian(s, alpha, curvature=c), EIGENPAIRS)
+        for s, c in zip((source, target), curvatures, strict=True)
     ]
     return match_fmap(*shapes).p2p
+
+
+def _curvature_at(mesh: albo.Mesh, vertices: np.ndarray) -> Curvature:
+    """The mesh's (normal-cycle) curvature at some of its vertices (a cloud's points)."""
+    full = albo.principal_curvature(mesh)
+    fields = (full.kmin, full.kmax, full.dmin, full.dmax, full.normals)
+    return Curvature(*(field[vertices] for field in fields), full.method)
+
+
+def _with_mesh_signs(cloud: albo.PointCloud, mesh: albo.Mesh, vertices: np.ndarray):
+    """The same points, their normals' signs taken from the mesh's vertex normals."""
+    normals = albo.principal_curvature(mesh).normals[vertices]
+    return albo.PointCloud(cloud.points, normals, cloud.neighbors, cloud.name)
 
 
 def _distinct(mesh: albo.Mesh) -> np.ndarray:
@@ -163,7 +194,9 @@ def _perturbed(
     return albo.PointCloud(points, neighbors=neighbors, name=mesh.name), kept
 
 
-def matching(data: Path, pair: str, neighbors: int, with_mesh: bool = True) -> dict:
+def matching(
+    data: Path, pair: str, neighbors: int, *, with_mesh: bool = True, diagnose: bool = False
+) -> dict:
     names = [f"tr_reg_{number}" for number in pair.split("-")]
     source, target = (albo.load_mesh(data / "off" / f"{name}.off") for name in names)
     vts = [_read_vts(data / "corres" / f"{name}.vts") for name in names]
@@ -198,28 +231,62 @@ def matching(data: Path, pair: str, neighbors: int, with_mesh: bool = True) -> d
     p2p = source_kept[_match(source_cloud, target_cloud)]
     result["jittered 70 %"] = error(p2p, target_kept)
     result["jittered seconds"] = time.perf_counter() - start
+    if diagnose:
+        meshes, kept = (source, target), (source_kept, target_kept)
+        clouds = (source_cloud, target_cloud)
+        curvatures = tuple(_curvature_at(m, k) for m, k in zip(meshes, kept, strict=True))
+        p2p = source_kept[_match(*clouds, curvatures=curvatures)]
+        result["jittered, mesh curvature"] = error(p2p, target_kept)
+        signed = [_with_mesh_signs(c, m, k) for c, m, k in zip(clouds, meshes, kept, strict=True)]
+        result["jittered, mesh normal signs"] = error(source_kept[_match(*signed)], target_kept)
+        p2p = source_kept[_match(*signed, curvatures=curvatures)]
+        result["jittered, mesh curvature and signs"] = error(p2p, target_kept)
+        result["jittered, α = 0"] = error(source_kept[_match(*clouds, 0.0)], target_kept)
+        result["mesh, α = 0"] = error(_match(source, target, 0.0), np.arange(target.n_vertices))
     return result
+
+
+def _done(path: str) -> set[str]:
+    """The pairs and timing cases already in a results file."""
+    if not os.path.exists(path):
+        return set()
+    with open(path) as handle:
+        rows = [json.loads(line) for line in handle if line.strip()]
+    return {row.get("pair", row.get("case")) for row in rows}
 
 
 def main() -> int:
     args = _parse()
     data = Path(args.data)
-    rows = []
+    done = _done(args.output) if args.skip_done else set()
+    if not args.skip_done:
+        open(args.output, "w").close()
+
+    def record(row: dict) -> None:
+        with open(args.output, "a") as handle:
+            handle.write(json.dumps(row) + "\n")
+        print(json.dumps(row), flush=True)
+
     if not args.skip_timing:
-        rows.append(timing(_ellipsoid(10_000), "ellipsoid 10,000", args.repeats, args.neighbors))
+        cases = {"ellipsoid 10,000": lambda: _ellipsoid(10_000)}
         faust = data / "faust_r" / "off" / "tr_reg_080.off"
         if faust.exists():
-            points = albo.load_mesh(faust).vertices
-            rows.append(timing(points, "FAUST_r tr_reg_080", args.repeats, args.neighbors))
+            cases["FAUST_r tr_reg_080"] = lambda: albo.load_mesh(faust).vertices
+        for label, points in cases.items():
+            if label not in done:
+                record(timing(points(), label, args.repeats, args.neighbors))
     if not args.skip_matching and (data / "faust_r").exists():
         for pair in args.pairs.split(","):
-            rows.append(matching(data / "faust_r", pair, args.neighbors, not args.skip_mesh))
-            print(json.dumps(rows[-1]), flush=True)
-    with open(args.output, "w") as handle:
-        for row in rows:
-            handle.write(json.dumps(row) + "\n")
-    for row in rows:
-        print(json.dumps(row))
+            if pair not in done:
+                record(
+                    matching(
+                        data / "faust_r",
+                        pair,
+                        args.neighbors,
+                        with_mesh=not args.skip_mesh,
+                        diagnose=args.diagnose,
+                    )
+                )
     return 0
 
 

@@ -31,6 +31,10 @@ points): the clouds with the *meshes'* normal-cycle curvature instead of their j
 orientation term reads), with both, and the LB (α = 0) of the jittered clouds and of the
 meshes.
 
+``--choose`` also matches every variant on the LB basis (α = 0) and reports the map
+``albo match --method fmap`` keeps when no ``--operator`` is given: of the LB and the ALB
+map, the one of lower stretch (``albo.matching.choose_map``, truth-free).
+
 Results are appended to ``--output`` (JSON lines) as they come; ``--skip-done`` skips the
 pairs and timing cases already there, so a stopped run resumes.
 
@@ -52,7 +56,7 @@ import numpy as np
 import albo
 from albo.curvature import Curvature
 from albo.evaluation.geodesic import geodesic_errors
-from albo.matching import match_fmap, spectral_shape
+from albo.matching import choose_map, match_fmap, spectral_shape
 from albo.points import DEFAULT_NEIGHBORS
 
 # within person 8 (poses of one body), then across people (pose 0 of person a, any pose of b)
@@ -87,6 +91,9 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--skip-matching", action="store_true")
     parser.add_argument("--skip-mesh", action="store_true", help="point-cloud columns only")
     parser.add_argument("--diagnose", action="store_true", help="the oracle columns (above)")
+    parser.add_argument(
+        "--choose", action="store_true", help="also the LB maps and albo match's pick (above)"
+    )
     parser.add_argument("--output", default="bench_points.json", help="results (JSON lines)")
     parser.add_argument("--skip-done", action="store_true", help="skip what --output already holds")
     return parser.parse_args()
@@ -150,12 +157,16 @@ def _dense_truth(vts_source: np.ndarray, vts_target: np.ndarray, n_target: int) 
     return truth
 
 
-def _match(source, target, alpha: float = 10.0, curvatures=(None, None)) -> np.ndarray:
+def _correspondence(source, target, alpha: float = 10.0, curvatures=(None, None)):
     shapes = [
         spectral_shape(s, albo.anisotropic_laplacian(s, alpha, curvature=c), EIGENPAIRS)
         for s, c in zip((source, target), curvatures, strict=True)
     ]
-    return match_fmap(*shapes).p2p
+    return match_fmap(*shapes)
+
+
+def _match(source, target, alpha: float = 10.0, curvatures=(None, None)) -> np.ndarray:
+    return _correspondence(source, target, alpha, curvatures).p2p
 
 
 def _curvature_at(mesh: albo.Mesh, vertices: np.ndarray) -> Curvature:
@@ -195,7 +206,13 @@ def _perturbed(
 
 
 def matching(
-    data: Path, pair: str, neighbors: int, *, with_mesh: bool = True, diagnose: bool = False
+    data: Path,
+    pair: str,
+    neighbors: int,
+    *,
+    with_mesh: bool = True,
+    diagnose: bool = False,
+    choose: bool = False,
 ) -> dict:
     names = [f"tr_reg_{number}" for number in pair.split("-")]
     source, target = (albo.load_mesh(data / "off" / f"{name}.off") for name in names)
@@ -207,42 +224,56 @@ def matching(
     )
     result = {"pair": pair, "neighbors": neighbors}
 
-    def error(p2p: np.ndarray, target_vertices: np.ndarray) -> float:
+    def error(name: str, p2p: np.ndarray, target_vertices: np.ndarray) -> None:
+        """Record the mean error of a map (target points → source mesh vertices) as ``name``."""
         errors, _ = geodesic_errors(source, truth[target_vertices], p2p, samples=1000)
         flipped, _ = geodesic_errors(source, mirrored[target_vertices], p2p, samples=1000)
-        result.setdefault("up to symmetry", []).append(min(errors.mean(), flipped.mean()))
-        return float(errors.mean())
+        result[name] = float(errors.mean())
+        result.setdefault("up to symmetry", {})[name] = float(min(errors.mean(), flipped.mean()))
+
+    def variant(name: str, shapes, kept: tuple[np.ndarray, np.ndarray]) -> None:
+        """The ALB map of one variant, and with ``choose`` the LB map and albo match's pick."""
+        start = time.perf_counter()
+        alb = _correspondence(*shapes)
+        error(name, kept[0][alb.p2p], kept[1])
+        result[f"{name} seconds"] = time.perf_counter() - start
+        if choose:
+            candidates = {"alb": alb, "lb": _correspondence(*shapes, 0.0)}
+            error(f"{name}, α = 0", kept[0][candidates["lb"].p2p], kept[1])
+            picked = choose_map(candidates)
+            result[f"{name}, by stretch"] = result[name if picked == "alb" else f"{name}, α = 0"]
+            result[f"{name}, stretch"] = {
+                kind: float(c.params["quality"]["stretch"]) for kind, c in candidates.items()
+            }
+            result[f"{name}, picked"] = picked
 
     if with_mesh:
-        start = time.perf_counter()
-        result["mesh"] = error(_match(source, target), np.arange(target.n_vertices))
-        result["mesh seconds"] = time.perf_counter() - start
-    start = time.perf_counter()
+        variant(
+            "mesh", (source, target), (np.arange(source.n_vertices), np.arange(target.n_vertices))
+        )
     (source_cloud, source_kept), (target_cloud, target_kept) = (
         _as_points(m, neighbors) for m in (source, target)
     )
-    result["points"] = error(source_kept[_match(source_cloud, target_cloud)], target_kept)
-    result["points seconds"] = time.perf_counter() - start
+    variant("points", (source_cloud, target_cloud), (source_kept, target_kept))
     rng = np.random.default_rng(0)
     (source_cloud, source_kept), (target_cloud, target_kept) = (
         _perturbed(m, rng, neighbors) for m in (source, target)
     )
-    start = time.perf_counter()
-    p2p = source_kept[_match(source_cloud, target_cloud)]
-    result["jittered 70 %"] = error(p2p, target_kept)
-    result["jittered seconds"] = time.perf_counter() - start
+    variant("jittered 70 %", (source_cloud, target_cloud), (source_kept, target_kept))
     if diagnose:
         meshes, kept = (source, target), (source_kept, target_kept)
         clouds = (source_cloud, target_cloud)
         curvatures = tuple(_curvature_at(m, k) for m, k in zip(meshes, kept, strict=True))
         p2p = source_kept[_match(*clouds, curvatures=curvatures)]
-        result["jittered, mesh curvature"] = error(p2p, target_kept)
+        error("jittered, mesh curvature", p2p, target_kept)
         signed = [_with_mesh_signs(c, m, k) for c, m, k in zip(clouds, meshes, kept, strict=True)]
-        result["jittered, mesh normal signs"] = error(source_kept[_match(*signed)], target_kept)
+        error("jittered, mesh normal signs", source_kept[_match(*signed)], target_kept)
         p2p = source_kept[_match(*signed, curvatures=curvatures)]
-        result["jittered, mesh curvature and signs"] = error(p2p, target_kept)
-        result["jittered, α = 0"] = error(source_kept[_match(*clouds, 0.0)], target_kept)
-        result["mesh, α = 0"] = error(_match(source, target, 0.0), np.arange(target.n_vertices))
+        error("jittered, mesh curvature and signs", p2p, target_kept)
+        if not choose:  # the LB maps (with choose, computed above)
+            p2p = source_kept[_match(*clouds, 0.0)]
+            error("jittered 70 %, α = 0", p2p, target_kept)
+            error("mesh, α = 0", _match(source, target, 0.0), np.arange(target.n_vertices))
     return result
 
 
@@ -285,6 +316,7 @@ def main() -> int:
                         args.neighbors,
                         with_mesh=not args.skip_mesh,
                         diagnose=args.diagnose,
+                        choose=args.choose,
                     )
                 )
     return 0

@@ -398,6 +398,23 @@ def test_importing_albo_and_the_batch_module_does_not_import_dask():
 # --- Dask: failures, interruption, identical results on every backend ----------------------------
 
 
+@pytest.mark.timeout(120)
+def test_local_workers_keep_the_allocator_default(monkeypatch):
+    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers: every freed array goes
+    # back to the system and the next one page-faults in again (about 15x the page faults
+    # of a reproduction task); albo's own cluster leaves glibc's default
+    from albo.batch.executors import dask_client
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    with dask_client(None, 1) as client:
+        environ = client.run(lambda: {k: os.environ.get(k) for k in ENV_CHECKED})
+    (worker,) = environ.values()
+    assert worker == {"MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": "1"}
+
+
+ENV_CHECKED = ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS")
+
+
 @pytest.mark.timeout(240)
 def test_corrupt_mesh_and_killed_worker_are_reported_while_others_complete(
     small_inputs, corrupt_mesh, tmp_path

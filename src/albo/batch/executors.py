@@ -67,7 +67,14 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
         return
     # a task may kill at most two workers before it is reported as KilledWorker
     with (
-        dask.config.set({"distributed.scheduler.allowed-failures": 1}),
+        dask.config.set(
+            {
+                "distributed.scheduler.allowed-failures": 1,
+                # glibc's own malloc trimming: Dask's 64 KiB threshold returns every freed
+                # array to the system, so the next one page-faults in again (docs/design.md, batch/)
+                "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+            }
+        ),
         # the workers' log lines below ERROR (an interrupt's cancelled tasks) are not shown
         LocalCluster(
             n_workers=workers or os.cpu_count() or 1,

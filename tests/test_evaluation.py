@@ -301,6 +301,37 @@ def test_near_ties_are_decided_exactly():
     np.testing.assert_array_equal(correspondence_ranks(desc_null, twin, samples, twin_truth), 2.0)
 
 
+def test_single_precision_ranks_decide_ties_below_float32_resolution(monkeypatch):
+    # smooth positive descriptors (like log-HKS) and, per sample, a wrong decoy whose
+    # distance differs from the true correspondent's by far less than float32 resolves:
+    # the ranks come from float32 distances here, and must still equal the exact ones
+    from albo.matching import nearest
+
+    rng = np.random.default_rng(11)
+    n, d = 3000, 40
+    t = np.linspace(0.0, 1.0, d)
+    desc_null = np.exp(rng.normal(size=(n, 5)) @ np.cos(np.pi * np.outer(np.arange(5), t)))
+    samples = rng.choice(n, 200, replace=False)
+    noisy = desc_null * np.exp(0.01 * rng.normal(size=(n, d)))
+    closer = noisy[samples] ** (1 - 1e-9)  # log-distance to the sample slightly smaller
+    farther = noisy[samples] ** (1 + 1e-9)  # or slightly larger (mostly)
+    desc_deformed = np.vstack([noisy, closer, farther])
+    truth = np.concatenate([np.arange(n), np.full(2 * len(samples), -1)])
+    used = []
+    original = nearest._ranking_rows
+    monkeypatch.setattr(
+        nearest, "_ranking_rows", lambda *a: used.append(original(*a)[0].dtype) or original(*a)
+    )
+    ranks = correspondence_ranks(desc_null, desc_deformed, samples, truth, metric="log-l2")
+    assert used == [np.float32]
+    log_null, log_deformed = np.log(desc_null), np.log(desc_deformed)
+    for k, x in enumerate(samples):
+        distance = np.sum((log_deformed - log_null[x]) ** 2, axis=1)
+        true = truth == x
+        assert ranks[k] == 1 + np.count_nonzero(distance[~true] <= distance[true].min())
+    np.testing.assert_array_equal(ranks, 2.0)  # the closer decoys count, the farther ones not
+
+
 def test_rank_cutoffs():
     np.testing.assert_array_equal(
         rank_cutoffs([0.0, 0.0025, 0.005, 0.01], 40000), [1, 100, 200, 400]

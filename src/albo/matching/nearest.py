@@ -48,6 +48,17 @@ METRICS = ("l2", "log-l2", "l1")
 DEFAULT_CHUNK = 1 << 22
 """Default number of distance-matrix entries held in memory at once (≈ 32 MB of float64)."""
 
+DOUBLE_BOUND = 2.0 * float(np.finfo(np.float64).eps)
+"""Relative rounding bound, per descriptor dimension, of D computed in float64."""
+
+SINGLE_BOUND = 8.0 * float(np.finfo(np.float32).eps)
+"""The same for D computed in float32 from centred rows: rounding the rows to float32, the
+product, the two sums and the thresholds err by at most about (d + 11)·ε₃₂/2 relative to
+‖q‖² + ‖t‖², and (d + 3)·8ε₃₂ is more than five times that for every d."""
+
+SINGLE_NEAR_SHARE = 1e-3
+"""Largest share of entries within the error of a float32 D for which the ranks use it."""
+
 
 def farthest_point_sampling(
     mesh: MeshLike, n: int, seed: int = 0, *, first: int | None = None
@@ -140,33 +151,93 @@ def _descriptor_pair(
 
 
 def _distance_blocks(
-    query: np.ndarray, target: np.ndarray, metric: str, chunk_size: int
+    query: np.ndarray,
+    target: np.ndarray,
+    metric: str,
+    chunk_size: int,
+    bound: float = DOUBLE_BOUND,
 ) -> Iterator[tuple[slice, np.ndarray, np.ndarray]]:
     """Yield ``(rows, D, tolerance)`` for row blocks of the query.
 
     D holds the distances from ``query[rows]`` to every target row: squared Euclidean
     distances for the L2 metrics, computed as ‖q‖² + ‖t‖² − 2 q·t with one matrix product
-    (it ranks like the Euclidean distance and is several times faster than ``cdist``), and
-    cityblock distances from :func:`scipy.spatial.distance.cdist` for L1. ``tolerance``
-    (one value per row, 0 for L1) bounds the rounding error of D; entries that close to a
-    reference value must be recomputed with :func:`_exact_distances` before comparing.
+    (it ranks like the Euclidean distance and is several times faster than ``cdist``), in
+    the precision of the rows, and cityblock distances from
+    :func:`scipy.spatial.distance.cdist` for L1. ``tolerance`` (one value per row, 0 for
+    L1) bounds the error of D: ``bound`` · (d + 3) · (‖q‖² + max ‖t‖²); entries that close
+    to a reference value must be recomputed with :func:`_exact_distances` before comparing.
     """
     rows_per_block = max(1, chunk_size // len(target))
-    squared_target = np.einsum("ij,ij->i", target, target)
+    squared_target = _squared_norms(target)
+    largest_target = squared_target.max()
     for start in range(0, len(query), rows_per_block):
         rows = slice(start, min(start + rows_per_block, len(query)))
         block = query[rows]
         if metric == "l1":
             yield rows, cdist(block, target, metric="cityblock"), np.zeros(len(block))
             continue
-        squared_query = np.einsum("ij,ij->i", block, block)
+        squared_query = _squared_norms(block)
         distance = block @ target.T
         distance *= -2.0
-        distance += squared_query[:, None]
-        distance += squared_target[None, :]
+        distance += squared_query[:, None].astype(distance.dtype)
+        distance += squared_target[None, :].astype(distance.dtype)
         np.maximum(distance, 0.0, out=distance)
-        bound = 2.0 * (block.shape[1] + 3) * np.finfo(np.float64).eps
-        yield rows, distance, bound * (squared_query + squared_target.max())
+        yield rows, distance, bound * (block.shape[1] + 3) * (squared_query + largest_target)
+
+
+def _squared_norms(rows: np.ndarray) -> np.ndarray:
+    """Squared norm of every row, summed in float64."""
+    if rows.dtype == np.float64:
+        return np.einsum("ij,ij->i", rows, rows)
+    return np.einsum("ij,ij->i", rows, rows, dtype=np.float64)
+
+
+def _single_precision_rows(
+    query: np.ndarray, target: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Both row sets minus the target's mean, as float32; None if float32 cannot hold them.
+
+    Distances do not change under a common translation, and centring shrinks the norms
+    that scale the rounding error of the expansion. Rows whose centred entries reach
+    beyond 2⁻⁴⁰ … 2⁴⁰ in magnitude (squares that would underflow or overflow a float32
+    sum) stay in float64.
+    """
+    mean = target.mean(axis=0)
+    query, target = query - mean, target - mean
+    largest = max(np.abs(query).max(), np.abs(target).max())
+    if not 2.0**-40 <= largest <= 2.0**40:
+        return None
+    return query.astype(np.float32), target.astype(np.float32)
+
+
+def _ranking_rows(
+    query: np.ndarray, target: np.ndarray, best: np.ndarray, metric: str
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The rows D is computed from for the ranks, and the bound of its error.
+
+    Float32 rows (:func:`_single_precision_rows`) halve the time of the matrix product and
+    of every pass over D, but widen the band of entries that must be recomputed exactly. On
+    up to 32 query rows, the share of targets within the float32 tolerance of their best
+    true distance ``best`` decides: at most :data:`SINGLE_NEAR_SHARE`, float32 (e.g.
+    log-HKS); else the float64 rows (e.g. raw HKS, whose norms dwarf the distances).
+    """
+    centred = None if metric == "l1" else _single_precision_rows(query, target)
+    if centred is None:
+        return query, target, DOUBLE_BOUND
+    probe = np.flatnonzero(np.isfinite(best))[:32]
+    if probe.size == 0:
+        return query, target, DOUBLE_BOUND
+    single_query, single_target = centred
+    tolerance = (
+        SINGLE_BOUND
+        * (query.shape[1] + 3)
+        * (_squared_norms(single_query[probe]) + _squared_norms(single_target).max())
+    )
+    _, distance, _ = next(_distance_blocks(query[probe], target, metric, query.size * len(target)))
+    near = np.abs(distance - best[probe, None]) <= tolerance[:, None]
+    if near.mean() > SINGLE_NEAR_SHARE:
+        return query, target, DOUBLE_BOUND
+    return single_query, single_target, SINGLE_BOUND
 
 
 def _exact_distances(a: np.ndarray, b: np.ndarray, metric: str) -> np.ndarray:
@@ -228,34 +299,57 @@ def correspondence_ranks(
         raise ValueError(f"samples must be null-shape vertices in [0, {len(null) - 1}]")
     query = null[samples]
     all_true_rows, all_true_cols = _true_pairs(truth, samples)
+    best = np.full(len(samples), np.inf)
+    exact = _exact_distances(query[all_true_rows], deformed[all_true_cols], metric)
+    np.minimum.at(best, all_true_rows, exact)
+    rows_d, target_d, bound = _ranking_rows(query, deformed, best, metric)
     ranks = np.empty(len(samples))
-    for rows, distance, tolerance in _distance_blocks(query, deformed, metric, chunk_size):
-        block = query[rows]
+    for rows, distance, tolerance in _distance_blocks(rows_d, target_d, metric, chunk_size, bound):
+        block, block_best = query[rows], best[rows]
         first, last = np.searchsorted(all_true_rows, [rows.start, rows.stop])
         true_row, true_col = all_true_rows[first:last] - rows.start, all_true_cols[first:last]
-        best = np.full(len(block), np.inf)
-        exact = _exact_distances(block[true_row], deformed[true_col], metric)
-        np.minimum.at(best, true_row, exact)
-        # sure: clearly closer than the best true correspondent (the true ones taken out
-        # again); near: within rounding of it, decided again from exact differences
-        threshold = best - tolerance
-        sure = np.count_nonzero(distance < threshold[:, None], axis=1)
+        # below: clearly closer than the best true correspondent (the true ones taken out
+        # again); between below and above: within the error of D, decided again from
+        # exact differences; above: clearly farther
+        below = (block_best - tolerance).astype(distance.dtype)[:, None]
+        above = (block_best + tolerance).astype(distance.dtype)[:, None]
+        sure = np.count_nonzero(distance < below, axis=1)
         sure -= np.bincount(
-            true_row, weights=distance[true_row, true_col] < threshold[true_row],
+            true_row, weights=distance[true_row, true_col] < below[true_row, 0],
             minlength=len(block),
         ).astype(sure.dtype)  # fmt: skip
-        np.subtract(distance, best[:, None], out=distance)  # D is not used after this
-        np.abs(distance, out=distance)
-        near_row, near_col = np.nonzero(distance <= tolerance[:, None])
+        near = distance >= below
+        near &= distance <= above
+        near_row, near_col = np.nonzero(near)
         wrong = truth[near_col] != samples[rows][near_row]
-        near_row, near_col = near_row[wrong], near_col[wrong]
-        exact = _exact_distances(block[near_row], deformed[near_col], metric)
-        tied_or_closer = np.bincount(
-            near_row, weights=exact <= best[near_row], minlength=len(block)
+        tied_or_closer = _count_not_farther(
+            block, deformed, near_row[wrong], near_col[wrong], block_best, metric, chunk_size
         )
-        closer_wrong = sure + tied_or_closer
-        ranks[rows] = np.where(np.isfinite(best), 1.0 + closer_wrong, np.inf)
+        ranks[rows] = np.where(np.isfinite(block_best), 1.0 + sure + tied_or_closer, np.inf)
     return ranks
+
+
+def _count_not_farther(
+    block: np.ndarray,
+    target: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    best: np.ndarray,
+    metric: str,
+    chunk_size: int,
+) -> np.ndarray:
+    """Per block row r, how many pairs (r, c) of ``rows``/``cols`` have an exact distance ≤ best[r].
+
+    The exact distances are computed ``chunk_size // d`` pairs at a time, so memory stays
+    bounded however many pairs fall within the error of D.
+    """
+    count = np.zeros(len(block))
+    step = max(1, chunk_size // max(1, block.shape[1]))
+    for start in range(0, len(rows), step):
+        r, c = rows[start : start + step], cols[start : start + step]
+        exact = _exact_distances(block[r], target[c], metric)
+        count += np.bincount(r, weights=exact <= best[r], minlength=len(block))
+    return count
 
 
 def _true_pairs(truth: np.ndarray, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm.auto import tqdm
 
-from albo.descriptors import default_times, hks
+from albo.descriptors import hks
 from albo.evaluation.protocols import (
     DEFAULT_FRACTIONS,
     DEFAULT_THRESHOLDS,
@@ -136,9 +136,7 @@ def fig7_hit_ratio(
     for spec in tqdm(
         specs, desc="Fig. 7 hit ratio", disable=None if progress else True, leave=False
     ):
-        spectrum_null = cache.spectrum(null, spec)
-        times = default_times(spectrum_null)
-        desc_null = hks(spectrum_null, times=times)
+        times, desc_null = cache.hks(null, spec)  # once per null shape and operator
         desc_deformed = hks(cache.spectrum(deformed, spec), times=times)
         label = "isotropic HKS" if spec.kind == "lb" else f"anisotropic HKS α={spec.alpha:g}"
         curves[label] = hit_ratio(

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from albo.curvature import Curvature, principal_curvature
+from albo.descriptors import default_times, hks
 from albo.mesh import Mesh
 from albo.operators import OPERATOR_KINDS, Operator, build
 from albo.spectrum import Spectrum, eigen
@@ -93,6 +94,7 @@ class SpectrumCache:
         self._curvatures: dict[str, Curvature] = {}
         self._operators: dict[tuple[str, OperatorSpec], Operator] = {}
         self._spectra: dict[tuple[str, OperatorSpec], Spectrum] = {}
+        self._signatures: dict[tuple[str, OperatorSpec], tuple[np.ndarray, np.ndarray]] = {}
         self.eigen_seconds = 0.0
         self.eigen_count = 0
 
@@ -132,12 +134,29 @@ class SpectrumCache:
             self.eigen_seconds += time.perf_counter() - start
             self.eigen_count += 1
             self._spectra[key] = cached
+            self._signatures.pop(key, None)  # computed from the spectrum this replaces
         return cached if cached.k == k else cached.head(k)
+
+    def hks(self, mesh: Mesh, spec: OperatorSpec) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`albo.descriptors.hks` of :meth:`spectrum` at its default times.
+
+        Returns
+        -------
+        times : ndarray, shape (T,)
+            :func:`albo.descriptors.default_times` of the spectrum.
+        signature : ndarray, shape (n, T)
+        """
+        key = (self.key(mesh), spec)
+        if key not in self._signatures:
+            spectrum = self.spectrum(mesh, spec)
+            times = default_times(spectrum)
+            self._signatures[key] = times, hks(spectrum, times=times)
+        return self._signatures[key]
 
     def forget(self, mesh: Mesh) -> None:
         """Drop everything cached for ``mesh`` (to bound memory on large runs)."""
         key = self.key(mesh)
         self._curvatures.pop(key, None)
-        for store in (self._operators, self._spectra):
+        for store in (self._operators, self._spectra, self._signatures):
             for cached in [c for c in store if c[0] == key]:
                 del store[cached]

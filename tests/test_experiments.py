@@ -12,6 +12,7 @@ import scipy.sparse.linalg as sla
 
 import albo
 from albo import evaluation
+from albo.descriptors import default_times, hks
 from albo.pairs import ShapePair
 from albo_paper import fig7, figures, report, spectra
 
@@ -50,6 +51,20 @@ def test_cache_computes_once_and_truncates(wolf):
     cache.forget(wolf)
     cache.spectrum(wolf, spectra.LB, k=5)
     assert cache.eigen_count == 2
+
+
+def test_cache_keeps_the_hks_of_its_spectrum(wolf):
+    cache = spectra.SpectrumCache(K)
+    times, signature = cache.hks(wolf, spectra.ALB)
+    spectrum = cache.spectrum(wolf, spectra.ALB)
+    np.testing.assert_array_equal(times, default_times(spectrum))
+    np.testing.assert_array_equal(signature, hks(spectrum, times=times))
+    assert cache.hks(wolf, spectra.ALB)[1] is signature and cache.eigen_count == 1
+    # a larger spectrum replaces the cached one: the signature follows it
+    cache.spectrum(wolf, spectra.ALB, k=K + 4)
+    assert cache.hks(wolf, spectra.ALB)[1] is not signature
+    cache.forget(wolf)
+    assert cache.hks(wolf, spectra.ALB)[1] is not signature and cache.eigen_count == 3
 
 
 def test_cache_fingerprints_each_mesh_object_once(wolf, monkeypatch):

@@ -102,6 +102,8 @@ def test_plan_makes_parameters_explicit_and_keys_content_addressed(small_inputs,
     ]
     assert len({task.key for task in tasks}) == 4
     assert tasks[0].steps[0] == Step("load", {"repair": False})
+    # a pipeline of steps that read the file themselves gets no load of its own
+    assert [s.name for s in batch.normalize_pipeline([Step(CRASH.name)])] == [CRASH.name]
     operator_params = tasks[0].steps[1].params
     # defaults of albo.operators.anisotropic_laplacian are written out explicitly
     assert operator_params["kind"] == "alb" and operator_params["psi"] == "rational"

@@ -22,8 +22,8 @@ def _write_off(path, vertices, faces):
 
 
 def test_pairs_of_a_null_file_that_needs_repair_are_measured_and_stored(tmp_path):
-    # a benchmark null shape with a duplicate face: the batch's own load of the task's
-    # input must repair it as the pair's loading does, not fail the task
+    # a benchmark null shape with a duplicate face: the task must not refuse it (its step
+    # reads the file with repair, and the batch adds no load of its own before such a step)
     sphere = icosphere(2)
     null, deformed = tmp_path / "ball0.off", tmp_path / "ball1.off"
     _write_off(null, sphere.vertices, np.vstack([sphere.faces, sphere.faces[:1]]))

@@ -27,7 +27,7 @@ from albo_paper.figures import (
     fig4_eigenfunction,
     fig6_mser,
 )
-from albo_paper.pair_batch import Batch, pipeline_of
+from albo_paper.pair_batch import Batch
 from albo_paper.plan import load_shape
 from albo_paper.spectra import SpectrumCache
 
@@ -221,9 +221,7 @@ def figure_batch(
     tasks = [
         task
         for group in groups
-        for task in plan(
-            [group.first[0]], pipeline_of(group.step(k=k, k_regions=k_regions, seed=seed))
-        )
+        for task in plan([group.first[0]], [group.step(k=k, k_regions=k_regions, seed=seed)])
     ]
 
     def decode(stored: list[dict[str, np.ndarray]]) -> list[Panels]:

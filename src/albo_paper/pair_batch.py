@@ -57,7 +57,6 @@ __all__ = [
     "measure_pair_files",
     "measure_real_pairs",
     "measure_synthetic_file",
-    "pipeline_of",
     "real_pair_batch",
     "run_batches",
     "run_stored",
@@ -253,15 +252,6 @@ SYNTHETIC_STEP = STEP_KINDS.get("paper_synthetic") or register_step(
 """The batch step of the synthetic pairs of one deformation type."""
 
 
-def pipeline_of(step: Step) -> list[Step]:
-    """``step`` after a ``load`` with repair.
-
-    Benchmark files have defects: the batch's own load of the input must not refuse a file
-    that the step reads with repair.
-    """
-    return [Step("load", {"repair": True}), step]
-
-
 def _settings_params(settings: PairSettings) -> dict[str, object]:
     return {**asdict(settings), "hks_alphas": [float(a) for a in settings.hks_alphas]}
 
@@ -375,7 +365,7 @@ def real_pair_batch(
         for null, members in by_null.items()
         for task in plan(
             [null],
-            pipeline_of(
+            [
                 Step(
                     "paper_pairs",
                     {
@@ -383,7 +373,7 @@ def real_pair_batch(
                         **_settings_params(settings),
                     },
                 )
-            ),
+            ],
         )
     ]
 
@@ -462,7 +452,7 @@ def synthetic_pair_batch(
         A string where the deformation cannot be applied to this shape (the reason).
     """
     steps = [
-        pipeline_of(
+        [
             Step(
                 "paper_synthetic",
                 {
@@ -472,7 +462,7 @@ def synthetic_pair_batch(
                     **_settings_params(settings),
                 },
             )
-        )
+        ]
         for kind in kinds
     ]
     return Batch(

@@ -198,7 +198,8 @@ def normalize_pipeline(steps: Sequence[Step]) -> tuple[Step, ...]:
     steps : sequence of Step
         In execution order; each step's prerequisite (``load`` before ``operator``,
         ``operator`` before ``spectrum``, ``spectrum`` before descriptors) must come
-        earlier. Without a ``load`` step, one with default parameters comes first.
+        earlier. Without a ``load`` step, one with default parameters comes first when a
+        step needs the mesh (a step that reads the file itself runs without one).
 
     Returns
     -------
@@ -216,7 +217,10 @@ def normalize_pipeline(steps: Sequence[Step]) -> tuple[Step, ...]:
 
     """
     steps = list(steps)
-    if not any(isinstance(step, Step) and step.name == "load" for step in steps):
+    named = [step for step in steps if isinstance(step, Step)]
+    if all(step.name != "load" for step in named) and any(
+        step_kind(step.name).needs != "path" for step in named
+    ):
         steps.insert(0, Step("load"))
     done = {"path"}
     normalized = []

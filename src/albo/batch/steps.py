@@ -199,7 +199,8 @@ def normalize_pipeline(steps: Sequence[Step]) -> tuple[Step, ...]:
         In execution order; each step's prerequisite (``load`` before ``operator``,
         ``operator`` before ``spectrum``, ``spectrum`` before descriptors) must come
         earlier. Without a ``load`` step, one with default parameters comes first when a
-        step needs the mesh (a step that reads the file itself runs without one).
+        step needs the mesh or there is no step (steps that read the file themselves run
+        without one).
 
     Returns
     -------
@@ -218,8 +219,8 @@ def normalize_pipeline(steps: Sequence[Step]) -> tuple[Step, ...]:
     """
     steps = list(steps)
     named = [step for step in steps if isinstance(step, Step)]
-    if all(step.name != "load" for step in named) and any(
-        step_kind(step.name).needs != "path" for step in named
+    if all(step.name != "load" for step in named) and not (
+        named and all(step_kind(step.name).needs == "path" for step in named)
     ):
         steps.insert(0, Step("load"))
     done = {"path"}

@@ -4,8 +4,8 @@ Three groups of figures, one task each, whose shapes share spectra: Fig. 2 on th
 curvature shapes, Figs. 3 and 6 on its horse, Figs. 4 and 1 on its two poses. A task's
 input is the group's first shape; its step, ``paper_figures`` (registered here), names the
 other shapes with their SHA-256 and the settings, so its content key follows every input.
-The stored arrays keep the figures' fields and numbers exactly; the meshes are read again
-from their files to render them.
+The stored arrays keep the figures' fields and numbers exactly, and the group's meshes as
+the step read them (repaired), so rendering needs no file read again.
 """
 
 from __future__ import annotations
@@ -102,7 +102,12 @@ def compute_figures(
 def figure_arrays(name: str, result: tuple[list[Mesh], tuple[Panels, ...]]) -> dict:
     """The figures' fields, numbers and texts as arrays (``name`` unused)."""
     meshes, figures = result
-    arrays: dict[str, np.ndarray] = {"n_figures": np.array(len(figures))}
+    arrays: dict[str, np.ndarray] = {
+        "n_figures": np.array(len(figures)),
+        "mesh_names": np.array([mesh.name for mesh in meshes], dtype=str),
+    }
+    for j, mesh in enumerate(meshes):
+        arrays[f"mesh{j}_vertices"], arrays[f"mesh{j}_faces"] = mesh.vertices, mesh.faces
     for i, panels in enumerate(figures):
         prefix = f"fig{i}_"
         arrays[prefix + "text"] = np.array([panels.name, panels.caption, panels.kind, panels.cmap])
@@ -156,7 +161,7 @@ def _panels(arrays: dict[str, np.ndarray], i: int, meshes: Sequence[Mesh]) -> Pa
 
 
 class FigureGroup:
-    """One group of figures: its first shape, the step's parameters and how to reload it."""
+    """One group of figures: its first shape and the parameters of its step."""
 
     def __init__(
         self,
@@ -194,13 +199,6 @@ class FigureGroup:
         }
         return Step("paper_figures", params)
 
-    def meshes(self) -> list[Mesh]:
-        """The group's shapes, read again as the step read them."""
-        if self.pose is not None:
-            pair = self.pose.load()
-            return [pair.null, pair.deformed]
-        return [load_shape(p, r) for p, r in [self.first, *self.others]]
-
 
 def figure_batch(
     groups: Sequence[FigureGroup], *, k: int, k_regions: int, seed: int
@@ -226,8 +224,11 @@ def figure_batch(
 
     def decode(stored: list[dict[str, np.ndarray]]) -> list[Panels]:
         figures = []
-        for group, arrays in zip(groups, stored, strict=True):
-            meshes = group.meshes()
+        for arrays in stored:
+            meshes = [
+                Mesh(arrays[f"mesh{j}_vertices"], arrays[f"mesh{j}_faces"], name=str(name))
+                for j, name in enumerate(arrays["mesh_names"])
+            ]
             figures += [_panels(arrays, i, meshes) for i in range(int(arrays["n_figures"]))]
         return figures
 

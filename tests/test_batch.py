@@ -102,6 +102,8 @@ def test_plan_makes_parameters_explicit_and_keys_content_addressed(small_inputs,
     ]
     assert len({task.key for task in tasks}) == 4
     assert tasks[0].steps[0] == Step("load", {"repair": False})
+    # a pipeline of steps that read the file themselves gets no load of its own
+    assert [s.name for s in batch.normalize_pipeline([Step(CRASH.name)])] == [CRASH.name]
     operator_params = tasks[0].steps[1].params
     # defaults of albo.operators.anisotropic_laplacian are written out explicitly
     assert operator_params["kind"] == "alb" and operator_params["psi"] == "rational"
@@ -396,6 +398,23 @@ def test_importing_albo_and_the_batch_module_does_not_import_dask():
 
 
 # --- Dask: failures, interruption, identical results on every backend ----------------------------
+
+
+@pytest.mark.timeout(120)
+def test_local_workers_keep_the_allocator_default(monkeypatch):
+    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers: every freed array goes
+    # back to the system and the next one page-faults in again (about 15x the page faults
+    # of a reproduction task); albo's own cluster leaves glibc's default
+    from albo.batch.executors import dask_client
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    with dask_client(None, 1) as client:
+        environ = client.run(lambda: {k: os.environ.get(k) for k in ENV_CHECKED})
+    (worker,) = environ.values()
+    assert worker == {"MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": "1"}
+
+
+ENV_CHECKED = ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS")
 
 
 @pytest.mark.timeout(240)

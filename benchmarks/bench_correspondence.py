@@ -18,7 +18,9 @@ For each pair (source X = the collection's null / full shape, target Y) found by
 - ``LB + 5 lm``, ``ALB + 5 lm`` (and 10): landmarks taken from the ground truth (5 / 10 of its
   rows, farthest-point samples of their true points on X), as descriptors and fixed rows in
   ZoomOut;
-  ``choice + 5 lm`` picks between the two by stretch;
+  ``choice + 5 lm`` picks between the two by stretch; ``ALB + 5 lm, k 20-80`` (method
+  ``lm5-k80``) is ``ALB + 5 lm`` with the map fitted at k = 20 and 60 ZoomOut steps
+  (k = 20 → 80) instead of k = 35 and 15 steps (35 → 50);
 - ``old LB``, ``old ALB`` (method ``old``, with ``--reference-src DIR``): the maps of the
   albo whose sources are in DIR (e.g. a worktree of an earlier commit), by
   ``reference_fmap.py`` in a subprocess, on the same meshes;
@@ -31,12 +33,14 @@ same rows for every method of a pair; with ``.sym.vts`` also the symmetric-aware
 (the smaller of the distances to the true and to the symmetric point). Curves: share of
 those rows within r √area(X), r ∈ [0, 0.25].
 
-``--collections`` chooses collections (names below), ``--limit`` the number of pairs per
-collection, ``--classes`` shape classes (in that order), ``--shard I/N`` every N-th pair,
-``--methods`` the columns; results append to ``--output`` (JSON lines, one per pair, so
-that a partial run still yields numbers; ``--skip-done`` resumes), ``--maps-dir`` keeps the
-point maps, and ``--summarize A.jsonl,B.jsonl`` merges runs, prints the tables and writes
-one PNG of mean curves per collection.
+``--collections`` chooses collections (names below), ``--skip`` and ``--limit`` which pairs
+of each collection (LIMIT of them after the first SKIP), ``--classes`` shape classes (in
+that order), ``--shard I/N`` every N-th pair, ``--methods`` the columns, ``--basis-cache``
+keeps the eigenpairs of each shape for the later pairs it is in; results append to
+``--output`` (JSON lines, one per pair, so that a partial run still yields numbers;
+``--skip-done`` resumes), ``--maps-dir`` keeps the point maps, and ``--summarize
+A.jsonl,B.jsonl`` merges runs, prints the tables and writes one PNG of mean curves per
+collection.
 """
 
 from __future__ import annotations
@@ -60,7 +64,11 @@ COLLECTIONS = {
     "shrec16_cuts": ("shrec16", ("cuts",)),
     "shrec16_holes": ("shrec16", ("holes",)),
 }
-METHODS = ("pyFM", "LB", "ALB", "choice", "multi-angle", "lm5", "lm10", "old", "partial")
+METHODS = (
+    "pyFM", "LB", "ALB", "choice", "multi-angle", "lm5", "lm10", "lm5-k80", "old", "partial"
+)  # fmt: skip
+LONG_ZOOMOUT = (20, 60)
+"""Method ``lm5-k80``: the functional map at k = 20, then 60 ZoomOut steps (k = 20 → 80)."""
 EIGENPAIRS = 100
 SAMPLES = 1000
 
@@ -72,6 +80,9 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--collections", default=",".join(COLLECTIONS))
     parser.add_argument("--limit", type=int, default=None, help="pairs per collection")
     parser.add_argument(
+        "--skip", type=int, default=0, help="leave out the first SKIP pairs of each collection"
+    )
+    parser.add_argument(
         "--classes", default=None, help="only these shape classes (comma list), in this order"
     )
     parser.add_argument("--methods", default=",".join(METHODS))
@@ -80,6 +91,11 @@ def _parse() -> argparse.Namespace:
         "--shard", default="1/1", metavar="I/N", help="run every N-th pair from the I-th"
     )
     parser.add_argument("--maps-dir", help="also save every point map (one .npz per pair)")
+    parser.add_argument(
+        "--basis-cache",
+        metavar="DIR",
+        help="keep each shape's LB and ALB eigenpairs here and reuse them in later pairs",
+    )
     parser.add_argument(
         "--skip-done", action="store_true", help="skip the pairs already in --output"
     )
@@ -110,7 +126,8 @@ def pairs_of(args: argparse.Namespace) -> list:
         ]
         if classes is not None:  # in the order of --classes (e.g. small shapes first)
             members.sort(key=lambda p: classes.index(p.shape_class))
-        chosen += [(name, p) for p in members[: args.limit]]
+        end = None if args.limit is None else args.skip + args.limit
+        chosen += [(name, p) for p in members[args.skip : end]]
     index, count = (int(part) for part in args.shard.split("/"))
     return chosen[index - 1 :: count]
 
@@ -147,6 +164,34 @@ def landmark_rows(source, truth, count: int) -> np.ndarray:
     return pairs[np.sort(first)]
 
 
+def cached_shape(mesh, path, basis: str, cache: str | None):
+    """``spectral_shape`` of ``mesh`` on the LB or the ALB, from ``cache`` when it was computed
+    before for the same file and vertices (a shape is in several pairs of a collection)."""
+    import hashlib
+    import pickle
+
+    import albo
+    from albo.matching import spectral_shape
+
+    def compute():
+        operator = albo.laplacian(mesh) if basis == "LB" else albo.anisotropic_laplacian(mesh)
+        return spectral_shape(mesh, operator, EIGENPAIRS)
+
+    if cache is None:
+        return compute()
+    digest = hashlib.sha1(np.ascontiguousarray(mesh.vertices).tobytes()).hexdigest()[:12]
+    stored = os.path.join(cache, f"{path.stem}_{digest}_{basis}_{EIGENPAIRS}.pkl")
+    if os.path.exists(stored):
+        with open(stored, "rb") as handle:
+            return pickle.load(handle)
+    shape = compute()
+    os.makedirs(cache, exist_ok=True)
+    with open(stored + ".part", "wb") as handle:
+        pickle.dump(shape, handle)
+    os.replace(stored + ".part", stored)
+    return shape
+
+
 def run_reference(source, target, src: str) -> dict:
     """Point maps (and seconds) of ``reference_fmap.py`` run with ``PYTHONPATH=src``."""
     import subprocess
@@ -174,8 +219,8 @@ def run_pair(
     methods: set[str],
     reference_src: str | None = None,
     maps_dir: str | None = None,
+    basis_cache: str | None = None,
 ) -> dict:
-    import albo
     from albo.descriptors import multi_angle
     from albo.evaluation.geodesic import (
         ERROR_THRESHOLDS,
@@ -183,7 +228,7 @@ def run_pair(
         evaluated_rows,
         geodesic_errors,
     )
-    from albo.matching import choose_map, match_fmap, normalize_pair, spectral_shape
+    from albo.matching import choose_map, match_fmap, normalize_pair
 
     source, target, truth = pair.load_truth()
     maps, seconds, stretch = {}, {}, {}
@@ -204,12 +249,10 @@ def run_pair(
     start = time.perf_counter()
     shapes = {}
     if methods - {"pyFM", "old"}:  # every other method runs on albo's two bases
+        files = ((source, pair.null_path), (target, pair.deformed_path))
         shapes = {
-            "LB": [spectral_shape(m, albo.laplacian(m), EIGENPAIRS) for m in (source, target)],
-            "ALB": [
-                spectral_shape(m, albo.anisotropic_laplacian(m), EIGENPAIRS)
-                for m in (source, target)
-            ],
+            basis: [cached_shape(m, path, basis, basis_cache) for m, path in files]
+            for basis in ("LB", "ALB")
         }
     basis_seconds = time.perf_counter() - start
     partial = collection.startswith("shrec16_cuts") or collection.startswith("shrec16_holes")
@@ -246,6 +289,14 @@ def run_pair(
             )
         best = choose_map(candidates)
         maps[f"choice + {count} lm"], stretch[f"choice + {count} lm"] = maps[best], stretch[best]
+    if "lm5-k80" in methods:
+        landmarks = landmark_rows(source, truth, 5)
+        timed(
+            "ALB + 5 lm, k 20-80",
+            lambda: match_fmap(
+                *shapes["ALB"], landmarks=landmarks, k_x=LONG_ZOOMOUT[0], steps=LONG_ZOOMOUT[1]
+            ),
+        )
     if "partial" in methods and partial:
         try:
             from albo.matching.partial import match_partial
@@ -419,7 +470,9 @@ def main() -> int:
         if (collection, pair_name(pair)) in done:
             continue
         start = time.perf_counter()
-        row = run_pair(collection, pair, methods, args.reference_src, args.maps_dir)
+        row = run_pair(
+            collection, pair, methods, args.reference_src, args.maps_dir, args.basis_cache
+        )
         row["seconds"] = time.perf_counter() - start
         with open(args.output, "a") as handle:
             handle.write(json.dumps(row) + "\n")

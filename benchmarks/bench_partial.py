@@ -16,9 +16,14 @@ over √area(X), on 1000 farthest-point samples (``albo.evaluation.geodesic``). 
 is scored by its intersection over union with the true part (the null vertices that are a
 true correspondent, dilated by one ring).
 
-``--classes``, ``--kinds`` and ``--limit`` (shapes per class and kind, lowest numbers
-first) select what runs; results go to ``--output`` as JSON lines, one per shape and basis,
-and a summary table is printed.
+``--classes``, ``--kinds``, ``--bases`` and ``--numbers`` (shape numbers, in the order they
+run) select what runs. The shapes run round-robin: every class and kind of shape number n
+before number n + 1, so that a run stopped early is a sample spread over all classes.
+Both bases of a shape are evaluated together (they share the geodesic solves). Each result
+is appended to ``--output`` (JSON lines, one per shape and basis) as it finishes;
+``--skip-done`` leaves out what that file already holds, so a stopped run resumes.
+``--table`` only prints the summary of the file (the markdown block of
+``benchmarks/README.md``) and ``--csv`` writes its compact per-shape table.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import json
 import os
 import re
 import time
+from typing import Any
 
 import numpy as np
 
@@ -51,9 +57,27 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--classes", default=",".join(CLASSES))
     parser.add_argument("--kinds", default=",".join(KINDS))
     parser.add_argument("--bases", default="lb,alb")
-    parser.add_argument("--limit", type=int, default=None, help="shapes per class and kind")
+    parser.add_argument(
+        "--numbers", default=None, help="shape numbers in run order, e.g. 4-15,1-3 (default: all)"
+    )
     parser.add_argument("--output", default="bench_partial.json", help="results (JSON lines)")
+    parser.add_argument(
+        "--skip-done", action="store_true", help="skip the shapes and bases --output holds"
+    )
+    parser.add_argument("--table", action="store_true", help="only summarize --output")
+    parser.add_argument("--csv", default=None, help="also write the per-shape table here")
     return parser.parse_args()
+
+
+def parse_numbers(text: str | None) -> list[int] | None:
+    """``"4-15,1-3"`` → [4, 5, ..., 15, 1, 2, 3]; None stays None (every number)."""
+    if text is None:
+        return None
+    numbers: list[int] = []
+    for piece in text.split(","):
+        low, _, high = piece.partition("-")
+        numbers.extend(range(int(low), int(high or low) + 1))
+    return numbers
 
 
 def scaled(mesh: albo.Mesh, factor: float) -> albo.Mesh:
@@ -90,63 +114,174 @@ def true_part(null: albo.Mesh, truth: np.ndarray) -> np.ndarray:
     return covered
 
 
+def orientation_agreement(full: albo.Mesh, part: albo.Mesh, p2p: np.ndarray) -> float:
+    """Truth-free: mean sign of ⟨normal of a part face carried onto X, X's normal there⟩.
+
+    A part face (a, b, c) is carried to the triangle (p(a), p(b), p(c)) of X's vertices;
+    its normal (right-hand rule) agrees with X's vertex normals at its corners (summed) for
+    an orientation-preserving map (+1) and opposes them where the map is a mirror image
+    (−1, e.g. left and right swapped on a bilaterally symmetric shape). Faces whose three
+    corners do not go to three distinct vertices are left out.
+    """
+    corners = p2p[part.faces]
+    distinct = (
+        (corners[:, 0] != corners[:, 1])
+        & (corners[:, 1] != corners[:, 2])
+        & (corners[:, 0] != corners[:, 2])
+    )
+    corners = corners[distinct]
+    points = full.vertices[corners]
+    carried = np.cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
+    reference = full.vertex_normals[corners].sum(axis=1)
+    return float(np.mean(np.sign(np.einsum("ij,ij->i", carried, reference))))
+
+
+def round_robin(
+    data: str, classes: list[str], kinds: list[str], numbers: list[int] | None
+) -> list[tuple[str, str, int]]:
+    """(class, kind, number) of the shapes to run, every class and kind of n before n + 1."""
+    present = {
+        (name, kind): set(shape_numbers(os.path.join(data, kind), kind, name))
+        for name in classes
+        for kind in kinds
+    }
+    order = numbers or sorted(set().union(*present.values()))
+    return [
+        (name, kind, number)
+        for number in order
+        for name in classes
+        for kind in kinds
+        if number in present[name, kind]
+    ]
+
+
+def read_rows(path: str) -> list[dict]:
+    """The result rows of a JSON-lines file (none when it does not exist)."""
+    if not os.path.exists(path):
+        return []
+    with open(path) as lines:
+        return [json.loads(line) for line in lines if line.strip()]
+
+
+def summary(rows: list[dict]) -> str:
+    """The markdown table of benchmarks/README.md: per class and kind, both bases."""
+    lines = [
+        "| class | kind | shapes | LB mean (range) | LB median | LB IoU "
+        "| ALB mean (range) | ALB median | ALB IoU |",
+        "|---|---|---:|---|---:|---:|---|---:|---:|",
+    ]
+    groups = sorted({(r["class"], r["kind"]) for r in rows})
+    for name, kind in groups:
+        cells = []
+        for basis in ("lb", "alb"):
+            group = [r for r in rows if (r["class"], r["kind"], r["basis"]) == (name, kind, basis)]
+            if not group:
+                cells.append("– | – | –")
+                continue
+            means = np.array([r["mean_geodesic_error"] for r in group])
+            cells.append(
+                f"{means.mean():.4f} ({means.min():.4f}–{means.max():.4f}) | "
+                f"{np.median(means):.4f} | {np.mean([r['indicator_iou'] for r in group]):.3f}"
+            )
+        count = len({r["shape"] for r in rows if (r["class"], r["kind"]) == (name, kind)})
+        lines.append(f"| {name} | {kind} | {count} | {cells[0]} | {cells[1]} |")
+    for kind, target in (("cuts", 0.10), ("holes", 0.20)):
+        for basis in ("lb", "alb"):
+            group = [r for r in rows if (r["kind"], r["basis"]) == (kind, basis)]
+            if not group:
+                continue
+            means = np.array([r["mean_geodesic_error"] for r in group])
+            classes = {r["class"] for r in group}
+            lines.append(
+                f"\n{kind} {basis.upper()}: mean {means.mean():.4f} over {len(group)} shapes of "
+                f"{len(classes)} classes, {np.sum(means > target)} shapes above {target:.2f} "
+                f"(worst {means.max():.4f})"
+            )
+    return "\n".join(lines)
+
+
+def write_csv(rows: list[dict], path: str) -> None:
+    """One line per shape and basis: the numbers of the table, 4 significant digits."""
+    columns = ("class", "kind", "shape", "basis", "n_part", "area_ratio",
+               "mean_geodesic_error", "median_geodesic_error", "indicator_iou")  # fmt: skip
+    ordered = sorted(rows, key=lambda r: (r["class"], r["kind"], r["shape"], r["basis"]))
+    with open(path, "w") as table:
+        table.write(",".join(columns) + "\n")
+        for row in ordered:
+            values = [row.get(column) for column in columns]
+            table.write(
+                ",".join("" if v is None else f"{v:.4g}" if isinstance(v, float) else str(v)
+                         for v in values) + "\n"
+            )  # fmt: skip
+
+
 def main() -> None:
     args = _parse()
+    if args.table:
+        rows = read_rows(args.output)
+        print(summary(rows))
+        if args.csv:
+            write_csv(rows, args.csv)
+        return
+    bases = args.bases.split(",")
+    done = {(r["class"], r["kind"], r["shape"], r["basis"]) for r in read_rows(args.output)}
+    if not args.skip_done:
+        done = set()
+    jobs = round_robin(
+        args.data, args.classes.split(","), args.kinds.split(","), parse_numbers(args.numbers)
+    )
+    nulls: dict[str, tuple[str, Any, float, albo.Mesh]] = {}
+    spectra: dict[tuple[str, str], tuple[Any, float]] = {}
     output = open(args.output, "a")  # noqa: SIM115 - kept open for the whole run
-    rows = []
-    for name in args.classes.split(","):
-        null_path = os.path.join(args.data, "null", f"{name}.off")
-        null_repaired = load_repaired(null_path)
-        factor = 1 / np.sqrt(null_repaired.mesh.area)
-        null = scaled(null_repaired.mesh, factor)
-        for basis in args.bases.split(","):
+    for name, kind, number in jobs:
+        todo = [basis for basis in bases if (name, kind, number, basis) not in done]
+        if not todo:
+            continue
+        if name not in nulls:
+            null_path = os.path.join(args.data, "null", f"{name}.off")
+            null_repaired = load_repaired(null_path)
+            factor = 1 / np.sqrt(null_repaired.mesh.area)
+            nulls[name] = (null_path, null_repaired, factor, scaled(null_repaired.mesh, factor))
+        null_path, null_repaired, factor, null = nulls[name]
+        part_path = os.path.join(args.data, kind, f"{kind}_{name}_shape_{number}.off")
+        part_repaired = load_repaired(part_path)
+        part_mesh = scaled(part_repaired.mesh, factor)
+        truth = part_truth(null_path, null_repaired.index_map, part_path, part_repaired.index_map)
+        covered = true_part(null, truth)
+        results, seconds = [], []
+        for basis in todo:
+            if (name, basis) not in spectra:
+                start = time.perf_counter()
+                full = spectral_shape(null, BASES[basis](null), FULL_PAIRS)
+                spectra[name, basis] = (full, time.perf_counter() - start)
+            full, full_seconds = spectra[name, basis]
             start = time.perf_counter()
-            full = spectral_shape(null, BASES[basis](null), FULL_PAIRS)
-            full_seconds = time.perf_counter() - start
-            for kind in args.kinds.split(","):
-                folder = os.path.join(args.data, kind)
-                for number in shape_numbers(folder, kind, name)[: args.limit]:
-                    part_path = os.path.join(folder, f"{kind}_{name}_shape_{number}.off")
-                    part_repaired = load_repaired(part_path)
-                    part_mesh = scaled(part_repaired.mesh, factor)
-                    truth = part_truth(
-                        null_path, null_repaired.index_map, part_path, part_repaired.index_map
-                    )
-                    start = time.perf_counter()
-                    part = spectral_shape(part_mesh, BASES[basis](part_mesh), PART_PAIRS)
-                    result = match_partial(full, part)
-                    seconds = time.perf_counter() - start
-                    errors, _ = geodesic_errors(null, truth, result.p2p)
-                    covered = true_part(null, truth)
-                    chosen = result.indicator > 0.5
-                    iou = np.sum(covered & chosen) / np.sum(covered | chosen)
-                    row = {
-                        "class": name, "kind": kind, "shape": number, "basis": basis,
-                        "n_part": part_mesh.n_vertices, "area_ratio": result.params["area_ratio"],
-                        "mean_geodesic_error": float(errors.mean()),
-                        "median_geodesic_error": float(np.median(errors)),
-                        "indicator_iou": float(iou), "seconds": seconds,
-                        "full_spectrum_seconds": full_seconds,
-                    }  # fmt: skip
-                    rows.append(row)
-                    output.write(json.dumps(row) + "\n")
-                    output.flush()
-                    print(
-                        f"{name:8s} {kind:5s} {number:3d} {basis:3s} r={row['area_ratio']:.2f} "
-                        f"err={row['mean_geodesic_error']:.4f} iou={iou:.3f} {seconds:.1f}s",
-                        flush=True,
-                    )
+            part = spectral_shape(part_mesh, BASES[basis](part_mesh), PART_PAIRS)
+            results.append(match_partial(full, part))
+            seconds.append(time.perf_counter() - start)
+        errors, _ = geodesic_errors(null, truth, [result.p2p for result in results])
+        for basis, result, error, took in zip(todo, results, errors, seconds, strict=True):
+            chosen = result.indicator > 0.5
+            iou = np.sum(covered & chosen) / np.sum(covered | chosen)
+            row = {
+                "class": name, "kind": kind, "shape": number, "basis": basis,
+                "n_part": part_mesh.n_vertices, "area_ratio": result.params["area_ratio"],
+                "mean_geodesic_error": float(error.mean()),
+                "median_geodesic_error": float(np.median(error)),
+                "indicator_iou": float(iou), "seconds": took,
+                "orientation_agreement": orientation_agreement(null, part_mesh, result.p2p),
+                "full_spectrum_seconds": spectra[name, basis][1],
+            }  # fmt: skip
+            output.write(json.dumps(row) + "\n")
+            output.flush()
+            print(
+                f"{name:8s} {kind:5s} {number:3d} {basis:3s} r={row['area_ratio']:.2f} "
+                f"err={row['mean_geodesic_error']:.4f} iou={iou:.3f} {took:.1f}s",
+                flush=True,
+            )
     output.close()
-    print("\nclass    kind  basis  shapes  mean error  median of means  indicator IoU")
-    keys = sorted({(r["class"], r["kind"], r["basis"]) for r in rows})
-    for name, kind, basis in keys:
-        group = [r for r in rows if (r["class"], r["kind"], r["basis"]) == (name, kind, basis)]
-        means = [r["mean_geodesic_error"] for r in group]
-        ious = [r["indicator_iou"] for r in group]
-        print(
-            f"{name:8s} {kind:5s} {basis:5s} {len(group):6d}  {np.mean(means):10.4f}  "
-            f"{np.median(means):15.4f}  {np.mean(ious):13.3f}"
-        )
+    print()
+    print(summary(read_rows(args.output)))
 
 
 if __name__ == "__main__":

@@ -40,7 +40,7 @@ import numpy as np
 import albo
 from albo.evaluation.geodesic import geodesic_errors
 from albo.io import load_repaired, parse_mesh, read_barycentric
-from albo.matching import match_partial, spectral_shape
+from albo.matching import map_orientation, match_partial, spectral_shape
 
 CLASSES = ("cat", "centaur", "david", "horse", "wolf")
 KINDS = ("cuts", "holes")
@@ -114,28 +114,6 @@ def true_part(null: albo.Mesh, truth: np.ndarray) -> np.ndarray:
     return covered
 
 
-def orientation_agreement(full: albo.Mesh, part: albo.Mesh, p2p: np.ndarray) -> float:
-    """Truth-free: mean sign of ⟨normal of a part face carried onto X, X's normal there⟩.
-
-    A part face (a, b, c) is carried to the triangle (p(a), p(b), p(c)) of X's vertices;
-    its normal (right-hand rule) agrees with X's vertex normals at its corners (summed) for
-    an orientation-preserving map (+1) and opposes them where the map is a mirror image
-    (−1, e.g. left and right swapped on a bilaterally symmetric shape). Faces whose three
-    corners do not go to three distinct vertices are left out.
-    """
-    corners = p2p[part.faces]
-    distinct = (
-        (corners[:, 0] != corners[:, 1])
-        & (corners[:, 1] != corners[:, 2])
-        & (corners[:, 0] != corners[:, 2])
-    )
-    corners = corners[distinct]
-    points = full.vertices[corners]
-    carried = np.cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
-    reference = full.vertex_normals[corners].sum(axis=1)
-    return float(np.mean(np.sign(np.einsum("ij,ij->i", carried, reference))))
-
-
 def round_robin(
     data: str, classes: list[str], kinds: list[str], numbers: list[int] | None
 ) -> list[tuple[str, str, int]]:
@@ -203,7 +181,8 @@ def summary(rows: list[dict]) -> str:
 def write_csv(rows: list[dict], path: str) -> None:
     """One line per shape and basis: the numbers of the table, 4 significant digits."""
     columns = ("class", "kind", "shape", "basis", "n_part", "area_ratio",
-               "mean_geodesic_error", "median_geodesic_error", "indicator_iou")  # fmt: skip
+               "mean_geodesic_error", "median_geodesic_error", "indicator_iou",
+               "orientation_agreement", "run")  # fmt: skip
     ordered = sorted(rows, key=lambda r: (r["class"], r["kind"], r["shape"], r["basis"]))
     with open(path, "w") as table:
         table.write(",".join(columns) + "\n")
@@ -269,7 +248,7 @@ def main() -> None:
                 "mean_geodesic_error": float(error.mean()),
                 "median_geodesic_error": float(np.median(error)),
                 "indicator_iou": float(iou), "seconds": took,
-                "orientation_agreement": orientation_agreement(null, part_mesh, result.p2p),
+                "orientation_agreement": map_orientation(result.p2p, null, part_mesh),
                 "full_spectrum_seconds": spectra[name, basis][1],
             }  # fmt: skip
             output.write(json.dumps(row) + "\n")

@@ -7,7 +7,7 @@
   (``docs/matching.md``);
 - :mod:`albo.matching.pointwise`: point maps ↔ functional maps, ZoomOut;
 - :mod:`albo.matching.landmarks`: landmark pairs and the wave kernels centred at them;
-- :mod:`albo.matching.quality`: truth-free quality of a point map (stretch, coverage);
+- :mod:`albo.matching.quality`: truth-free quality of a point map (stretch, coverage, orientation);
 - :mod:`albo.matching.pipeline`: the whole nearest-descriptor and functional-map pipelines;
 - :mod:`albo.matching.partial`: a part matched to its full shape (partial functional maps).
 
@@ -54,6 +54,7 @@ from albo.matching.quality import (
     COLLAPSED_COVERAGE,
     DOUBTFUL_STRETCH,
     map_coverage,
+    map_orientation,
     map_quality,
     map_stretch,
 )
@@ -85,6 +86,7 @@ __all__ = [
     "landmark_wks",
     "map_coverage",
     "map_energy",
+    "map_orientation",
     "map_quality",
     "map_stretch",
     "match_descriptors",

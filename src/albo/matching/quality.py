@@ -11,6 +11,11 @@ A map can also fail by collapsing: many vertices of Y sent to a few vertices of 
 Y's edges onto very short (or zero) lengths, so the stretch alone would call a constant
 map perfect. :func:`map_coverage`, the share of X's area the map reaches, exposes that;
 :func:`map_quality` flags both failures.
+
+A map can be continuous and still wrong: the mirror image of the right map (left and
+right swapped on a bilaterally symmetric shape) tears nothing. It reverses the
+orientation, which :func:`map_orientation` measures (on SHREC'16 partial shapes it
+separates the failed partial maps from the good ones, ``docs/matching.md``).
 """
 
 from __future__ import annotations
@@ -19,7 +24,14 @@ import numpy as np
 
 from albo.mesh import MeshLike, as_mesh
 
-__all__ = ["COLLAPSED_COVERAGE", "DOUBTFUL_STRETCH", "map_coverage", "map_quality", "map_stretch"]
+__all__ = [
+    "COLLAPSED_COVERAGE",
+    "DOUBTFUL_STRETCH",
+    "map_coverage",
+    "map_orientation",
+    "map_quality",
+    "map_stretch",
+]
 
 DOUBTFUL_STRETCH = 1.5
 """Stretch above which a map is flagged as doubtful (measurements in docs/matching.md)."""
@@ -69,6 +81,49 @@ def map_coverage(p2p: np.ndarray, x: MeshLike) -> float:
     hit = np.zeros(x.n_vertices, dtype=bool)
     hit[np.asarray(p2p, dtype=np.int64)] = True
     return float(x.vertex_areas[hit].sum() / x.vertex_areas.sum())
+
+
+def map_orientation(p2p: np.ndarray, x: MeshLike, y: MeshLike) -> float:
+    """Mean sign of the agreement between Y's faces carried onto X and X's orientation.
+
+    A face (a, b, c) of Y is carried to the triangle (p(a), p(b), p(c)) of X's vertices;
+    the sign of ⟨its normal (right-hand rule), the sum of X's vertex normals at its three
+    corners⟩ is +1 where the map keeps the orientation and −1 where it is a mirror image.
+    Both meshes must be consistently oriented (``albo.io.load_repaired``). Faces whose
+    corners do not land on three distinct vertices are left out.
+
+    Parameters
+    ----------
+    p2p : ndarray of int, shape (n_y,)
+        Vertex of X for every vertex of Y.
+    x, y : Mesh-like
+        Source and target.
+
+    Returns
+    -------
+    float
+        In [−1, 1]: near 1 for an orientation-preserving map, near −1 for a mirrored one,
+        near 0 for a map that is mirrored on part of Y; 0 when no face of Y keeps three
+        distinct corners (a collapsed map gives no evidence).
+    """
+    x, y = as_mesh(x), as_mesh(y)
+    p2p = np.asarray(p2p, dtype=np.int64)
+    if p2p.shape != (y.n_vertices,):
+        raise ValueError(f"p2p must have one entry per vertex of Y ({y.n_vertices}), got "
+                         f"shape {p2p.shape}")  # fmt: skip
+    corners = p2p[y.faces]
+    distinct = (
+        (corners[:, 0] != corners[:, 1])
+        & (corners[:, 1] != corners[:, 2])
+        & (corners[:, 0] != corners[:, 2])
+    )
+    if not distinct.any():
+        return 0.0
+    corners = corners[distinct]
+    points = x.vertices[corners]
+    carried = np.cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
+    reference = x.vertex_normals[corners].sum(axis=1)
+    return float(np.mean(np.sign(np.einsum("ij,ij->i", carried, reference))))
 
 
 def map_quality(p2p: np.ndarray, x: MeshLike, y: MeshLike) -> dict[str, float | bool]:

@@ -144,7 +144,7 @@ def read_rows(path: str) -> list[dict]:
 def summary(rows: list[dict]) -> str:
     """The markdown table of benchmarks/README.md: per class and kind, both bases."""
     lines = [
-        "| class | kind | shapes | LB mean (range) | LB median | LB IoU "
+        "| class | kind | shape numbers | LB mean (range) | LB median | LB IoU "
         "| ALB mean (range) | ALB median | ALB IoU |",
         "|---|---|---:|---|---:|---:|---|---:|---:|",
     ]
@@ -161,8 +161,9 @@ def summary(rows: list[dict]) -> str:
                 f"{means.mean():.4f} ({means.min():.4f}–{means.max():.4f}) | "
                 f"{np.median(means):.4f} | {np.mean([r['indicator_iou'] for r in group]):.3f}"
             )
-        count = len({r["shape"] for r in rows if (r["class"], r["kind"]) == (name, kind)})
-        lines.append(f"| {name} | {kind} | {count} | {cells[0]} | {cells[1]} |")
+        numbers = sorted({r["shape"] for r in rows if (r["class"], r["kind"]) == (name, kind)})
+        lines.append(f"| {name} | {kind} | {number_ranges(numbers)} | {cells[0]} | {cells[1]} |")
+    lines.append("")
     for kind, target in (("cuts", 0.10), ("holes", 0.20)):
         for basis in ("lb", "alb"):
             group = [r for r in rows if (r["kind"], r["basis"]) == (kind, basis)]
@@ -171,11 +172,25 @@ def summary(rows: list[dict]) -> str:
             means = np.array([r["mean_geodesic_error"] for r in group])
             classes = {r["class"] for r in group}
             lines.append(
-                f"\n{kind} {basis.upper()}: mean {means.mean():.4f} over {len(group)} shapes of "
+                f"- {kind} {basis.upper()}: mean {means.mean():.4f} over {len(group)} shapes of "
                 f"{len(classes)} classes, {np.sum(means > target)} shapes above {target:.2f} "
                 f"(worst {means.max():.4f})"
             )
     return "\n".join(lines)
+
+
+def number_ranges(numbers: list[int]) -> str:
+    """[1, 2, 3, 5] → "1–3, 5" (ascending input)."""
+    pieces: list[str] = []
+    start = previous = numbers[0]
+    for number in [*numbers[1:], None]:
+        if number is not None and number == previous + 1:
+            previous = number
+            continue
+        pieces.append(str(start) if start == previous else f"{start}–{previous}")
+        if number is not None:
+            start = previous = number
+    return ", ".join(pieces)
 
 
 def write_csv(rows: list[dict], path: str) -> None:

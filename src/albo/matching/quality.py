@@ -90,14 +90,8 @@ def map_orientation(p2p: np.ndarray, x: MeshLike, y: MeshLike) -> float:
     the sign of ⟨its normal (right-hand rule), the sum of X's vertex normals at its three
     corners⟩ is +1 where the map keeps the orientation and −1 where it is a mirror image.
     Both meshes must be consistently oriented (``albo.io.load_repaired``). Faces whose
-    corners do not land on three distinct vertices are left out.
-
-    Parameters
-    ----------
-    p2p : ndarray of int, shape (n_y,)
-        Vertex of X for every vertex of Y.
-    x, y : Mesh-like
-        Source and target.
+    corners do not land on three distinct vertices are left out. The arguments are
+    those of :func:`map_stretch`.
 
     Returns
     -------

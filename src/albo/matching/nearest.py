@@ -233,7 +233,7 @@ def _ranking_rows(
         * (query.shape[1] + 3)
         * (_squared_norms(single_query[probe]) + _squared_norms(single_target).max())
     )
-    _, distance, _ = next(_distance_blocks(query[probe], target, metric, query.size * len(target)))
+    _, distance, _ = next(_distance_blocks(query[probe], target, metric, probe.size * len(target)))
     near = np.abs(distance - best[probe, None]) <= tolerance[:, None]
     if near.mean() > SINGLE_NEAR_SHARE:
         return query, target, DOUBLE_BOUND

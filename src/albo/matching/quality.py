@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from albo.mesh import MeshLike, as_mesh
+from albo.mesh import MeshLike, as_mesh, cross_rows
 
 __all__ = [
     "COLLAPSED_COVERAGE",
@@ -115,7 +115,7 @@ def map_orientation(p2p: np.ndarray, x: MeshLike, y: MeshLike) -> float:
         return 0.0
     corners = corners[distinct]
     points = x.vertices[corners]
-    carried = np.cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
+    carried = cross_rows(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
     reference = x.vertex_normals[corners].sum(axis=1)
     return float(np.mean(np.sign(np.einsum("ij,ij->i", carried, reference))))
 

@@ -90,6 +90,16 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--skip-timing", action="store_true")
     parser.add_argument("--skip-matching", action="store_true")
     parser.add_argument("--skip-mesh", action="store_true", help="point-cloud columns only")
+    parser.add_argument("--skip-clean", action="store_true", help="no clean-cloud column")
+    parser.add_argument(
+        "--smooth", type=int, default=0, help="jet-smoothing passes of the clouds (PointCloud)"
+    )
+    parser.add_argument(
+        "--on-smoothed",
+        action="store_true",
+        help="build on the smoothed positions (a cloud of them) instead of the given points",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="of the jitter and the subsample")
     parser.add_argument("--diagnose", action="store_true", help="the oracle columns (above)")
     parser.add_argument(
         "--choose", action="store_true", help="also the LB maps and albo match's pick (above)"
@@ -179,7 +189,7 @@ def _curvature_at(mesh: albo.Mesh, vertices: np.ndarray) -> Curvature:
 def _with_mesh_signs(cloud: albo.PointCloud, mesh: albo.Mesh, vertices: np.ndarray):
     """The same points, their normals' signs taken from the mesh's vertex normals."""
     normals = albo.principal_curvature(mesh).normals[vertices]
-    return albo.PointCloud(cloud.points, normals, cloud.neighbors, cloud.name)
+    return albo.PointCloud(cloud.points, normals, cloud.neighbors, cloud.name, cloud.smooth)
 
 
 def _distinct(mesh: albo.Mesh) -> np.ndarray:
@@ -187,14 +197,22 @@ def _distinct(mesh: albo.Mesh) -> np.ndarray:
     return np.sort(np.unique(mesh.vertices, axis=0, return_index=True)[1])
 
 
-def _as_points(mesh: albo.Mesh, neighbors: int) -> tuple[albo.PointCloud, np.ndarray]:
+def _cloud(points: np.ndarray, neighbors: int, smooth: int, on_smoothed: bool, name: str):
+    """A cloud of ``smooth`` jet-smoothing passes, or (``on_smoothed``) of the smoothed points."""
+    cloud = albo.PointCloud(points, neighbors=neighbors, name=name, smooth=smooth)
+    if on_smoothed:
+        return albo.PointCloud(cloud.fitted_cloud.points, neighbors=neighbors, name=name)
+    return cloud
+
+
+def _as_points(mesh: albo.Mesh, neighbors: int, **smoothing) -> tuple[albo.PointCloud, np.ndarray]:
     """The mesh's distinct vertices as a cloud, and the vertex each point is."""
     kept = _distinct(mesh)
-    return albo.PointCloud(mesh.vertices[kept], neighbors=neighbors, name=mesh.name), kept
+    return _cloud(mesh.vertices[kept], neighbors, name=mesh.name, **smoothing), kept
 
 
 def _perturbed(
-    mesh: albo.Mesh, rng: np.random.Generator, neighbors: int
+    mesh: albo.Mesh, rng: np.random.Generator, neighbors: int, **smoothing
 ) -> tuple[albo.PointCloud, np.ndarray]:
     """The mesh's vertices jittered and subsampled, and the vertex each point comes from."""
     distinct = _distinct(mesh)
@@ -202,7 +220,7 @@ def _perturbed(
     directions = rng.normal(size=(len(kept), 3))
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     points = mesh.vertices[kept] + JITTER * mesh.edge_lengths.mean() * directions
-    return albo.PointCloud(points, neighbors=neighbors, name=mesh.name), kept
+    return _cloud(points, neighbors, name=mesh.name, **smoothing), kept
 
 
 def matching(
@@ -211,8 +229,12 @@ def matching(
     neighbors: int,
     *,
     with_mesh: bool = True,
+    with_clean: bool = True,
     diagnose: bool = False,
     choose: bool = False,
+    smooth: int = 0,
+    on_smoothed: bool = False,
+    seed: int = 0,
 ) -> dict:
     names = [f"tr_reg_{number}" for number in pair.split("-")]
     source, target = (albo.load_mesh(data / "off" / f"{name}.off") for name in names)
@@ -222,7 +244,14 @@ def matching(
     mirrored = _dense_truth(
         _read_vts(data / "corres" / f"{names[0]}.sym.vts"), vts[1], target.n_vertices
     )
-    result = {"pair": pair, "neighbors": neighbors}
+    result = {
+        "pair": pair,
+        "neighbors": neighbors,
+        "smooth": smooth,
+        "on smoothed": on_smoothed,
+        "seed": seed,
+    }
+    smoothing = {"smooth": smooth, "on_smoothed": on_smoothed}
 
     def error(name: str, p2p: np.ndarray, target_vertices: np.ndarray) -> None:
         """Record the mean error of a map (target points → source mesh vertices) as ``name``."""
@@ -251,13 +280,14 @@ def matching(
         variant(
             "mesh", (source, target), (np.arange(source.n_vertices), np.arange(target.n_vertices))
         )
+    if with_clean:
+        (source_cloud, source_kept), (target_cloud, target_kept) = (
+            _as_points(m, neighbors, **smoothing) for m in (source, target)
+        )
+        variant("points", (source_cloud, target_cloud), (source_kept, target_kept))
+    rng = np.random.default_rng(seed)
     (source_cloud, source_kept), (target_cloud, target_kept) = (
-        _as_points(m, neighbors) for m in (source, target)
-    )
-    variant("points", (source_cloud, target_cloud), (source_kept, target_kept))
-    rng = np.random.default_rng(0)
-    (source_cloud, source_kept), (target_cloud, target_kept) = (
-        _perturbed(m, rng, neighbors) for m in (source, target)
+        _perturbed(m, rng, neighbors, **smoothing) for m in (source, target)
     )
     variant("jittered 70 %", (source_cloud, target_cloud), (source_kept, target_kept))
     if diagnose:
@@ -315,8 +345,12 @@ def main() -> int:
                         pair,
                         args.neighbors,
                         with_mesh=not args.skip_mesh,
+                        with_clean=not args.skip_clean,
                         diagnose=args.diagnose,
                         choose=args.choose,
+                        smooth=args.smooth,
+                        on_smoothed=args.on_smoothed,
+                        seed=args.seed,
                     )
                 )
     return 0

@@ -172,7 +172,8 @@ def _fans(cloud: PointCloud) -> tuple[np.ndarray, int]:
 
 
 def _triangulation(cloud: PointCloud) -> LocalTriangulation:
-    triangles, open_fans = _fans(cloud)
+    # the fans of the smoothed points (PointCloud.smooth), the triangles on the given ones
+    triangles, open_fans = _fans(cloud.fitted_cloud)
     n = cloud.n_points
     corners = np.sort(triangles, axis=1)
     keys = (corners[:, 0] * n + corners[:, 1]) * n + corners[:, 2]

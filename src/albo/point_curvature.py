@@ -15,21 +15,45 @@ in 1/length. ``dmin`` and ``dmax`` are the directions of the normal curvatures `
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from albo.curvature import Curvature, half_angle, principal_curvature, symmetric_eigen_2x2
 from albo.mesh import MeshLike, cached
-from albo.point_normals import tangent_frames
+from albo.point_normals import TangentFrames, tangent_frames
 from albo.points import PointCloud
 
-__all__ = ["JET_METHOD", "point_curvature", "shape_curvature"]
+__all__ = ["JET_METHOD", "JetFit", "fit_jets", "point_curvature", "shape_curvature"]
 
 JET_METHOD = "jet"
 """``Curvature.method`` of the point-cloud estimate (values in 1/length)."""
 
 
-def _jet(cloud: PointCloud) -> Curvature:
-    frames = tangent_frames(cloud)
+class JetFit(NamedTuple):
+    """The quadric jet of every point: ``coefficients`` (n, 6), ``radius`` (n,) (length)."""
+
+    coefficients: np.ndarray
+    radius: np.ndarray
+
+
+def fit_jets(cloud: PointCloud, frames: TangentFrames) -> JetFit:
+    """Least-squares quadric jets of every point's k neighbours in its frame (module notes).
+
+    Parameters
+    ----------
+    cloud : PointCloud
+        n points and their neighbourhoods.
+    frames : TangentFrames
+        A frame (t1, t2, n) per point, each (n, 3); the sign of n only sets the sign of
+        the heights (and so of c₀ … c₅).
+
+    Returns
+    -------
+    JetFit
+        ``coefficients`` (n, 6) c₀ … c₅ in coordinates divided by ``radius`` (n,), the
+        distance of each point's k-th neighbour (length units).
+    """
     neighbours = cloud.neighbourhoods.indices
     radius = cloud.neighbourhoods.distances[:, -1:]
     offsets = cloud.points[neighbours] - cloud.points[:, None, :]
@@ -39,7 +63,13 @@ def _jet(cloud: PointCloud) -> Curvature:
     design = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=2)  # (n, k, 6)
     normal_matrix = np.einsum("nki,nkj->nij", design, design)
     right = np.einsum("nki,nk->ni", design, h)
-    solution = _solve_batched(normal_matrix, right)
+    return JetFit(_solve_batched(normal_matrix, right), radius[:, 0])
+
+
+def _jet(cloud: PointCloud) -> Curvature:
+    frames = tangent_frames(cloud)
+    fit = fit_jets(cloud, frames)
+    solution, radius = fit.coefficients, fit.radius[:, None]
     c1, c2, c3, c4, c5 = (solution[:, i] for i in range(1, 6))
     first = np.stack([1 + c1 * c1, c1 * c2, 1 + c2 * c2], axis=1)
     scale = 1.0 / np.sqrt(1 + c1 * c1 + c2 * c2)
@@ -95,9 +125,10 @@ def point_curvature(cloud: PointCloud) -> Curvature:
     -------
     Curvature
         ``kmin ≤ kmax`` (n,) in 1/length, their directions ``dmin``, ``dmax`` and the
-        oriented ``normals`` (n, 3), ``method == "jet"``.
+        oriented ``normals`` (n, 3), ``method == "jet"``; of the smoothed points when
+        ``cloud.smooth`` > 0 (:mod:`albo.point_smoothing`).
     """
-    return cached(cloud, _jet)
+    return cached(cloud.fitted_cloud, _jet)
 
 
 def shape_curvature(

@@ -39,6 +39,7 @@ __all__ = [
     "knn_components",
     "neighbourhood_variances",
     "oriented_normals",
+    "pca_normals",
     "tangent_frames",
 ]
 
@@ -78,8 +79,11 @@ def neighbourhood_variances(cloud: PointCloud) -> np.ndarray:
     return cached(cloud, _principal_axes).variances
 
 
-def _pca_normals(cloud: PointCloud) -> np.ndarray:
-    """Unit direction of least variance of each point's neighbourhood (itself included)."""
+def pca_normals(cloud: PointCloud) -> np.ndarray:
+    """Unit direction of least variance of each neighbourhood (itself included), (n, 3).
+
+    Unoriented (the sign is the eigensolver's); of the cloud's own points (not smoothed).
+    """
     return cached(cloud, _principal_axes).least
 
 
@@ -112,7 +116,7 @@ def _path_signs(parent: np.ndarray, flips: np.ndarray) -> np.ndarray:
 
 
 def _oriented(cloud: PointCloud) -> np.ndarray:
-    normals = _pca_normals(cloud)
+    normals = pca_normals(cloud)
     if cloud.normals is not None:
         agree = np.einsum("ij,ij->i", normals, cloud.normals)
         return normals * np.where(agree < 0, -1.0, 1.0)[:, None]
@@ -158,9 +162,10 @@ def oriented_normals(cloud: PointCloud) -> np.ndarray:
     -------
     ndarray, shape (n, 3)
         PCA normals of the k-NN neighbourhoods oriented over the minimum spanning tree of
-        the k-NN graph (module notes), or by the cloud's own normals when it has them.
+        the k-NN graph (module notes), or by the cloud's own normals when it has them;
+        of the smoothed points when ``cloud.smooth`` > 0 (:mod:`albo.point_smoothing`).
     """
-    return cached(cloud, _oriented)
+    return cached(cloud.fitted_cloud, _oriented)
 
 
 def _frames(cloud: PointCloud) -> TangentFrames:
@@ -172,4 +177,4 @@ def _frames(cloud: PointCloud) -> TangentFrames:
 
 def tangent_frames(cloud: PointCloud) -> TangentFrames:
     """The orthonormal frame (t1, t2, n) of every point, n the oriented normal; cached."""
-    return cached(cloud, _frames)
+    return cached(cloud.fitted_cloud, _frames)

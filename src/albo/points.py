@@ -53,6 +53,12 @@ class PointCloud(Immutable):
         estimated normals, :func:`albo.point_curvature.oriented_normals`).
     neighbors : int, default 30
         k, the nearest neighbours of every local triangulation and curvature fit.
+    smooth : int, default 0
+        Passes of jet smoothing (:mod:`albo.point_smoothing`) before the normals, their
+        orientation, the curvature and the local triangles are estimated: each pass moves
+        every point onto the quadric jet fitted to its k neighbours. The operators stay on
+        the given points (the triangles and curvature of the smoothed ones, the positions of
+        these). 0: estimate on the points as given.
     name : str, optional
         A label for reports (usually the file stem).
 
@@ -66,6 +72,7 @@ class PointCloud(Immutable):
     normals: np.ndarray | None = None
     neighbors: int = DEFAULT_NEIGHBORS
     name: str = field(default="", compare=False)
+    smooth: int = 0
 
     def __post_init__(self) -> None:
         points = np.array(self.points, dtype=np.float64, copy=True)
@@ -90,6 +97,12 @@ class PointCloud(Immutable):
                 f"third to close a fan), got {self.neighbors}"
             )
         object.__setattr__(self, "neighbors", int(self.neighbors))
+        if isinstance(self.smooth, bool) or int(self.smooth) != self.smooth or self.smooth < 0:
+            raise MeshError(
+                f"smooth must be a whole number of passes ≥ 0, got {self.smooth!r}; "
+                "0 estimates on the points as given"
+            )
+        object.__setattr__(self, "smooth", int(self.smooth))
 
     @property
     def n_points(self) -> int:
@@ -108,11 +121,27 @@ class PointCloud(Immutable):
 
     def __repr__(self) -> str:
         label = f"{self.name!r}, " if self.name else ""
-        return f"PointCloud({label}n_points={self.n_points}, neighbors={self.neighbors})"
+        passes = f", smooth={self.smooth}" if self.smooth else ""
+        return (
+            f"PointCloud({label}n_points={self.n_points}, neighbors={self.neighbors}{passes})"
+        )
 
     def with_neighbors(self, neighbors: int) -> PointCloud:
-        """The same points (and normals) with another k (the caches are not shared)."""
-        return PointCloud(self.points, self.normals, neighbors, self.name)
+        """The same points (and normals, smoothing) with another k (caches not shared)."""
+        return PointCloud(self.points, self.normals, neighbors, self.name, self.smooth)
+
+    @property
+    def fitted_cloud(self) -> PointCloud:
+        """The cloud the normals, curvature and local fans are estimated on; cached.
+
+        Itself when ``smooth`` is 0, else its points after ``smooth`` passes of jet
+        smoothing (:func:`albo.point_smoothing.jet_smoothed`), same order, normals and k.
+        """
+        if self.smooth == 0:
+            return self
+        from albo.point_smoothing import smoothed_cloud  # the layer above
+
+        return smoothed_cloud(self)
 
     @property
     def surface_mesh(self) -> Mesh:

@@ -8,7 +8,6 @@ import pytest
 from albo.mesh import MeshError
 from albo.operators import anisotropic_laplacian
 from albo.point_curvature import point_curvature
-from albo.point_smoothing import jet_smoothed
 from albo.points import PointCloud
 from points_shapes import ellipsoid_curvature, ellipsoid_points
 
@@ -39,23 +38,30 @@ def ellipsoid() -> np.ndarray:
     return ellipsoid_points(N_POINTS)
 
 
+def _smoothed(points: np.ndarray, passes: int) -> np.ndarray:
+    return PointCloud(points, neighbors=NEIGHBORS, smooth=passes).fitted_cloud.points
+
+
 def test_smoothing_brings_jittered_curvature_closer_to_the_analytic(ellipsoid):
     exact = ellipsoid_curvature(ellipsoid)  # the points the jittered ones came from
     noisy = _jittered(ellipsoid, 0.2 * _spacing(ellipsoid))
-    errors = [_curvature_error(PointCloud(noisy, neighbors=NEIGHBORS, smooth=s), exact) for s in (0, 1, 2)]
+    errors = [
+        _curvature_error(PointCloud(noisy, neighbors=NEIGHBORS, smooth=s), exact) for s in (0, 1, 2)
+    ]
     assert errors[1] < 0.8 * errors[0]
     assert errors[2] < errors[1]
+
     # and the points come back towards the surface
     def off_surface(points: np.ndarray) -> float:
         return float(np.abs(np.linalg.norm(points / ellipsoid.max(axis=0), axis=1) - 1).mean())
 
-    smoothed = PointCloud(noisy, neighbors=NEIGHBORS, smooth=2).fitted_cloud.points
+    smoothed = _smoothed(noisy, 2)
     assert off_surface(smoothed) < 0.6 * off_surface(noisy)
 
 
 def test_smoothing_leaves_a_clean_cloud_nearly_unchanged(ellipsoid):
     spacing = _spacing(ellipsoid)
-    moved = jet_smoothed(PointCloud(ellipsoid, neighbors=NEIGHBORS), 2) - ellipsoid
+    moved = _smoothed(ellipsoid, 2) - ellipsoid
     assert np.linalg.norm(moved, axis=1).max() < 0.01 * spacing
     exact = ellipsoid_curvature(ellipsoid)
     plain = _curvature_error(PointCloud(ellipsoid, neighbors=NEIGHBORS), exact)
@@ -66,8 +72,8 @@ def test_smoothing_leaves_a_clean_cloud_nearly_unchanged(ellipsoid):
 def test_smoothing_follows_point_order(ellipsoid):
     noisy = _jittered(ellipsoid[:800], 0.2 * _spacing(ellipsoid[:800]), seed=1)
     order = np.random.default_rng(2).permutation(len(noisy))
-    smoothed = jet_smoothed(PointCloud(noisy, neighbors=NEIGHBORS), 2)
-    permuted = jet_smoothed(PointCloud(noisy[order], neighbors=NEIGHBORS), 2)
+    smoothed = _smoothed(noisy, 2)
+    permuted = _smoothed(noisy[order], 2)
     np.testing.assert_allclose(permuted, smoothed[order], rtol=0, atol=1e-12)
 
 
@@ -87,3 +93,15 @@ def test_a_smoothed_cloud_builds_on_the_given_points(ellipsoid):
 def test_bad_smooth_is_refused_by_name(smooth):
     with pytest.raises(MeshError, match="smooth"):
         PointCloud(np.eye(3), smooth=smooth)
+
+
+def test_cli_smooth_reaches_the_operator(tmp_path, ellipsoid):
+    import albo
+    from albo.cli import main
+
+    scan = tmp_path / "scan.xyz"
+    np.savetxt(scan, ellipsoid[:600])
+    output = tmp_path / "s.npz"
+    arguments = ["spectrum", str(scan), "-k", "4", "--neighbors", "16", "--smooth", "1"]
+    assert main([*arguments, "-o", str(output)]) == 0
+    assert albo.Spectrum.load(output).params["operator"]["smooth"] == 1

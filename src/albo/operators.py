@@ -570,7 +570,9 @@ def _mesh_params(surface: _Surface) -> dict[str, Any]:
         "skipped_faces": int(np.count_nonzero(mesh.face_areas <= 0)),
     }
     if surface.cloud is not None:
-        params.update(input="points", neighbors=surface.cloud.neighbors)
+        params.update(
+            input="points", neighbors=surface.cloud.neighbors, smooth=surface.cloud.smooth
+        )
         if surface.weights is not None:  # built on the local triangulation
             params["slivers"] = local_triangulation(surface.cloud).slivers
     return params

@@ -3,8 +3,7 @@
 At every point, in its frame (t1, t2, n) (:func:`albo.point_normals.tangent_frames`, n the
 oriented normal), the height h of its k nearest neighbours over the tangent plane is fitted
 by least squares with the quadric jet h = c₀ + c₁u + c₂v + c₃u² + c₄uv + c₅v² (Cazals &
-Pouget 2005, degree 2), for all points at once: the 6 × 6 normal equations are solved as
-one batched system, in coordinates divided by the neighbourhood's radius for conditioning.
+Pouget 2005, degree 2; :func:`albo.point_jets.fit_jets`, all points at once).
 The graph of the jet has first fundamental form I = [[1 + c₁², c₁c₂], [c₁c₂, 1 + c₂²]] and
 second fundamental form II = [[2c₃, c₄], [c₄, 2c₅]]/√(1 + c₁² + c₂²) at the point; the
 principal curvatures are the eigenvalues of I⁻¹II with the sign of albo's mesh estimator
@@ -15,55 +14,18 @@ in 1/length. ``dmin`` and ``dmax`` are the directions of the normal curvatures `
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
 from albo.curvature import Curvature, half_angle, principal_curvature, symmetric_eigen_2x2
 from albo.mesh import MeshLike, cached
-from albo.point_normals import TangentFrames, tangent_frames
+from albo.point_jets import fit_jets
+from albo.point_normals import tangent_frames
 from albo.points import PointCloud
 
-__all__ = ["JET_METHOD", "JetFit", "fit_jets", "point_curvature", "shape_curvature"]
+__all__ = ["JET_METHOD", "point_curvature", "shape_curvature"]
 
 JET_METHOD = "jet"
 """``Curvature.method`` of the point-cloud estimate (values in 1/length)."""
-
-
-class JetFit(NamedTuple):
-    """The quadric jet of every point: ``coefficients`` (n, 6), ``radius`` (n,) (length)."""
-
-    coefficients: np.ndarray
-    radius: np.ndarray
-
-
-def fit_jets(cloud: PointCloud, frames: TangentFrames) -> JetFit:
-    """Least-squares quadric jets of every point's k neighbours in its frame (module notes).
-
-    Parameters
-    ----------
-    cloud : PointCloud
-        n points and their neighbourhoods.
-    frames : TangentFrames
-        A frame (t1, t2, n) per point, each (n, 3); the sign of n only sets the sign of
-        the heights (and so of c₀ … c₅).
-
-    Returns
-    -------
-    JetFit
-        ``coefficients`` (n, 6) c₀ … c₅ in coordinates divided by ``radius`` (n,), the
-        distance of each point's k-th neighbour (length units).
-    """
-    neighbours = cloud.neighbourhoods.indices
-    radius = cloud.neighbourhoods.distances[:, -1:]
-    offsets = cloud.points[neighbours] - cloud.points[:, None, :]
-    u = np.einsum("nki,ni->nk", offsets, frames.t1) / radius
-    v = np.einsum("nki,ni->nk", offsets, frames.t2) / radius
-    h = np.einsum("nki,ni->nk", offsets, frames.normals) / radius
-    design = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=2)  # (n, k, 6)
-    normal_matrix = np.einsum("nki,nkj->nij", design, design)
-    right = np.einsum("nki,nk->ni", design, h)
-    return JetFit(_solve_batched(normal_matrix, right), radius[:, 0])
 
 
 def _jet(cloud: PointCloud) -> Curvature:
@@ -104,13 +66,6 @@ def _jet(cloud: PointCloud) -> Curvature:
         frames.normals,
         JET_METHOD,
     )
-
-
-def _solve_batched(matrices: np.ndarray, right: np.ndarray) -> np.ndarray:
-    """Solve (n, 6, 6) symmetric PSD systems, least-norm where one is singular, (n, 6)."""
-    trace = np.trace(matrices, axis1=1, axis2=2)
-    regular = matrices + (1e-12 * trace)[:, None, None] * np.eye(matrices.shape[1])
-    return np.linalg.solve(regular, right[:, :, None])[:, :, 0]
 
 
 def point_curvature(cloud: PointCloud) -> Curvature:

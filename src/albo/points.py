@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from albo.mesh import Immutable, Mesh, MeshError, derived, read_only
+from albo.mesh import Immutable, Mesh, MeshError, cached, derived, read_only
 
 __all__ = ["DEFAULT_NEIGHBORS", "Neighbourhoods", "PointCloud"]
 
@@ -122,9 +122,7 @@ class PointCloud(Immutable):
     def __repr__(self) -> str:
         label = f"{self.name!r}, " if self.name else ""
         passes = f", smooth={self.smooth}" if self.smooth else ""
-        return (
-            f"PointCloud({label}n_points={self.n_points}, neighbors={self.neighbors}{passes})"
-        )
+        return f"PointCloud({label}n_points={self.n_points}, neighbors={self.neighbors}{passes})"
 
     def with_neighbors(self, neighbors: int) -> PointCloud:
         """The same points (and normals, smoothing) with another k (caches not shared)."""
@@ -135,13 +133,10 @@ class PointCloud(Immutable):
         """The cloud the normals, curvature and local fans are estimated on; cached.
 
         Itself when ``smooth`` is 0, else its points after ``smooth`` passes of jet
-        smoothing (:func:`albo.point_smoothing.jet_smoothed`), same order, normals and k.
+        smoothing (:func:`albo.point_smoothing.jet_offsets`, neighbourhoods found again
+        after each pass), in the same order, with its normals, k and name.
         """
-        if self.smooth == 0:
-            return self
-        from albo.point_smoothing import smoothed_cloud  # the layer above
-
-        return smoothed_cloud(self)
+        return self if self.smooth == 0 else cached(self, _smoothed)
 
     @property
     def surface_mesh(self) -> Mesh:
@@ -176,3 +171,12 @@ class PointCloud(Immutable):
         return Neighbourhoods(
             indices[keep].reshape(-1, k).astype(np.int64), distances[keep].reshape(-1, k)
         )
+
+
+def _smoothed(cloud: PointCloud) -> PointCloud:
+    from albo.point_smoothing import jet_offsets  # the layer above
+
+    current = PointCloud(cloud.points, neighbors=cloud.neighbors)
+    for _ in range(cloud.smooth):  # a handful of passes, each vectorized over the points
+        current = PointCloud(current.points + jet_offsets(current), neighbors=cloud.neighbors)
+    return PointCloud(current.points, cloud.normals, cloud.neighbors, cloud.name)

@@ -54,7 +54,7 @@ def add_mesh_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def add_points_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--as-points`` and ``--neighbors K`` (point clouds, docs/operator.md)."""
+    """Add ``--as-points``, ``--neighbors K``, ``--smooth N`` (point clouds, docs/operator.md)."""
     from albo.points import DEFAULT_NEIGHBORS
 
     parser.add_argument(
@@ -69,6 +69,14 @@ def add_points_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="K",
         help="nearest neighbours of a point cloud's local triangulations and curvature fits "
         f"(default {DEFAULT_NEIGHBORS})",
+    )
+    parser.add_argument(
+        "--smooth",
+        type=int,
+        default=0,
+        metavar="N",
+        help="passes of jet smoothing of a point cloud before its normals, curvature and "
+        "local triangles are estimated (default 0: none; docs/operator.md)",
     )
 
 
@@ -96,7 +104,12 @@ def read_shape(spec: str, args: argparse.Namespace) -> Mesh | PointCloud:
     if getattr(args, "as_points", False) or is_point_file(path):
         if getattr(args, "repair", False):
             raise MeshError(f"{path.name}: --repair applies to meshes, not to point clouds")
-        return load_points(path, neighbors=args.neighbors, as_points=args.as_points)
+        return load_points(
+            path,
+            neighbors=args.neighbors,
+            as_points=args.as_points,
+            smooth=getattr(args, "smooth", 0),
+        )
     return load_repaired(path).mesh if getattr(args, "repair", False) else load_mesh(path)
 
 

@@ -151,7 +151,11 @@ def _read(path: Path, as_points: bool) -> tuple[np.ndarray, np.ndarray | None]:
 
 
 def load_points(
-    path: str | Path, *, neighbors: int = DEFAULT_NEIGHBORS, as_points: bool = False
+    path: str | Path,
+    *,
+    neighbors: int = DEFAULT_NEIGHBORS,
+    as_points: bool = False,
+    smooth: int = 0,
 ) -> PointCloud:
     """Load a point cloud, check it, and keep its point order.
 
@@ -164,6 +168,8 @@ def load_points(
         k of the cloud's neighbourhoods (:class:`~albo.points.PointCloud`).
     as_points : bool, default False
         Read a mesh file's vertices as the points (faces ignored).
+    smooth : int, default 0
+        Jet-smoothing passes before the estimates (:class:`~albo.points.PointCloud`).
 
     Returns
     -------
@@ -186,6 +192,6 @@ def load_points(
     if path.stat().st_size == 0:
         raise MeshError(f"{path.name}: the file is empty")
     points, normals = _read(path, as_points)
-    cloud = PointCloud(points, normals, neighbors, name=path.stem)
+    cloud = PointCloud(points, normals, neighbors, name=path.stem, smooth=smooth)
     check_points(cloud, path.name)
     return cloud

@@ -35,6 +35,13 @@ meshes.
 ``albo match --method fmap`` keeps when no ``--operator`` is given: of the LB and the ALB
 map, the one of lower stretch (``albo.matching.choose_map``, truth-free).
 
+Levers on the clouds (all variants of a run): ``--smooth N`` passes of jet smoothing
+(``albo.PointCloud(smooth=N)``: normals, orientation, curvature and fans on the smoothed
+points, the operator on the given ones); ``--on-smoothed`` builds on the smoothed points
+themselves; ``--sign-neighbors K`` gives the clouds the oriented normals of the same points
+at k = K (so only their signs change); ``--seed`` seeds the jitter and the subsample;
+``--skip-clean`` leaves out the clean-cloud column.
+
 Results are appended to ``--output`` (JSON lines) as they come; ``--skip-done`` skips the
 pairs and timing cases already there, so a stopped run resumes.
 
@@ -57,6 +64,7 @@ import albo
 from albo.curvature import Curvature
 from albo.evaluation.geodesic import geodesic_errors
 from albo.matching import choose_map, match_fmap, spectral_shape
+from albo.point_normals import oriented_normals
 from albo.points import DEFAULT_NEIGHBORS
 
 # within person 8 (poses of one body), then across people (pose 0 of person a, any pose of b)
@@ -100,6 +108,12 @@ def _parse() -> argparse.Namespace:
         help="build on the smoothed positions (a cloud of them) instead of the given points",
     )
     parser.add_argument("--seed", type=int, default=0, help="of the jitter and the subsample")
+    parser.add_argument(
+        "--sign-neighbors",
+        type=int,
+        default=0,
+        help="orient the clouds' normals by those of a cloud of this k (0: their own)",
+    )
     parser.add_argument("--diagnose", action="store_true", help="the oracle columns (above)")
     parser.add_argument(
         "--choose", action="store_true", help="also the LB maps and albo match's pick (above)"
@@ -197,11 +211,22 @@ def _distinct(mesh: albo.Mesh) -> np.ndarray:
     return np.sort(np.unique(mesh.vertices, axis=0, return_index=True)[1])
 
 
-def _cloud(points: np.ndarray, neighbors: int, smooth: int, on_smoothed: bool, name: str):
-    """A cloud of ``smooth`` jet-smoothing passes, or (``on_smoothed``) of the smoothed points."""
+def _cloud(
+    points: np.ndarray,
+    neighbors: int,
+    smooth: int,
+    on_smoothed: bool,
+    sign_neighbors: int,
+    name: str,
+):
+    """A cloud of ``smooth`` jet-smoothing passes, or (``on_smoothed``) of the smoothed points;
+    with ``sign_neighbors``, its normals' signs are those of the oriented normals at that k."""
     cloud = albo.PointCloud(points, neighbors=neighbors, name=name, smooth=smooth)
     if on_smoothed:
-        return albo.PointCloud(cloud.fitted_cloud.points, neighbors=neighbors, name=name)
+        cloud = albo.PointCloud(cloud.fitted_cloud.points, neighbors=neighbors, name=name)
+    if sign_neighbors:
+        signs = oriented_normals(albo.PointCloud(cloud.points, neighbors=sign_neighbors))
+        cloud = albo.PointCloud(cloud.points, signs, neighbors, name, cloud.smooth)
     return cloud
 
 
@@ -235,6 +260,7 @@ def matching(
     smooth: int = 0,
     on_smoothed: bool = False,
     seed: int = 0,
+    sign_neighbors: int = 0,
 ) -> dict:
     names = [f"tr_reg_{number}" for number in pair.split("-")]
     source, target = (albo.load_mesh(data / "off" / f"{name}.off") for name in names)
@@ -250,8 +276,9 @@ def matching(
         "smooth": smooth,
         "on smoothed": on_smoothed,
         "seed": seed,
+        "sign neighbors": sign_neighbors,
     }
-    smoothing = {"smooth": smooth, "on_smoothed": on_smoothed}
+    smoothing = {"smooth": smooth, "on_smoothed": on_smoothed, "sign_neighbors": sign_neighbors}
 
     def error(name: str, p2p: np.ndarray, target_vertices: np.ndarray) -> None:
         """Record the mean error of a map (target points → source mesh vertices) as ``name``."""
@@ -351,6 +378,7 @@ def main() -> int:
                         smooth=args.smooth,
                         on_smoothed=args.on_smoothed,
                         seed=args.seed,
+                        sign_neighbors=args.sign_neighbors,
                     )
                 )
     return 0

@@ -122,6 +122,23 @@ def test_plan_makes_parameters_explicit_and_keys_content_addressed(small_inputs,
     assert batch.plan(copy, small_pipeline())[0].key != tasks[0].key
 
 
+def test_heaviest_tasks_start_first_and_a_weight_is_not_part_of_the_key(small_inputs):
+    from dataclasses import replace
+
+    from albo.batch.executors import start_order
+
+    ico, wolf = small_inputs  # wolf.off is the larger file
+    tasks = batch.plan([ico, wolf], small_pipeline())
+    assert [t.expected_work for t in tasks] == [ico.stat().st_size, wolf.stat().st_size]
+    assert [Path(t.path).name for t in start_order(tasks)] == ["wolf.off", "ico.off"]
+    heavy_ico = replace(tasks[0], weight=10.0 * wolf.stat().st_size)
+    assert heavy_ico.key == tasks[0].key
+    assert [Path(t.path).name for t in start_order([tasks[1], heavy_ico])] == [
+        "ico.off",
+        "wolf.off",
+    ]
+
+
 @pytest.mark.parametrize(
     ("steps", "message"),
     [

@@ -22,7 +22,7 @@ gives the same numbers as the cold one.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
@@ -48,6 +48,7 @@ from albo_paper.pair_measures import PairCaches, PairMeasures, PairSettings, mea
 from albo_paper.plan import load_shape
 
 __all__ = [
+    "HIT_WORK",
     "PAIR_STEP",
     "SYNTHETIC_STEP",
     "Batch",
@@ -57,6 +58,7 @@ __all__ = [
     "measure_pair_files",
     "measure_real_pairs",
     "measure_synthetic_file",
+    "pair_work",
     "real_pair_batch",
     "run_batches",
     "run_stored",
@@ -135,7 +137,7 @@ def measure_synthetic_file(
     """The batch step of one deformation type: deform the null shape in ``path``, measure.
 
     Every strength's pair shares the null shape's spectra and regions
-    (:class:`PairCaches`, the numbers being those of a fresh computation).
+    (:class:`PairCaches`, the numbers being those of the pair alone).
 
     Returns
     -------
@@ -242,7 +244,8 @@ def from_arrays(arrays: dict[str, np.ndarray]) -> PairMeasures | str:
 
 
 PAIR_STEP = STEP_KINDS.get("paper_pairs") or register_step(
-    StepKind("paper_pairs", "path", measure_pair_files, arrays=group_arrays)
+    # revision 1: regions of a pair with the hit ratio from its spectra (PairCaches)
+    StepKind("paper_pairs", "path", measure_pair_files, arrays=group_arrays, revision=1)
 )
 """The batch step of the real pairs of one null shape."""
 
@@ -340,10 +343,29 @@ def _pair_params(entry: PairFiles, *, hit: bool) -> dict[str, Any]:
     }
 
 
+HIT_WORK = 3.0
+"""Work on a shape measured with the hit ratio, relative to one without (five more
+spectra of ``k`` eigenpairs besides the regions' three of ``k_regions``): sets the order
+in which the cluster starts the tasks (:attr:`albo.batch.Task.weight`)."""
+
+
+def pair_work(null: Path, deformed: Sequence[Path], hit: Sequence[bool]) -> float:
+    """Expected work of one null shape's pairs, in bytes of mesh file read.
+
+    Each file's size, times :data:`HIT_WORK` for a deformed shape measured with the hit
+    ratio and for the null shape when any of them is.
+    """
+    factors = [HIT_WORK if h else 1.0 for h in hit]
+    work = sum(f * path.stat().st_size for f, path in zip(factors, deformed, strict=True))
+    return work + max(factors, default=1.0) * null.stat().st_size
+
+
 def real_pair_batch(
     entries: Sequence[PairFiles], settings: PairSettings, *, hit: Sequence[bool]
 ) -> Batch[list[PairMeasures]]:
     """The real pairs as tasks, one per null shape (its pairs share its spectra).
+
+    Each task's weight is its :func:`pair_work`, so the cluster starts the longest first.
 
     Parameters
     ----------
@@ -361,7 +383,12 @@ def real_pair_batch(
     for i, entry in enumerate(entries):
         by_null.setdefault(entry.null_path, []).append(i)
     tasks = [
-        task
+        replace(
+            task,
+            weight=pair_work(
+                null, [entries[i].deformed_path for i in members], [hit[i] for i in members]
+            ),
+        )
         for null, members in by_null.items()
         for task in plan(
             [null],

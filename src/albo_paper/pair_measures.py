@@ -4,8 +4,8 @@
 region overlaps of Fig. 7 middle/right on every pair; the Fig. 1 / Fig. 4 measures on the
 near-isometric real pairs; the Fig. 7 left hit ratio where the plan asks for it. A pair's
 numbers depend on the pair and the settings only, never on which pairs ran before it
-(:class:`PairCaches` computes each spectrum at its own k, never a truncation): that is
-what lets a batch run (:mod:`albo_paper.pair_batch`) store them and reuse them.
+(:class:`PairCaches`): that is what lets a batch run (:mod:`albo_paper.pair_batch`) store
+them and reuse them.
 """
 
 from __future__ import annotations
@@ -72,23 +72,38 @@ class PairMeasures:
 
 
 class PairCaches:
-    """The spectrum caches of the pairs of one null shape, each spectrum at its own k.
+    """The spectrum caches of the pairs of one null shape.
 
-    Regions and the pose measures use ``k_regions`` eigenpairs, the hit ratio ``k``: two
-    caches, so that no spectrum is ever a truncation of a larger one and a pair's numbers
-    are those of a fresh computation, whichever pairs of the same null shape ran before.
-    The null shape's regions are kept between its pairs; each deformed shape is dropped
-    after its pair (:meth:`done`).
+    A pair measured with the hit ratio reads one cache of ``k`` eigenpairs, the hit ratio
+    first: its regions and pose measures then use the first ``k_regions`` eigenpairs of
+    the hit ratio's LB and ALB spectra (computed once, not a second time at
+    ``k_regions``), and spectra of their own ``k_regions`` for an operator the hit ratio
+    does not use (Kim). A pair without it reads a cache of ``k_regions`` eigenpairs. So a
+    pair's numbers depend on the pair and its settings only, never on which pairs of the
+    same null shape ran before. The null shape's spectra and regions are kept between its
+    pairs; each deformed shape is dropped after its pair (:meth:`done`).
     """
 
     def __init__(self, settings: PairSettings) -> None:
-        self.regions = SpectrumCache(settings.k_regions)
         self.hit = SpectrumCache(settings.k)
-        self.null_regions: dict[tuple[str, OperatorSpec], tuple[np.ndarray, ...]] = {}
+        self._regions = SpectrumCache(settings.k_regions)
+        # the hit ratio's spectra serve the regions only if they have enough eigenpairs
+        self._shared = settings.k_regions <= settings.k
+        # the null shape's regions, by whether they came from the hit ratio's cache
+        self._null_regions: dict[bool, dict[tuple[str, OperatorSpec], tuple[np.ndarray, ...]]]
+        self._null_regions = {True: {}, False: {}}
+
+    def regions(self, *, hit: bool) -> SpectrumCache:
+        """The cache of the regions and pose measures of a pair with / without the hit ratio."""
+        return self.hit if hit and self._shared else self._regions
+
+    def null_regions(self, *, hit: bool) -> dict[tuple[str, OperatorSpec], tuple[np.ndarray, ...]]:
+        """The null shape's regions computed from :meth:`regions` (``hit`` alike)."""
+        return self._null_regions[self.regions(hit=hit) is self.hit]
 
     def done(self, pair: ShapePair) -> None:
         """Drop everything cached for the deformed shape of ``pair``."""
-        self.regions.forget(pair.deformed)
+        self._regions.forget(pair.deformed)
         self.hit.forget(pair.deformed)
 
 
@@ -116,29 +131,30 @@ def measure_pair(
     PairMeasures
     """
     caches = PairCaches(settings) if caches is None else caches
+    ratio = None
+    if hit:  # first: the regions below reuse its spectra (PairCaches)
+        ratio = fig7_hit_ratio(
+            pair,
+            caches.hit,
+            alphas=settings.hks_alphas,
+            n_samples=settings.hit_samples,
+            seed=settings.seed,
+        )
+    regions = caches.regions(hit=hit)
     overlaps = pair_overlaps(
         pair,
-        caches.regions,
+        regions,
         detector=partial(detect_regions, k=settings.k_regions),
-        null_regions=caches.null_regions,
+        null_regions=caches.null_regions(hit=hit),
     )
     pose = None
     if not pair.synthetic and pair.kind in ISOMETRIC_KINDS:
         size = max(pair.null.n_vertices, pair.deformed.n_vertices)
         pose = pose_scores(
             pair,
-            caches.regions,
+            regions,
             k=settings.k_regions,
             consensus=size <= settings.consensus_max_vertices,
-            seed=settings.seed,
-        )
-    ratio = None
-    if hit:
-        ratio = fig7_hit_ratio(
-            pair,
-            caches.hit,
-            alphas=settings.hks_alphas,
-            n_samples=settings.hit_samples,
             seed=settings.seed,
         )
     caches.done(pair)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-from collections.abc import Generator, Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -20,6 +20,7 @@ __all__ = [
     "progress_bar",
     "require_distributed",
     "serial_results",
+    "start_order",
 ]
 
 Results = Generator[tuple[Task, dict[str, Any], dict[str, np.ndarray]], None, None]
@@ -92,16 +93,21 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
         yield client
 
 
+def start_order(tasks: Sequence[Task]) -> list[Task]:
+    """The tasks, heaviest first (:attr:`Task.expected_work`; ties keep their order)."""
+    return sorted(tasks, key=lambda task: task.expected_work, reverse=True)
+
+
 def dask_results(tasks: list[Task], scheduler: str | None, workers: int | None) -> Results:
     """Run tasks on Dask, never more at once than there are worker threads.
 
     Keeping each worker at one task means that when a worker dies, the only task the
-    scheduler holds responsible is the one that was running on it. Largest files go
-    first, so that the last tasks to finish are short ones.
+    scheduler holds responsible is the one that was running on it. The heaviest tasks
+    (:attr:`Task.expected_work`) go first, so that the last tasks to finish are short ones.
     """
     from distributed import as_completed
 
-    queue = iter(sorted(tasks, key=lambda task: os.path.getsize(task.path), reverse=True))
+    queue = iter(start_order(tasks))
     with dask_client(scheduler, workers) as client:
         running: dict[Any, Task] = {}
         completions = as_completed()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,6 +68,9 @@ class StepKind:
         Keywords filled from :data:`CONTEXT_VALUES` rather than from parameters.
     arrays : callable, optional
         ``arrays(name, result) -> dict of ndarray``: what the result adds to the npz file.
+    revision : int
+        Raised by the step's author when its results change for the same parameters and
+        files; part of every task's key, so that no stored result of older code is read.
     """
 
     name: str
@@ -75,6 +79,7 @@ class StepKind:
     provides: str | None = None
     context: tuple[str, ...] = ()
     arrays: Callable[[str, Any], dict[str, np.ndarray]] | None = None
+    revision: int = 0
     kinds: tuple[str, ...] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -155,6 +160,11 @@ class Task:
         ``"ExceptionType: message"`` when the file could not be read at planning time
         (a dangling symlink, no permission); the task is then recorded as failed
         without running, and its key is derived from the path instead of the content.
+    weight : float, optional
+        Expected work, in the unit of its default, the input file's size in bytes: a
+        cluster starts the heaviest tasks first, so that the last to finish are short.
+        Not part of the key. A planner that knows better (a task reading many files)
+        sets it with :func:`dataclasses.replace`.
 
     """
 
@@ -165,6 +175,17 @@ class Task:
     key: str
     kinds: tuple[StepKind, ...] = ()
     unreadable: str = ""
+    weight: float | None = None
+
+    @property
+    def expected_work(self) -> float:
+        """:attr:`weight`, or the input file's size in bytes (0 when it cannot be read)."""
+        if self.weight is not None:
+            return self.weight
+        try:
+            return float(os.path.getsize(self.path))
+        except OSError:
+            return 0.0
 
     @property
     def params(self) -> list[dict[str, Any]]:

@@ -123,7 +123,10 @@ def plan(
             source = {"input_sha256": digest} if digest else {"unreadable_path": str(path)}
             # the suffix picks the parser: the same bytes as .off and .obj are two inputs
             source["format"] = path.suffix.lower()
-            key_source = {"albo": __version__, **source, "steps": params}
+            key_source: dict[str, object] = {"albo": __version__, **source, "steps": params}
+            revisions = {kind.name: kind.revision for kind in kinds if kind.revision}
+            if revisions:  # absent while 0, so that the keys of unrevised steps stay
+                key_source["revisions"] = revisions
             key = hashlib.sha256(canonical_json(key_source).encode()).hexdigest()[:KEY_LENGTH]
             tasks.append(
                 Task(

@@ -138,10 +138,31 @@ def duplicate_faces(mesh: Mesh) -> np.ndarray:
     """Mask of faces whose vertex set already appeared in an earlier face, shape (m,)."""
     if mesh.n_faces == 0:
         return np.zeros(0, dtype=bool)
-    _, first = np.unique(np.sort(mesh.faces, axis=1), axis=0, return_index=True)
+    _, first = np.unique(_row_keys(np.sort(mesh.faces, axis=1)), return_index=True)
     mask = np.ones(mesh.n_faces, dtype=bool)
     mask[first] = False
     return mask
+
+
+def _row_keys(rows: np.ndarray) -> np.ndarray:
+    """One int64 per row of non-negative ints, ordered as the rows (lexicographically).
+
+    Sorting these is several times faster than ``np.unique(rows, axis=0)``; the place
+    values are the columns' maxima + 1, so a key overflows only past 2⁶³ combinations,
+    where the rows are compared as such instead.
+    """
+    rows = np.asarray(rows, dtype=np.int64)
+    if rows.size == 0:
+        return np.zeros(len(rows), dtype=np.int64)
+    bases = rows.max(axis=0) + 1
+    if float(np.prod(bases.astype(np.float64))) >= 2.0**63:
+        _, keys = np.unique(rows, axis=0, return_inverse=True)
+        return keys.astype(np.int64).ravel()
+    keys = rows[:, 0].copy()
+    for column in range(1, rows.shape[1]):
+        keys *= bases[column]
+        keys += rows[:, column]
+    return keys
 
 
 def unreferenced_vertices(mesh: Mesh) -> np.ndarray:
@@ -180,7 +201,8 @@ def non_manifold_vertices(mesh: Mesh) -> np.ndarray:
         shape=(3 * n_faces, 3 * n_faces),
     )
     _, fan = connected_components(links, directed=False)
-    vertex_fans = np.unique(np.column_stack([faces.ravel(), fan]), axis=0)[:, 0]
+    n_fans = int(fan.max(initial=0)) + 1
+    vertex_fans = np.unique(faces.ravel().astype(np.int64) * n_fans + fan) // n_fans
     return np.bincount(vertex_fans, minlength=mesh.n_vertices) > 1
 
 

@@ -126,7 +126,8 @@ def figure_arrays(name: str, result: tuple[list[Mesh], tuple[Panels, ...]]) -> d
 
 
 FIGURE_STEP = STEP_KINDS.get("paper_figures") or register_step(
-    StepKind("paper_figures", "path", compute_figures, arrays=figure_arrays)
+    # revision 1: the task stores its meshes (a cache of older code lacks them)
+    StepKind("paper_figures", "path", compute_figures, arrays=figure_arrays, revision=1)
 )
 """The batch step of one group of figures."""
 

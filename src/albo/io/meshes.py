@@ -19,6 +19,7 @@ and what to do, never a traceback from deep inside a parser.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 from typing import cast
@@ -212,12 +213,7 @@ def _read_off(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
         text = path.read_text(encoding="utf-8", errors="strict")
     except UnicodeDecodeError as exc:
         raise MeshError(f"{path.name}: not a text OFF file (binary OFF is not supported)") from exc
-    lines, numbers = [], []  # the data lines and their 1-based line numbers in the file
-    for number, raw in enumerate(text.splitlines(), start=1):
-        content = raw.split("#", 1)[0].strip()
-        if content:
-            lines.append(content)
-            numbers.append(number)
+    lines, numbers = _data_lines(text)
     if not lines:
         raise MeshError(f"{path.name}: the file holds no data")
     header = lines[0].split()
@@ -265,12 +261,32 @@ def _read_off(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
     return vertices, _parse_off_faces(face_lines, n_vertices, path, face_numbers)
 
 
+def _data_lines(text: str) -> tuple[list[str], Sequence[int]]:
+    """The lines holding data (comments and blank lines dropped), and their 1-based numbers."""
+    raw = text.splitlines()
+    if "#" not in text:
+        blank = [i for i, line in enumerate(raw) if not line or line.isspace()]
+        if not blank:  # the common case: every line is data, line i + 1 is row i
+            return raw, range(1, len(raw) + 1)
+    lines, numbers = [], []
+    for number, line in enumerate(raw, start=1):
+        content = line.split("#", 1)[0].strip()
+        if content:
+            lines.append(content)
+            numbers.append(number)
+    return lines, numbers
+
+
 def _parse_rows(
-    lines: list[str], kind: type, path: Path, numbers: list[int], what: str
+    lines: list[str], kind: type, path: Path, numbers: Sequence[int], what: str
 ) -> np.ndarray:
     """Parse equal-length whitespace rows; on failure name the first bad line (``numbers``)."""
     if not lines:
         return np.zeros((0, 3))
+    try:  # NumPy's C reader; whatever it refuses is parsed (or reported) below
+        return np.loadtxt(lines, dtype=kind, ndmin=2, comments=None)
+    except ValueError:
+        pass
     try:
         return np.array([row.split() for row in lines], dtype=kind)
     except ValueError:
@@ -288,11 +304,19 @@ def _parse_rows(
 
 
 def _parse_off_faces(
-    lines: list[str], n_vertices: int, path: Path, numbers: list[int]
+    lines: list[str], n_vertices: int, path: Path, numbers: Sequence[int]
 ) -> list[np.ndarray]:
     """Face groups of OFF face lines (``numbers``: their line numbers in the file)."""
     if not lines:
         return []
+    try:  # the common case, "3 i j k" on every line, by NumPy's C reader
+        table = np.loadtxt(lines, dtype=np.int64, ndmin=2, comments=None)
+    except ValueError:
+        table = None
+    if table is not None and table.shape[1] == 4 and np.all(table[:, 0] == 3):
+        triangles = table[:, 1:]
+        if triangles.min() >= 0 and triangles.max() < n_vertices:
+            return [np.ascontiguousarray(triangles)]
     rows = [row.split() for row in lines]
     lengths = np.array([len(r) for r in rows])
     try:
@@ -322,7 +346,9 @@ def _parse_off_faces(
     groups = []
     for size in np.unique(declared):
         which = np.flatnonzero(declared == size)
-        group = _int_rows([rows[i][1 : size + 1] for i in which], path, [numbers[i] for i in which])
+        group = _int_rows(
+            [rows[i][1 : size + 1] for i in which], path, [numbers[int(i)] for i in which]
+        )
         outside = np.flatnonzero(np.any((group < 0) | (group >= n_vertices), axis=1))
         if outside.size:
             face, row = int(which[outside[0]]), group[outside[0]]
@@ -349,7 +375,7 @@ def _is_int(token: str) -> bool:
     return True
 
 
-def _int_rows(rows: list[list[str]], path: Path, numbers: list[int]) -> np.ndarray:
+def _int_rows(rows: list[list[str]], path: Path, numbers: Sequence[int]) -> np.ndarray:
     try:
         return np.array(rows, dtype=np.int64)
     except ValueError:

@@ -127,3 +127,23 @@ def test_the_checks_catch_what_they_look_for(tmp_path, monkeypatch):
     problems = private_imports(bad)
     assert len(problems) == 3, problems
     assert not has_all(bad) and has_all(fake / "sub" / "inner.py")
+
+
+def test_no_public_function_shares_its_name_with_a_submodule():
+    # importing albo.NAME (a submodule) would rebind albo.NAME from the function to the
+    # module: albo.point_curvature(cloud) then failed on its second call in a process
+    import pkgutil
+
+    import albo
+
+    modules = {module.name for module in pkgutil.iter_modules(albo.__path__)}
+    assert (
+        sorted(
+            modules
+            & set(albo.__all__) - {"regions", "evaluation", "datasets", "viz", "batch", "matching"}
+        )
+        == []
+    )
+    import albo.cloud_curvature  # noqa: F401  (what the operators import)
+
+    assert callable(albo.point_curvature)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from albo.cloud_curvature import point_curvature
 from albo.mesh import MeshError
 from albo.operators import anisotropic_laplacian
-from albo.point_curvature import point_curvature
 from albo.points import PointCloud
 from points_shapes import ellipsoid_curvature, ellipsoid_points
 

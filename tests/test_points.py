@@ -12,10 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import albo
+from albo.cloud_curvature import point_curvature
 from albo.io import load_points, parse_mesh
 from albo.local_triangulation import local_triangulation
 from albo.operators import OPERATOR_KINDS, build
-from albo.point_curvature import point_curvature
 from albo.point_normals import oriented_normals
 from albo.point_validation import validate_points
 from albo.points import PointCloud

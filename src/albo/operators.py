@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from albo.atomic import atomic_open
+from albo.cloud_curvature import shape_curvature
 from albo.curvature import (
     Curvature,
     CurvatureSettings,
@@ -46,7 +47,6 @@ from albo.mesh import (
     read_only,
     sort_with_order,
 )
-from albo.point_curvature import shape_curvature
 from albo.point_validation import check_points
 from albo.points import PointCloud
 from albo.tensor import (

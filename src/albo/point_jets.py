@@ -5,7 +5,7 @@ the tangent plane is fitted by least squares with the quadric jet
 h = c₀ + c₁u + c₂v + c₃u² + c₄uv + c₅v² (Cazals & Pouget 2005, degree 2), for all points at
 once: the 6 × 6 normal equations are solved as one batched system, in coordinates divided by
 the neighbourhood's radius (its k-th neighbour's distance) for conditioning. The curvature
-(:mod:`albo.point_curvature`) reads c₁ … c₅, the smoothing (:mod:`albo.point_smoothing`) c₀.
+(:mod:`albo.cloud_curvature`) reads c₁ … c₅, the smoothing (:mod:`albo.point_smoothing`) c₀.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 A :class:`PointCloud` is an immutable (n, 3) array of points, optionally with normals, and
 the number of nearest neighbours every local computation uses (the local triangulations of
-:mod:`albo.local_triangulation`, the curvature fits of :mod:`albo.point_curvature`). Its
+:mod:`albo.local_triangulation`, the curvature fits of :mod:`albo.cloud_curvature`). Its
 derived data (the k-nearest-neighbour table, the local triangulation) is cached on it with
 the one cache of :mod:`albo.mesh`. Point order is never changed: correspondences are
 point indices. Checking a cloud (duplicates, NaN, too few points, ...) lives in
@@ -50,7 +50,7 @@ class PointCloud(Immutable):
         Positions, converted to float64 (length units).
     normals : array_like, shape (n, 3), optional
         Normals read with the points; only their orientation is used (to orient the
-        estimated normals, :func:`albo.point_curvature.oriented_normals`).
+        estimated normals, :func:`albo.cloud_curvature.oriented_normals`).
     neighbors : int, default 30
         k, the nearest neighbours of every local triangulation and curvature fit.
     smooth : int, default 0

@@ -62,9 +62,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute the curvature and write it; returns the exit code."""
+    from albo.cloud_curvature import shape_curvature
     from albo.colors import scalar_colors
     from albo.io import save_mesh
-    from albo.point_curvature import shape_curvature
 
     output = Path(args.output)
     # Each estimator has one option of its own; the other one is refused, not ignored.

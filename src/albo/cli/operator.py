@@ -92,8 +92,8 @@ def _requested_curvature(mesh: Mesh | PointCloud, args: argparse.Namespace) -> C
         the mesh scaled to unit total area.
     """
     from albo.cli._common import given_options
+    from albo.cloud_curvature import shape_curvature
     from albo.local_triangulation import local_triangulation
-    from albo.point_curvature import shape_curvature
 
     options = given_options(args, ("curvature_method", "normalize_area"))
     method = {"method": options["curvature_method"]} if "curvature_method" in options else {}

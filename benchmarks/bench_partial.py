@@ -40,7 +40,7 @@ import numpy as np
 import albo
 from albo.evaluation.geodesic import geodesic_errors
 from albo.io import load_repaired, parse_mesh, read_barycentric
-from albo.matching import map_orientation, match_partial, spectral_shape
+from albo.matching import match_partial, spectral_shape
 
 CLASSES = ("cat", "centaur", "david", "horse", "wolf")
 KINDS = ("cuts", "holes")
@@ -64,6 +64,11 @@ def _parse() -> argparse.Namespace:
     parser.add_argument(
         "--skip-done", action="store_true", help="skip the shapes and bases --output holds"
     )
+    parser.add_argument(
+        "--zoom-orientation", type=float, default=None,
+        help="match_partial's zoom_orientation (default: the library's)",
+    )  # fmt: skip
+    parser.add_argument("--run", default="", help="label stored with every row (the run column)")
     parser.add_argument("--table", action="store_true", help="only summarize --output")
     parser.add_argument("--csv", default=None, help="also write the per-shape table here")
     return parser.parse_args()
@@ -251,7 +256,10 @@ def main() -> None:
             full, full_seconds = spectra[name, basis]
             start = time.perf_counter()
             part = spectral_shape(part_mesh, BASES[basis](part_mesh), PART_PAIRS)
-            results.append(match_partial(full, part))
+            options = {}
+            if args.zoom_orientation is not None:
+                options["zoom_orientation"] = args.zoom_orientation
+            results.append(match_partial(full, part, **options))
             seconds.append(time.perf_counter() - start)
         errors, _ = geodesic_errors(null, truth, [result.p2p for result in results])
         for basis, result, error, took in zip(todo, results, errors, seconds, strict=True):
@@ -263,7 +271,8 @@ def main() -> None:
                 "mean_geodesic_error": float(error.mean()),
                 "median_geodesic_error": float(np.median(error)),
                 "indicator_iou": float(iou), "seconds": took,
-                "orientation_agreement": map_orientation(result.p2p, null, part_mesh),
+                "orientation_agreement": result.params["orientation"],
+                "zoom_orientation": result.params["zoom_orientation"], "run": args.run,
                 "full_spectrum_seconds": spectra[name, basis][1],
             }  # fmt: skip
             output.write(json.dumps(row) + "\n")

@@ -467,6 +467,20 @@ def _print_quality(candidates: dict, chosen: str, correspondence) -> None:
             f"estimated matched part of SOURCE: {float(np.mean(indicator > 0.5)):.1%} of "
             "its vertices"
         )
+    orientation = correspondence.params.get("orientation")
+    if orientation is not None:
+        from albo.matching.quality import MIRRORED_AGREEMENT
+
+        print(
+            f"orientation agreement (truth-free; 1: orientation kept, −1: mirror image): "
+            f"{orientation:.3g}"
+        )
+        if orientation < MIRRORED_AGREEMENT:
+            print(
+                f"warning: the map reads as a mirror image (left and right swapped) on much "
+                f"of TARGET (orientation agreement below {MIRRORED_AGREEMENT:g}); try "
+                "--landmarks or the other --operator"
+            )
 
 
 def _save(args: argparse.Namespace, source, target, correspondence, curve) -> list:

@@ -32,7 +32,7 @@ from albo.matching.nearest import (
     farthest_point_sampling,
     match_descriptors,
 )
-from albo.matching.partial import match_partial, part_indicator, partial_wks
+from albo.matching.partial import match_partial, oriented_refit, part_indicator, partial_wks
 from albo.matching.pipeline import (
     FULL_ZOOMOUT_UP_TO,
     ZOOMOUT_SAMPLES,
@@ -53,6 +53,7 @@ from albo.matching.pointwise import (
 from albo.matching.quality import (
     COLLAPSED_COVERAGE,
     DOUBTFUL_STRETCH,
+    MIRRORED_AGREEMENT,
     map_coverage,
     map_orientation,
     map_quality,
@@ -67,6 +68,7 @@ __all__ = [
     "DOUBTFUL_STRETCH",
     "FULL_ZOOMOUT_UP_TO",
     "METRICS",
+    "MIRRORED_AGREEMENT",
     "NORMALIZATIONS",
     "ZOOMOUT_SAMPLES",
     "ZOOMOUT_STEPS",
@@ -94,6 +96,7 @@ __all__ = [
     "match_nearest",
     "match_partial",
     "normalize_pair",
+    "oriented_refit",
     "part_indicator",
     "partial_wks",
     "pointwise_map",

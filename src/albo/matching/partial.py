@@ -54,17 +54,21 @@ from threadpoolctl import threadpool_limits
 
 from albo import descriptors as signatures
 from albo.matching.curvature_descriptors import CURVATURE_RADII, smoothed_curvatures
-from albo.matching.fmap import FunctionalMap, functional_map
+from albo.matching.fmap import FunctionalMap, MapEnergy, functional_map
 from albo.matching.nearest import farthest_point_sampling, match_descriptors
 from albo.matching.pipeline import WKS_EVERY, Correspondence
 from albo.matching.pointwise import fmap_from_pointwise
+from albo.matching.quality import map_orientation
 from albo.matching.shape import SpectralShape
+from albo.matching.terms import orientation_operators
 
 __all__ = [
     "AREA_RATIO_LIMIT",
     "CURVATURE_START",
     "GUIDE_WEIGHT",
     "INITIALS",
+    "ORIENTATION_UP_TO",
+    "ORIENTATION_WEIGHT",
     "DENSE_STEPS",
     "PARTIAL_SAMPLES",
     "SLOPES",
@@ -72,6 +76,7 @@ __all__ = [
     "WKS_SKIP_LOW",
     "landmark_heat_kernels",
     "match_partial",
+    "oriented_refit",
     "part_indicator",
     "partial_wks",
 ]
@@ -109,6 +114,14 @@ map whose aligned embeddings end closest (measured in ``docs/matching.md``)."""
 
 DENSE_STEPS = 2
 """Iterations at the final size on all vertices after a subsampled partial ZoomOut."""
+
+ORIENTATION_WEIGHT = 1.0
+"""Weight of the orientation term in the early refits of the partial ZoomOut
+(:func:`oriented_refit`; 0 turns it off; measured in ``docs/matching.md``)."""
+
+ORIENTATION_UP_TO = 20
+"""Part basis size up to which the partial ZoomOut's refits carry the orientation term (the
+left/right choice is made by the coarse maps; the later ones only sharpen it)."""
 
 LANDMARK_TIMES = (0.05, 0.2)
 """Heat-kernel times of the landmark descriptors, in units of 1/λ₁ of the full shape."""
@@ -249,6 +262,62 @@ def part_indicator(
     return mask
 
 
+def oriented_refit(
+    fit: np.ndarray,
+    operators_x: np.ndarray,
+    operators_y: np.ndarray,
+    *,
+    weight: float = ORIENTATION_WEIGHT,
+) -> np.ndarray:
+    """The functional map nearest a fit that commutes with the orientation operators.
+
+    Minimizes, over C with the first column of F,
+
+        E(C) = ½ ‖C − F‖² + ½ (w ‖F‖² / τ) Σᵢ ‖C Gₓᵢ − G_yᵢ C‖²,
+        τ = Σᵢ ‖F Gₓᵢ‖² + ‖G_yᵢ F‖²,
+
+    the orientation term of Ren et al. (2018) as in :func:`~albo.matching.functional_map`
+    (the same :class:`~albo.matching.MapEnergy`, with the point-map fit F in the place of
+    the descriptor term). τ makes both terms dimensionless: a map that reverses the
+    orientation has C Gₓ ≈ −G_y C, an orientation term near 2w, a preserving one near 0.
+    The operators of the full shape need no indicator: Oᵢ is a local (first-order)
+    operator, so restricting to the part commutes with it away from the part's boundary.
+
+    Parameters
+    ----------
+    fit : ndarray, shape (k_y, k_x)
+        F, e.g. the least-squares fit of a point map (``_Search.refit``).
+    operators_x, operators_y : ndarray, shapes (p, K_x, K_x), (p, K_y, K_y)
+        :func:`~albo.matching.terms.orientation_operators` of the same descriptors (same
+        column scale) on the full shape and the part, K_x ≥ k_x, K_y ≥ k_y (the leading
+        blocks are the operators of the smaller bases).
+    weight : float, default :data:`ORIENTATION_WEIGHT`
+        w ≥ 0.
+
+    Returns
+    -------
+    ndarray, shape (k_y, k_x)
+    """
+    k_y, k_x = fit.shape
+    ox, oy = operators_x[:, :k_x, :k_x], operators_y[:, :k_y, :k_y]
+    scale = np.sum(np.square(np.matmul(fit, ox))) + np.sum(np.square(np.matmul(oy, fit)))
+    if weight <= 0 or scale <= 0:
+        return fit
+    root = np.sqrt(weight * np.sum(np.square(fit)) / scale)
+    energy = MapEnergy(
+        reduced_x=np.eye(k_x),
+        reduced_y=fit,
+        mask=np.zeros((k_y, k_x)),
+        operators_x=root * ox,
+        operators_y=root * oy,
+        scales={"descriptor": 1.0, "laplacian": 0.0},
+        first_column=fit[:, 0],
+        params={},
+    )
+    with threadpool_limits(limits=1):
+        return energy.minimize().matrix
+
+
 def _check_inputs(
     full: SpectralShape,
     part: SpectralShape,
@@ -328,6 +397,7 @@ def match_partial(
     samples: int | str | None = "auto",
     slope: str = "spectral",
     initial: str = "curvature",
+    zoom_orientation: float = ORIENTATION_WEIGHT,
     **fmap_options: Any,
 ) -> Correspondence:
     """Match a part Y to the full shape X it was cut from (partial functional maps).
@@ -375,6 +445,12 @@ def match_partial(
         :data:`WKS_CANDIDATES`, keeping the map whose last point map has the smallest mean
         distance in the aligned embedding (``params["residuals"]``). See the module
         docstring, step 4.
+    zoom_orientation : float, default :data:`ORIENTATION_WEIGHT`
+        Weight w of the orientation term in the partial ZoomOut's refits up to
+        :data:`ORIENTATION_UP_TO` part functions (:func:`oriented_refit`, on the
+        orientation operators of the start's descriptors, the same on both shapes);
+        0 leaves the refits plain. (``orientation_weight`` in ``fmap_options`` weighs
+        the term of an initial functional map.)
     **fmap_options
         Weights and options of :func:`~albo.matching.functional_map` (not k_x, k_y).
 
@@ -397,9 +473,10 @@ def match_partial(
         raise ValueError(f"unknown slope {slope!r}; choose one of {SLOPES}")
     if initial not in INITIALS:
         raise ValueError(f"unknown initial {initial!r}; choose one of {INITIALS}")
-    if rounds < 1 or step < 1 or not margin >= 0:
+    if rounds < 1 or step < 1 or not margin >= 0 or not 0 <= zoom_orientation < np.inf:
         raise ValueError(
-            f"need rounds ≥ 1, step ≥ 1 and margin ≥ 0, got {rounds}, {step} and {margin}"
+            f"need rounds ≥ 1, step ≥ 1, margin ≥ 0 and a finite zoom_orientation ≥ 0, got "
+            f"{rounds}, {step}, {margin} and {zoom_orientation}"
         )
     ratio, pairs = _check_inputs(full, part, desc_full, desc_part, landmarks, k_part, k_final)
     by_curvature = desc_full is None and initial == "curvature"
@@ -429,12 +506,13 @@ def match_partial(
         candidates = [(np.hstack([a, extra[0]]), np.hstack([b, extra[1]])) for a, b in candidates]
     guide = candidates[0] if by_curvature else None
     search = _Search(full, part, ratio, margin, pairs, samples, guide)
-    sizes = {"k_part": k_part, "k_final": k_final, "step": step, "rounds": rounds, "slope": slope}
-    if by_curvature:
-        runs = [_zoom(search, *_curvature_start(search, *candidates[0], slope), sizes)]
-    else:
-        runs = [_zoom(search, *_fmap_start(search, a, b, sizes, fmap_options), sizes)
-                for a, b in candidates]  # fmt: skip
+    sizes = {"k_part": k_part, "k_final": k_final, "step": step, "rounds": rounds, "slope": slope,
+             "zoom_orientation": zoom_orientation}  # fmt: skip
+    runs = []
+    for a, b in candidates:
+        start = (_curvature_start(search, a, b, slope) if by_curvature
+                 else _fmap_start(search, a, b, sizes, fmap_options))  # fmt: skip
+        runs.append(_zoom(search, *start, sizes, _orientation_pair(search, a, b, sizes)))
     residuals = [run[3] for run in runs]
     best = int(np.argmin(residuals))
     matrix, p2p, allowed, _, fit_params = runs[best]
@@ -448,6 +526,7 @@ def match_partial(
     indicator = search.indicator(final, k_x, enlarged=False, dense=True).astype(np.float64)
     params = {
         **fit_params,
+        "orientation": map_orientation(final, full.mesh, part.mesh),
         "method": "partial",
         "area_ratio": ratio,
         **sizes,
@@ -507,6 +586,20 @@ def _fmap_start(
     return p2p, allowed, sizes["k_part"], fmap.params
 
 
+def _orientation_pair(
+    search: _Search, desc_full: np.ndarray, desc_part: np.ndarray, sizes: dict[str, Any]
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Orientation operators of the descriptors for the oriented refits (None when off)."""
+    if sizes["zoom_orientation"] <= 0:
+        return None
+    k_y = min(ORIENTATION_UP_TO, sizes["k_final"])
+    k_x = _full_size(k_y, search.full, search.part, sizes["slope"])
+    return (
+        orientation_operators(search.full, desc_full, k_x),
+        orientation_operators(search.part, desc_part, k_y),
+    )
+
+
 def _zoom(
     search: _Search,
     p2p: np.ndarray,
@@ -514,8 +607,12 @@ def _zoom(
     start: int,
     fit_params: dict[str, Any],
     sizes: dict[str, Any],
+    orientation: tuple[np.ndarray, np.ndarray] | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, dict[str, Any]]:
     """Step 3 (partial ZoomOut) on the search's samples from part basis size ``start``.
+
+    Up to :data:`ORIENTATION_UP_TO` part functions each refit is corrected by
+    :func:`oriented_refit` on the ``orientation`` operators (full, part), when given.
 
     Returns the final C (k_final, k_x), the sample point map, the enlarged indicator, the
     mean embedding distance of the last point map (the criterion between descriptor sets)
@@ -527,6 +624,8 @@ def _zoom(
     for k_y in [*range(start + step, k_final, step), k_final]:
         k_x = _full_size(k_y, full, part, sizes["slope"])
         matrix = search.refit(p2p, k_x, k_y)
+        if orientation is not None and k_y <= orientation[1].shape[1]:
+            matrix = oriented_refit(matrix, *orientation, weight=sizes["zoom_orientation"])
         # the embedding's coordinates are O(1/√area(X)), the descriptors dimensionless
         fading = max(0.0, 1 - k_y / k_final)
         weight = GUIDE_WEIGHT * np.sqrt(k_y / columns / full.area) * fading

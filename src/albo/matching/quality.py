@@ -27,6 +27,7 @@ from albo.mesh import MeshLike, as_mesh, cross_rows
 __all__ = [
     "COLLAPSED_COVERAGE",
     "DOUBTFUL_STRETCH",
+    "MIRRORED_AGREEMENT",
     "map_coverage",
     "map_orientation",
     "map_quality",
@@ -43,6 +44,12 @@ The lowest coverage measured on a map of a shared pair was 0.43 (TOSCA non-isome
 with 5 landmarks, docs/matching.md); below a quarter of X's area, three quarters of
 the source are matched by no vertex of Y.
 """
+
+
+MIRRORED_AGREEMENT = 0.5
+"""Orientation agreement (:func:`map_orientation`) below which a map reads as a mirror image,
+wholly or on part of the shape: on SHREC'16 partial maps, 60 of the 66 below it had an error
+above 0.1 √area, 8 of the 100 at or above it (docs/matching.md)."""
 
 
 def map_stretch(p2p: np.ndarray, x: MeshLike, y: MeshLike) -> float:

@@ -72,13 +72,24 @@ def test_a_map_onto_the_mirror_image_scores_negative(wolf_and_cut):
     assert map_orientation(cut.kept, wolf, mirrored(cut.mesh)) < -0.95
 
 
-def test_match_partial_reports_the_orientation_of_its_map(wolf_and_cut):
+def test_a_mirrored_part_is_turned_the_right_way_round_by_the_term(wolf_and_cut):
+    # the cut's mirror image: the curvature start cannot tell it from the cut (curvatures
+    # are mirror-invariant) and, without the term, matches it onto the same vertices, a map
+    # that reverses the orientation; the term turns it towards the other side of the wolf
     wolf, cut = wolf_and_cut
+    image = mirrored(cut.mesh)
     full = spectral_shape(wolf, albo.laplacian(wolf), 40)
-    part = spectral_shape(cut.mesh, albo.laplacian(cut.mesh), 20)
-    result = match_partial(full, part, k_final=16, rounds=1)
-    assert result.params["orientation"] == map_orientation(result.p2p, wolf, cut.mesh)
-    assert result.params["orientation"] > 0.9
-    assert result.params["zoom_orientation"] == 1.0
+    part = spectral_shape(image, albo.laplacian(image), 20)
+    plain, oriented = (
+        match_partial(full, part, k_final=16, rounds=1, zoom_orientation=weight)
+        for weight in (0.0, 1.0)
+    )
+    for result in (plain, oriented):
+        assert result.params["orientation"] == map_orientation(result.p2p, wolf, image)
+    assert plain.params["orientation"] < -0.5
+    assert np.mean(plain.p2p == cut.kept) > 0.3  # the mirror's own vertices
+    assert oriented.params["orientation"] > 0.1
+    assert np.mean(oriented.p2p == cut.kept) < 0.15
+    assert oriented.params["zoom_orientation"] == 1.0
     with pytest.raises(ValueError, match="zoom_orientation"):
         match_partial(full, part, k_final=16, zoom_orientation=-1.0)

@@ -126,6 +126,7 @@ def test_partial_matches_a_cut_back_to_its_whole_from_a_baryc_gt(tmp_path, wolf)
     done = albo_match(*argv, *(["--png", "m.png"] if rendering else []), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "partial functional map" in done.stdout and "estimated matched part" in done.stdout
+    assert "orientation agreement" in done.stdout and "mirror image (left" not in done.stdout
     assert summary(done.stdout)["mean_geodesic_error"] <= 0.01
     assert (tmp_path / "map.csv").is_file() and (tmp_path / "c.csv").is_file()
     assert not rendering or (tmp_path / "m_errors.png").is_file()

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import albo
+from albo.cli.match import orientation_report
 from albo.matching import map_orientation, match_partial, oriented_refit, spectral_shape
 
 
@@ -93,3 +94,9 @@ def test_a_mirrored_part_is_turned_the_right_way_round_by_the_term(wolf_and_cut)
     assert oriented.params["zoom_orientation"] == 1.0
     with pytest.raises(ValueError, match="zoom_orientation"):
         match_partial(full, part, k_final=16, zoom_orientation=-1.0)
+
+
+def test_albo_match_warns_about_a_mirror_image():
+    kept, mirror = orientation_report(0.93), orientation_report(-0.8)
+    assert len(kept) == 1 and "0.93" in kept[0]
+    assert len(mirror) == 2 and "-0.8" in mirror[0] and "mirror image" in mirror[1]

@@ -20,7 +20,7 @@ from albo.cli._common import (
 from albo.cli.spectrum import Stages, add_eigen_arguments, eigenpairs
 from albo.mesh import as_mesh
 
-__all__ = ["AREA_RATIO", "register", "run", "zoomout_samples_option"]
+__all__ = ["AREA_RATIO", "orientation_report", "register", "run", "zoomout_samples_option"]
 
 AREA_RATIO = 1.3
 """Area ratio above which ``albo match`` says that the pair looks partial (issue 19)."""
@@ -469,18 +469,35 @@ def _print_quality(candidates: dict, chosen: str, correspondence) -> None:
         )
     orientation = correspondence.params.get("orientation")
     if orientation is not None:
-        from albo.matching.quality import MIRRORED_AGREEMENT
+        print("\n".join(orientation_report(orientation)))
 
-        print(
-            f"orientation agreement (truth-free; 1: orientation kept, −1: mirror image): "
-            f"{orientation:.3g}"
+
+def orientation_report(agreement: float) -> list[str]:
+    """What ``albo match`` prints about a map's orientation agreement (``map_orientation``).
+
+    Parameters
+    ----------
+    agreement : float
+        In [−1, 1].
+
+    Returns
+    -------
+    list of str
+        The value, and a warning when it is below ``MIRRORED_AGREEMENT``.
+    """
+    from albo.matching.quality import MIRRORED_AGREEMENT
+
+    lines = [
+        f"orientation agreement (truth-free; 1: orientation kept, −1: mirror image): "
+        f"{agreement:.3g}"
+    ]
+    if agreement < MIRRORED_AGREEMENT:
+        lines.append(
+            "warning: the map reads as a mirror image (left and right swapped) on much of "
+            f"TARGET (orientation agreement below {MIRRORED_AGREEMENT:g}); try --landmarks "
+            "or the other --operator"
         )
-        if orientation < MIRRORED_AGREEMENT:
-            print(
-                f"warning: the map reads as a mirror image (left and right swapped) on much "
-                f"of TARGET (orientation agreement below {MIRRORED_AGREEMENT:g}); try "
-                "--landmarks or the other --operator"
-            )
+    return lines
 
 
 def _save(args: argparse.Namespace, source, target, correspondence, curve) -> list:

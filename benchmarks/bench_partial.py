@@ -71,6 +71,10 @@ def _parse() -> argparse.Namespace:
     parser.add_argument("--run", default="", help="label stored with every row (the run column)")
     parser.add_argument("--table", action="store_true", help="only summarize --output")
     parser.add_argument("--csv", default=None, help="also write the per-shape table here")
+    parser.add_argument(
+        "--baseline", default=None,
+        help="with --table: a per-shape CSV (--csv) of another run, compared on the same shapes",
+    )  # fmt: skip
     return parser.parse_args()
 
 
@@ -184,6 +188,39 @@ def summary(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def comparison(rows: list[dict], baseline_path: str) -> str:
+    """Markdown table: per class, kind and basis, the baseline's and these rows' mean error
+    on the shapes both hold, and how many shapes moved by more than 10 % and 0.005."""
+    with open(baseline_path) as table:
+        header, *lines = [line.rstrip("\n").split(",") for line in table if line.strip()]
+    before = {}
+    for values in lines:
+        row = dict(zip(header, values, strict=True))
+        key = (row["class"], row["kind"], int(row["shape"]), row["basis"])
+        before[key] = float(row["mean_geodesic_error"])
+    out = [
+        "| class | kind | basis | shapes | before | now | better | worse |",
+        "|---|---|---|---|---:|---:|---:|---:|",
+    ]
+    groups = sorted({(r["class"], r["kind"], r["basis"]) for r in rows})
+    for name, kind, basis in groups:
+        pairs = [
+            (before[name, kind, r["shape"], basis], r["mean_geodesic_error"], r["shape"])
+            for r in rows
+            if (r["class"], r["kind"], r["basis"]) == (name, kind, basis)
+            and (name, kind, r["shape"], basis) in before
+        ]
+        if not pairs:
+            continue
+        old, new = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+        better = np.sum(new < old / 1.1 - 0.005)
+        worse = np.sum(new > old * 1.1 + 0.005)
+        numbers = number_ranges(sorted(p[2] for p in pairs))
+        out.append(f"| {name} | {kind} | {basis.upper()} | {numbers} | {old.mean():.4f} | "
+                   f"{new.mean():.4f} | {better} | {worse} |")  # fmt: skip
+    return "\n".join(out)
+
+
 def number_ranges(numbers: list[int]) -> str:
     """[1, 2, 3, 5] → "1–3, 5" (ascending input)."""
     pieces: list[str] = []
@@ -219,6 +256,9 @@ def main() -> None:
     if args.table:
         rows = read_rows(args.output)
         print(summary(rows))
+        if args.baseline:
+            print()
+            print(comparison(rows, args.baseline))
         if args.csv:
             write_csv(rows, args.csv)
         return

@@ -40,7 +40,7 @@ import numpy as np
 import albo
 from albo.evaluation.geodesic import geodesic_errors
 from albo.io import load_repaired, parse_mesh, read_barycentric
-from albo.matching import map_orientation, match_partial, spectral_shape
+from albo.matching import match_partial, spectral_shape
 
 CLASSES = ("cat", "centaur", "david", "horse", "wolf")
 KINDS = ("cuts", "holes")
@@ -64,8 +64,17 @@ def _parse() -> argparse.Namespace:
     parser.add_argument(
         "--skip-done", action="store_true", help="skip the shapes and bases --output holds"
     )
+    parser.add_argument(
+        "--zoom-orientation", type=float, default=None,
+        help="match_partial's zoom_orientation (default: the library's)",
+    )  # fmt: skip
+    parser.add_argument("--run", default="", help="label stored with every row (the run column)")
     parser.add_argument("--table", action="store_true", help="only summarize --output")
     parser.add_argument("--csv", default=None, help="also write the per-shape table here")
+    parser.add_argument(
+        "--baseline", default=None,
+        help="with --table: a per-shape CSV (--csv) of another run, compared on the same shapes",
+    )  # fmt: skip
     return parser.parse_args()
 
 
@@ -179,6 +188,39 @@ def summary(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def comparison(rows: list[dict], baseline_path: str) -> str:
+    """Markdown table: per class, kind and basis, the baseline's and these rows' mean error
+    on the shapes both hold, and how many shapes moved by more than 10 % and 0.005."""
+    with open(baseline_path) as table:
+        header, *lines = [line.rstrip("\n").split(",") for line in table if line.strip()]
+    before = {}
+    for values in lines:
+        row = dict(zip(header, values, strict=True))
+        key = (row["class"], row["kind"], int(row["shape"]), row["basis"])
+        before[key] = float(row["mean_geodesic_error"])
+    out = [
+        "| class | kind | basis | shapes | before | now | better | worse |",
+        "|---|---|---|---|---:|---:|---:|---:|",
+    ]
+    groups = sorted({(r["class"], r["kind"], r["basis"]) for r in rows})
+    for name, kind, basis in groups:
+        pairs = [
+            (before[name, kind, r["shape"], basis], r["mean_geodesic_error"], r["shape"])
+            for r in rows
+            if (r["class"], r["kind"], r["basis"]) == (name, kind, basis)
+            and (name, kind, r["shape"], basis) in before
+        ]
+        if not pairs:
+            continue
+        old, new = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+        better = np.sum(new < old / 1.1 - 0.005)
+        worse = np.sum(new > old * 1.1 + 0.005)
+        numbers = number_ranges(sorted(p[2] for p in pairs))
+        out.append(f"| {name} | {kind} | {basis.upper()} | {numbers} | {old.mean():.4f} | "
+                   f"{new.mean():.4f} | {better} | {worse} |")  # fmt: skip
+    return "\n".join(out)
+
+
 def number_ranges(numbers: list[int]) -> str:
     """[1, 2, 3, 5] → "1–3, 5" (ascending input)."""
     pieces: list[str] = []
@@ -214,6 +256,9 @@ def main() -> None:
     if args.table:
         rows = read_rows(args.output)
         print(summary(rows))
+        if args.baseline:
+            print()
+            print(comparison(rows, args.baseline))
         if args.csv:
             write_csv(rows, args.csv)
         return
@@ -251,7 +296,10 @@ def main() -> None:
             full, full_seconds = spectra[name, basis]
             start = time.perf_counter()
             part = spectral_shape(part_mesh, BASES[basis](part_mesh), PART_PAIRS)
-            results.append(match_partial(full, part))
+            options = {}
+            if args.zoom_orientation is not None:
+                options["zoom_orientation"] = args.zoom_orientation
+            results.append(match_partial(full, part, **options))
             seconds.append(time.perf_counter() - start)
         errors, _ = geodesic_errors(null, truth, [result.p2p for result in results])
         for basis, result, error, took in zip(todo, results, errors, seconds, strict=True):
@@ -263,7 +311,8 @@ def main() -> None:
                 "mean_geodesic_error": float(error.mean()),
                 "median_geodesic_error": float(np.median(error)),
                 "indicator_iou": float(iou), "seconds": took,
-                "orientation_agreement": map_orientation(result.p2p, null, part_mesh),
+                "orientation_agreement": result.params["orientation"],
+                "zoom_orientation": result.params["zoom_orientation"], "run": args.run,
                 "full_spectrum_seconds": spectra[name, basis][1],
             }  # fmt: skip
             output.write(json.dumps(row) + "\n")

@@ -17,10 +17,11 @@ For each pair (source X = the collection's null / full shape, target Y) found by
   25 WKS energies, every 5th kept);
 - ``LB + 5 lm``, ``ALB + 5 lm`` (and 10): landmarks taken from the ground truth (5 / 10 of its
   rows, farthest-point samples of their true points on X), as descriptors and fixed rows in
-  ZoomOut;
-  ``choice + 5 lm`` picks between the two by stretch; ``ALB + 5 lm, k 20-80`` (method
-  ``lm5-k80``) is ``ALB + 5 lm`` with the map fitted at k = 20 and 60 ZoomOut steps
-  (k = 20 → 80) instead of k = 35 and 15 steps (35 → 50);
+  ZoomOut, with ``match_fmap``'s landmark defaults (k = 20, 60 ZoomOut steps to k = 80, since
+  branch h19m; the rows of the runs of 2026-12-21/22 in ``benchmarks/README.md`` ran k = 35,
+  15 steps, and their ``ALB + 5 lm, k 20-80`` is today's ``ALB + 5 lm``);
+  ``choice + 5 lm`` picks between the two by stretch; ``ALB + 5 lm, k 35-50`` (method
+  ``lm5-k35``) is ``ALB + 5 lm`` with the landmark-free sizes (k = 35, 15 steps to 50);
 - ``old LB``, ``old ALB`` (method ``old``, with ``--reference-src DIR``): the maps of the
   albo whose sources are in DIR (e.g. a worktree of an earlier commit), by
   ``reference_fmap.py`` in a subprocess, on the same meshes;
@@ -65,10 +66,10 @@ COLLECTIONS = {
     "shrec16_holes": ("shrec16", ("holes",)),
 }
 METHODS = (
-    "pyFM", "LB", "ALB", "choice", "multi-angle", "lm5", "lm10", "lm5-k80", "old", "partial"
+    "pyFM", "LB", "ALB", "choice", "multi-angle", "lm5", "lm10", "lm5-k35", "old", "partial"
 )  # fmt: skip
-LONG_ZOOMOUT = (20, 60)
-"""Method ``lm5-k80``: the functional map at k = 20, then 60 ZoomOut steps (k = 20 → 80)."""
+SHORT_ZOOMOUT = (35, 15)
+"""Method ``lm5-k35``: the landmark-free sizes, the map at k = 35 and 15 ZoomOut steps to 50."""
 EIGENPAIRS = 100
 SAMPLES = 1000
 
@@ -289,12 +290,12 @@ def run_pair(
             )
         best = choose_map(candidates)
         maps[f"choice + {count} lm"], stretch[f"choice + {count} lm"] = maps[best], stretch[best]
-    if "lm5-k80" in methods:
+    if "lm5-k35" in methods:
         landmarks = landmark_rows(source, truth, 5)
         timed(
-            "ALB + 5 lm, k 20-80",
+            "ALB + 5 lm, k 35-50",
             lambda: match_fmap(
-                *shapes["ALB"], landmarks=landmarks, k_x=LONG_ZOOMOUT[0], steps=LONG_ZOOMOUT[1]
+                *shapes["ALB"], landmarks=landmarks, k_x=SHORT_ZOOMOUT[0], steps=SHORT_ZOOMOUT[1]
             ),
         )
     if "partial" in methods and partial:

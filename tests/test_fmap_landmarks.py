@@ -8,8 +8,11 @@ import pytest
 import albo
 from albo.matching import (
     COLLAPSED_COVERAGE,
+    LANDMARK_SIZE,
+    LANDMARK_STEPS,
     Correspondence,
     choose_map,
+    fmap_schedule,
     landmark_wks,
     map_coverage,
     map_quality,
@@ -91,3 +94,25 @@ def test_a_collapsed_map_is_doubtful_and_never_chosen(lumpy):
         for name, p2p in (("collapsed", collapsed), ("exact", exact))
     }
     assert choose_map(candidates) == "exact"
+
+
+def test_landmarks_bring_their_own_default_schedule(lumpy):
+    """With landmarks k = 20 → 80 over 60 ZoomOut steps; without, 35 → 50 over 15 (unchanged)."""
+    assert fmap_schedule(landmarks=False) == (35, 15)
+    assert fmap_schedule(landmarks=True) == (LANDMARK_SIZE, LANDMARK_STEPS) == (20, 60)
+    assert fmap_schedule(landmarks=True, k_x=30) == (30, 60)  # what is given wins
+    assert fmap_schedule(landmarks=True, steps=5) == (20, 5)
+    assert fmap_schedule(landmarks=False, k_x=10, steps=3) == (10, 3)
+    mesh, shape = lumpy
+    with pytest.raises(ValueError, match="needs 80 eigenpairs .* has 40"):
+        match_fmap(shape, shape, landmarks=[(3, 3)])  # refused before the map is fitted
+    rich = spectral_shape(mesh, albo.laplacian(mesh), 80)
+    fast = {"samples": 100}  # a subsampled ZoomOut: the schedule is the same, the test cheap
+    pinned = match_fmap(rich, rich, landmarks=[(3, 3), (200, 90)], **fast)
+    assert pinned.fmap.matrix.shape == (80, 80)
+    assert pinned.params["zoomout"]["steps"] == 60 and pinned.params["landmarks"] == 2
+    assert pinned.p2p[3] == 3 and pinned.p2p[90] == 200
+    free = match_fmap(rich, rich, **fast)
+    assert free.fmap.matrix.shape == (50, 50) and free.params["zoomout"]["steps"] == 15
+    empty = match_fmap(rich, rich, landmarks=np.zeros((0, 2), dtype=int), **fast)  # none
+    assert empty.fmap.matrix.shape == (50, 50) and empty.params["landmarks"] == 0

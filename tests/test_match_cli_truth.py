@@ -62,8 +62,8 @@ def test_vts_truth_landmarks_and_basis_choice_on_a_rescaled_permuted_copy(pair):
     )
     done = albo_match(
         "a.off", "b.off", "--method", "fmap", "--truth", "a.vts:b.vts",
-        "--landmarks", "landmarks.txt", "-k", "50", "-o", "map.csv", "--curve", "c.csv",
-        cwd=folder,
+        "--landmarks", "landmarks.txt", "-k", "80", "-o", "map.csv", "--curve", "c.csv",
+        "--zoomout-samples", "200", cwd=folder,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     table = np.loadtxt(folder / "map.csv", delimiter=",", skiprows=1, dtype=np.int64)
@@ -72,11 +72,26 @@ def test_vts_truth_landmarks_and_basis_choice_on_a_rescaled_permuted_copy(pair):
     report = summary(done.stdout)
     assert report["truth_points"] == 200 and report["evaluated_points"] == 200
     assert report["exact_share"] == 1.0 and report["mean_geodesic_error"] == 0.0
-    assert "stretch (truth-free" in done.stdout and "kept" in done.stdout  # lb and alb
+    # with landmarks: the ALB basis only, k = 20 → 80 over 60 ZoomOut steps
+    assert "(80 eigenpairs, alb)" in done.stdout and "kept" not in done.stdout
+    assert fmap_settings(folder / "map.npz") == ((80, 80), 60, 2)
     assert "looks partial" not in done.stderr  # 2.56× the area, but closed: not a part
     curve = np.loadtxt(folder / "c.csv", delimiter=",", skiprows=1)
     assert np.all(curve[:, 1] == 1.0)
     assert "share_of_evaluated_points" in (folder / "c.csv").read_text().splitlines()[0]
+    # without landmarks, unchanged: LB and ALB, the lower stretch kept, k = 35 → 50
+    argv = ["a.off", "b.off", "--method", "fmap", "-k", "50", "--zoomout-samples", "200"]
+    done = albo_match(*argv, "-o", "free.csv", cwd=folder)
+    assert done.returncode == 0, done.stderr
+    assert "stretch (truth-free" in done.stdout and "kept" in done.stdout  # lb and alb
+    assert fmap_settings(folder / "free.npz") == ((50, 50), 15, 0)
+
+
+def fmap_settings(path) -> tuple[tuple[int, int], int, int]:
+    """Shape of the saved functional map, its ZoomOut steps and fixed landmark rows."""
+    with np.load(path) as saved:
+        params, shape = json.loads(str(saved["params"])), saved["matrix"].shape
+    return shape, params["zoomout"]["steps"], params.get("landmarks_fixed", 0)
 
 
 @pytest.mark.parametrize(
@@ -87,6 +102,11 @@ def test_vts_truth_landmarks_and_basis_choice_on_a_rescaled_permuted_copy(pair):
         (["--truth", "a.vts:zero.vts"], "zero.vts: line 1: index 0, but indices are 1-based"),
         (["--landmarks", "lm.txt"], "lm.txt: line 2: TARGET vertex 9999 is not in 0..641"),
         (["-k", "40"], "needs at least --size 35 \\+ --steps 15 = 50 eigenpairs.*got -k 40"),
+        (["--landmarks", "lm0.txt", "-k", "60"], "--size 20 \\+ --steps 60 = 80 eigenpairs"),
+        (
+            ["--landmarks", "lm0.txt", "-k", "30", "--steps", "20"],
+            "--steps 20 = 40 .*-k 30.*with --landmarks the defaults are --size 20, --steps 60",
+        ),
         (["--size", "0"], "--size must be ≥ 2"),
     ],
 )
@@ -96,6 +116,7 @@ def test_bad_truth_landmarks_and_sizes_are_refused_before_any_work(pair, argv, m
     (folder / "short.vts").write_text("1\n" * 199)
     (folder / "zero.vts").write_text("0\n" * 200)
     (folder / "lm.txt").write_text("0 0\n1 9999\n")
+    (folder / "lm0.txt").write_text("0 0\n")
     done = albo_match("a.off", "b.off", "--method", "fmap", "-o", "m.csv", *argv, cwd=folder)
     assert done.returncode != 0 and "Traceback" not in done.stderr
     assert re.search(message, done.stderr), done.stderr

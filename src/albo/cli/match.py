@@ -42,7 +42,10 @@ truth-free criterion, printed with every map; above 1.5 the map is flagged as do
 docs/matching.md). Both shapes are scaled to unit area and centred first (--no-normalize
 keeps their units). --partial matches a part TARGET to its whole SOURCE (partial
 functional maps; both scaled by SOURCE's area). --landmarks adds known pairs: their wave
-kernels as descriptors, their rows fixed in ZoomOut.
+kernels as descriptors, their rows fixed in ZoomOut; with landmarks the defaults are the
+setting measured on TOSCA gorilla → human (5 landmarks: 0.093 √area, docs/matching.md):
+the ALB basis only, the map fitted at --size 20 and refined over --steps 60 (to k = 80);
+--operator, --size and --steps given still win.
 
 Writes a CSV with one row per TARGET vertex (target_vertex, source_vertex, 0-based).
 With --truth, measures on the same ground-truth points (the truth rows at --error-samples
@@ -62,6 +65,7 @@ examples:
   albo match tr_reg_000.off tr_reg_010.off --method fmap \\
       --truth tr_reg_000.vts:tr_reg_010.vts --landmarks landmarks.txt -o map.csv
       FAUST_r pair with its .vts ground truth and five clicked landmarks
+      (ALB basis, k = 20 → 80 by default with landmarks)
   albo match horse.off cuts_horse_shape_1.off --method fmap --partial \\
       --truth cuts_horse_shape_1.baryc_gt -o map.csv --curve c.csv --png m.png
       a part (TARGET) matched to its whole (SOURCE), SHREC'16 partial ground truth
@@ -109,15 +113,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     fmap = parser.add_argument_group("--method fmap")
     fmap.add_argument(
         "--size", type=int, metavar="K", dest="k_x", default=unset,
-        help="functional map size k (35)",
+        help="functional map size k (35; 20 with --landmarks)",
     )  # fmt: skip
     fmap.add_argument(
         "--refine", choices=["zoomout", "none"], default=unset,
         help="refinement (default zoomout)",
     )  # fmt: skip
     fmap.add_argument(
-        "--steps", type=int, metavar="N", default=unset, help="ZoomOut iterations (15)"
-    )
+        "--steps", type=int, metavar="N", default=unset,
+        help="ZoomOut iterations (15; 60 with --landmarks)",
+    )  # fmt: skip
     fmap.add_argument(
         "--zoomout-samples", type=zoomout_samples_option, metavar="N|auto|all",
         dest="samples_zoomout", default=unset,
@@ -147,8 +152,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         if action.dest == "operator":
             action.default = None
             action.help = (
-                "alb, lb or kim (default: alb for --method nearest; for --method fmap both "
-                "lb and alb, the map with the lower stretch kept)"
+                "alb, lb or kim (default: alb for --method nearest and for --method fmap "
+                "with --landmarks; otherwise for --method fmap both lb and alb, the map with "
+                "the lower stretch kept)"
             )
     add_eigen_arguments(parser)
     parser.add_argument(
@@ -222,8 +228,7 @@ FMAP_OPTIONS = {
 
 def _check_options(args: argparse.Namespace) -> None:
     """Refuse option combinations and values before any work, in the options' own terms."""
-    from albo.matching.fmap import DEFAULT_SIZE
-    from albo.matching.pointwise import ZOOMOUT_STEPS
+    from albo.matching.pipeline import fmap_schedule
 
     other = FMAP_OPTIONS if args.method == "nearest" else NEAREST_OPTIONS
     given = [flag for name, flag in other.items() if hasattr(args, name)]
@@ -248,8 +253,11 @@ def _check_options(args: argparse.Namespace) -> None:
         if given:
             raise ValueError(f"{', '.join(given)} do(es) not apply to --partial")
         return
-    size = getattr(args, "k_x", DEFAULT_SIZE)
-    steps = getattr(args, "steps", ZOOMOUT_STEPS)
+    size, steps = fmap_schedule(
+        landmarks=args.landmarks is not None,
+        k_x=getattr(args, "k_x", None),
+        steps=getattr(args, "steps", None),
+    )
     if size < 2:
         raise ValueError(
             f"--size must be ≥ 2 (the constant function and at least one more), got {size}"
@@ -260,18 +268,26 @@ def _check_options(args: argparse.Namespace) -> None:
     needed = size + steps if refine == "zoomout" else size
     if args.k < needed:
         grown = f"--size {size} + --steps {steps}" if refine == "zoomout" else f"--size {size}"
+        with_landmarks = ""
+        if args.landmarks is not None and not (hasattr(args, "k_x") and hasattr(args, "steps")):
+            with_landmarks = " (with --landmarks the defaults are --size 20, --steps 60)"
         raise ValueError(
             f"--method fmap needs at least {grown} = {needed} eigenpairs (ZoomOut grows the "
             f"basis from --size by one function per step), got -k {args.k}: raise -k to "
-            f"{needed} or lower --size / --steps"
+            f"{needed} or lower --size / --steps{with_landmarks}"
         )
 
 
 def _operator_kinds(args: argparse.Namespace) -> list[str]:
-    """The operators to run: the one asked for, else ALB (nearest) or LB and ALB (fmap)."""
+    """The operators to run: the one asked for, else the default of the method.
+
+    LB and ALB for fmap without landmarks or with --partial (the lower stretch is kept); ALB
+    for nearest and for fmap with landmarks (the basis measured with them, docs/matching.md).
+    """
     if args.operator is not None:
         return [args.operator]
-    return ["lb", "alb"] if args.method == "fmap" else ["alb"]
+    both = args.method == "fmap" and (args.landmarks is None or args.partial)
+    return ["lb", "alb"] if both else ["alb"]
 
 
 def _correspondence(

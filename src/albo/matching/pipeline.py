@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from albo import descriptors as signatures
-from albo.matching.fmap import FunctionalMap, functional_map
+from albo.matching.fmap import DEFAULT_SIZE, FunctionalMap, functional_map
 from albo.matching.landmarks import check_landmarks, landmark_wks, wks_energies
 from albo.matching.nearest import match_descriptors
 from albo.matching.pointwise import ZOOMOUT_STEPS, pointwise_map, zoomout
@@ -23,12 +23,15 @@ from albo.spectrum import Spectrum
 __all__ = [
     "DESCRIPTOR_KINDS",
     "FULL_ZOOMOUT_UP_TO",
+    "LANDMARK_SIZE",
+    "LANDMARK_STEPS",
     "REFINEMENTS",
     "WKS_EVERY",
     "ZOOMOUT_SAMPLES",
     "Correspondence",
     "choose_map",
     "descriptor_pair",
+    "fmap_schedule",
     "fmap_wks",
     "match_fmap",
     "match_nearest",
@@ -52,6 +55,16 @@ FULL_ZOOMOUT_UP_TO = 15_000**2
 Above it, ZoomOut's exhaustive searches (cost n_x·n_y·k each) dominate the pipeline and the
 subsample keeps the error; below it, the full ZoomOut takes seconds and the subsample's
 coarser maps showed (measurements in ``docs/matching.md``).
+"""
+
+LANDMARK_SIZE = 20
+"""Functional map size k of :func:`match_fmap` when landmarks are given (35 without)."""
+
+LANDMARK_STEPS = 60
+"""ZoomOut iterations of :func:`match_fmap` when landmarks are given (15 without).
+
+With :data:`LANDMARK_SIZE` the map grows from k = 20 to 80: the setting measured best
+with landmarks on the TOSCA gorilla → human pairs (``docs/matching.md``, § Landmarks).
 """
 
 
@@ -166,6 +179,32 @@ def fmap_wks(spectrum: Spectrum, n_energies: int = 100, every: int = WKS_EVERY) 
     return signatures.wks(spectrum, energies, sigma=sigma)[:, ::every]
 
 
+def fmap_schedule(
+    *, landmarks: bool, k_x: int | None = None, steps: int | None = None
+) -> tuple[int, int]:
+    """The initial map size and the ZoomOut iterations of :func:`match_fmap`.
+
+    Parameters
+    ----------
+    landmarks : bool
+        Whether landmarks are given (at least one pair).
+    k_x, steps : int, optional
+        The caller's values; each one given wins over its default.
+
+    Returns
+    -------
+    k_x, steps : int
+        Without landmarks k = 35 (:data:`~albo.matching.fmap.DEFAULT_SIZE`) and 15 steps
+        (:data:`~albo.matching.pointwise.ZOOMOUT_STEPS`); with landmarks k = 20
+        (:data:`LANDMARK_SIZE`) and 60 steps (:data:`LANDMARK_STEPS`), so the refined map
+        has k_x + steps functions and needs that many eigenpairs per shape.
+    """
+    default_size, default_steps = (
+        (LANDMARK_SIZE, LANDMARK_STEPS) if landmarks else (DEFAULT_SIZE, ZOOMOUT_STEPS)
+    )
+    return (default_size if k_x is None else k_x, default_steps if steps is None else steps)
+
+
 def match_fmap(
     x: SpectralShape,
     y: SpectralShape,
@@ -175,7 +214,8 @@ def match_fmap(
     landmarks: np.ndarray | list | None = None,
     normalize: str = "each",
     refine: str = "zoomout",
-    steps: int = ZOOMOUT_STEPS,
+    k_x: int | None = None,
+    steps: int | None = None,
     samples: int | str | None = "auto",
     **fmap_options: Any,
 ) -> Correspondence:
@@ -185,13 +225,14 @@ def match_fmap(
     ----------
     x, y : SpectralShape
         Source and target with their eigenbases (k_x + steps eigenpairs at least when
-        refining).
+        refining: 50 by default, 80 with landmarks).
     desc_x, desc_y : ndarray, optional
         Descriptors (n_x, p), (n_y, p); default :func:`fmap_wks` of each spectrum.
     landmarks : array_like of int, shape (L, 2), optional
         Known pairs (i_x, i_y), 0-based: their wave kernels
         (:func:`~albo.matching.landmarks.landmark_wks`) are appended to the descriptors and
-        their rows of every point map are fixed (ZoomOut and the final map).
+        their rows of every point map are fixed (ZoomOut and the final map). They also
+        change the defaults of ``k_x`` and ``steps`` (:func:`fmap_schedule`).
     normalize : {"each", "source", "none"}, default "each"
         Scale before matching (:func:`~albo.matching.shape.normalize_pair`): each shape to
         unit area (two complete shapes, as pyFM), both by the source's area (a part Y of
@@ -199,14 +240,17 @@ def match_fmap(
         shapes have the same area; it does when they differ (the first column of C is
         √(area_Y / area_X) e₁).
     refine : {"zoomout", "none"}, default "zoomout"
-    steps : int, default 15
-        ZoomOut iterations.
+    k_x : int, optional
+        Size of the initial functional map (source; the target's ``k_y`` defaults to it):
+        35, or 20 with landmarks (:func:`fmap_schedule`).
+    steps : int, optional
+        ZoomOut iterations: 15, or 60 with landmarks (:func:`fmap_schedule`).
     samples : int, "auto" or None, default "auto"
         Farthest-point samples per shape for ZoomOut's iterations
         (:func:`~albo.matching.zoomout`), None for all vertices; "auto" is None up to
         n_x·n_y = :data:`FULL_ZOOMOUT_UP_TO` and :data:`ZOOMOUT_SAMPLES` above.
     **fmap_options
-        Keyword options of :func:`~albo.matching.functional_map` (``k_x``, weights, ...).
+        Keyword options of :func:`~albo.matching.functional_map` (``k_y``, weights, ...).
 
     Returns
     -------
@@ -236,7 +280,10 @@ def match_fmap(
         desc_y = np.hstack([desc_y, landmark_wks(y.spectrum, fixed[:, 1])])
     else:
         fixed = None
-    fmap = functional_map(x, y, desc_x, desc_y, **fmap_options)
+    k_x, steps = fmap_schedule(landmarks=fixed is not None, k_x=k_x, steps=steps)
+    if refine == "zoomout":
+        _check_eigenpairs(x, y, k_x, steps, landmarks=fixed is not None)
+    fmap = functional_map(x, y, desc_x, desc_y, k_x=k_x, **fmap_options)
     if refine == "zoomout":
         fmap = zoomout(fmap, x, y, steps=steps, samples=samples, fixed=fixed)
     p2p = pointwise_map(fmap, x, y, fixed=fixed)
@@ -250,6 +297,23 @@ def match_fmap(
         "quality": quality,
     }
     return Correspondence(p2p, fmap, desc_x, desc_y, None, params)
+
+
+def _check_eigenpairs(
+    x: SpectralShape, y: SpectralShape, k_x: int, steps: int, *, landmarks: bool
+) -> None:
+    """Refuse, before any work, shapes with fewer eigenpairs than ZoomOut will use."""
+    if steps < 0:
+        raise ValueError(f"steps must be ≥ 0 ZoomOut iterations, got {steps}")
+    needed = k_x + steps
+    fewest = min(x.spectrum.k, y.spectrum.k)
+    if fewest < needed:
+        why = " (the defaults with landmarks)" if landmarks else ""
+        raise ValueError(
+            f"ZoomOut from k = {k_x} over {steps} steps{why} needs {needed} eigenpairs per "
+            f"shape, but a shape has {fewest}: compute more eigenpairs or pass smaller "
+            "k_x / steps"
+        )
 
 
 def choose_map(candidates: dict[str, Correspondence]) -> str:

@@ -36,8 +36,8 @@ Laplacian commutativity, descriptor commutativity and orientation terms, refined
 ZoomOut (Melzi et al. 2019), then nearest neighbours in the aligned spectral embedding
 (docs/matching.md); the map is also written as an .npz file.
 
-Without --operator, --method fmap computes the map on both the LB and the ALB basis and
-keeps the one whose point map tears fewer of TARGET's edges apart (the stretch, a
+Without --operator or --landmarks, --method fmap computes the map on the LB and the ALB
+basis and keeps the one whose point map tears fewer of TARGET's edges apart (the stretch, a
 truth-free criterion, printed with every map; above 1.5 the map is flagged as doubtful;
 docs/matching.md). Both shapes are scaled to unit area and centred first (--no-normalize
 keeps their units). --partial matches a part TARGET to its whole SOURCE (partial

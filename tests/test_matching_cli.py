@@ -108,14 +108,21 @@ def test_too_few_eigenpairs_for_zoomout_is_a_clear_error(tmp_path, capsys):
 def test_help_states_the_library_defaults(capsys):
     from albo.descriptors import N_SCALES
     from albo.evaluation.geodesic import DEFAULT_SAMPLES
-    from albo.matching import DEFAULT_WEIGHTS, FULL_ZOOMOUT_UP_TO, ZOOMOUT_SAMPLES, ZOOMOUT_STEPS
+    from albo.matching import (
+        DEFAULT_WEIGHTS,
+        FULL_ZOOMOUT_UP_TO,
+        LANDMARK_SIZE,
+        LANDMARK_STEPS,
+        ZOOMOUT_SAMPLES,
+        ZOOMOUT_STEPS,
+    )
     from albo.matching.fmap import DEFAULT_SIZE
 
     with pytest.raises(SystemExit):
         main(["match", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert f"functional map size k ({DEFAULT_SIZE})" in text
-    assert f"ZoomOut iterations ({ZOOMOUT_STEPS})" in text
+    assert f"functional map size k ({DEFAULT_SIZE}; {LANDMARK_SIZE} with --landmarks)" in text
+    assert f"ZoomOut iterations ({ZOOMOUT_STEPS}; {LANDMARK_STEPS} with --landmarks)" in text
     pairs = math.isqrt(FULL_ZOOMOUT_UP_TO)
     assert f"all up to {pairs:,}² vertex pairs, {ZOOMOUT_SAMPLES} above" in text
     assert f"orientation term ({DEFAULT_WEIGHTS['orientation']:g};" in text

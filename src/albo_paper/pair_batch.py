@@ -344,9 +344,10 @@ def _pair_params(entry: PairFiles, *, hit: bool) -> dict[str, Any]:
 
 
 HIT_WORK = 3.0
-"""Work on a shape measured with the hit ratio, relative to one without (five more
-spectra of ``k`` eigenpairs besides the regions' three of ``k_regions``): sets the order
-in which the cluster starts the tasks (:attr:`albo.batch.Task.weight`)."""
+"""Work on a shape measured with the hit ratio, relative to one without (five spectra of
+``k`` eigenpairs, two of which also serve its regions, and Kim's of ``k_regions``, against
+three of ``k_regions``): sets the order in which the cluster starts the tasks
+(:attr:`albo.batch.Task.weight`)."""
 
 
 def pair_work(null: Path, deformed: Sequence[Path], hit: Sequence[bool]) -> float:

@@ -264,10 +264,8 @@ def _read_off(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
 def _data_lines(text: str) -> tuple[list[str], Sequence[int]]:
     """The lines holding data (comments and blank lines dropped), and their 1-based numbers."""
     raw = text.splitlines()
-    if "#" not in text:
-        blank = [i for i, line in enumerate(raw) if not line or line.isspace()]
-        if not blank:  # the common case: every line is data, line i + 1 is row i
-            return raw, range(1, len(raw) + 1)
+    if "#" not in text and not any(not line or line.isspace() for line in raw):
+        return raw, range(1, len(raw) + 1)  # the common case: line i + 1 is data row i
     lines, numbers = [], []
     for number, line in enumerate(raw, start=1):
         content = line.split("#", 1)[0].strip()
